@@ -1,0 +1,78 @@
+"""The ``fluidhand`` command line: a thin layer over the Python API.
+
+Every expected failure is a :class:`~pipeline.errors.FluidhandError`; it is
+printed as one line (``fluidhand: error: ...``) with exit status 2, never as a
+traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from typing import Sequence
+
+from .errors import FluidhandError
+
+
+def _bench(args: argparse.Namespace) -> int:
+    from .sph.bench import ALL_TERMS, bench_sph
+
+    terms = tuple(args.terms.split(",")) if args.terms else ALL_TERMS
+    r = bench_sph(particles=args.particles, steps=args.steps, threads=args.threads, terms=terms, kernel=args.kernel)
+    if args.json:
+        print(json.dumps(r))
+    else:
+        print(f"particles {r['particles']}  steps {r['steps']}  threads {r['threads']}  kernel {r['kernel']}")
+        print(f"terms {','.join(r['terms'])}")
+        print(f"neighbours/particle {r['neighbours_mean']:.1f}  median step {r['step_s_median'] * 1e3:.2f} ms  "
+              f"{r['particle_steps_per_s'] / 1e6:.3f} M particle-steps/s")
+    return 0
+
+
+def _positive_int(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {v}")
+    return v
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="fluidhand", description="A fluid colony that imitates a human hand.")
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    b = sub.add_parser("bench", help="measure throughput")
+    bsub = b.add_subparsers(dest="what", required=True, metavar="WHAT")
+    bs = bsub.add_parser("sph", help="particle-steps per second of the SPH core")
+    bs.add_argument("--particles", type=_positive_int, default=40_000)
+    bs.add_argument("--steps", type=_positive_int, default=20)
+    bs.add_argument("--threads", type=_positive_int, default=None, help="default: all cores")
+    bs.add_argument("--terms", default=None, help="comma-separated terms (default: all)")
+    bs.add_argument("--kernel", default="gaussian", choices=("gaussian", "cubic_spline", "wendland_c2"))
+    bs.add_argument("--json", action="store_true", help="print one JSON line")
+    bs.set_defaults(func=_bench)
+
+    from . import commands
+
+    commands.register(sub)
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except FluidhandError as e:
+        print(f"fluidhand: error: {e}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("fluidhand: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,123 @@
+"""Drawing colonies and writing PNG/GIF files (shared by the CLI and the demos).
+
+All writes are atomic: a file is written under a temporary name in the same
+folder and renamed into place, so an interrupted run never leaves half a file.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from pathlib import Path
+from typing import Iterable, Sequence
+
+import cv2
+import numpy as np
+from PIL import Image
+
+
+def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
+    """Write ``data`` to ``path`` atomically (temporary file in the same folder, then rename)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
+
+
+def atomic_write_json(path: str | Path, obj) -> Path:
+    return atomic_write_bytes(path, (json.dumps(obj, indent=2, sort_keys=True, default=_jsonable) + "\n").encode())
+
+
+def _jsonable(o):
+    if isinstance(o, np.generic):
+        return o.item()
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    if isinstance(o, Path):
+        return str(o)
+    raise TypeError(f"not JSON serialisable: {type(o).__name__}")
+
+
+def write_png(path: str | Path, image: np.ndarray) -> Path:
+    """Write an RGB (or grey) uint8 image as PNG, atomically."""
+    img = np.asarray(image)
+    if img.ndim == 3:
+        img = cv2.cvtColor(img, cv2.COLOR_RGB2BGR)
+    ok, buf = cv2.imencode(".png", img)
+    if not ok:  # pragma: no cover - cv2 only fails on absurd input
+        raise ValueError(f"could not encode {path} as PNG")
+    return atomic_write_bytes(path, buf.tobytes())
+
+
+def write_gif(path: str | Path, frames: Sequence[np.ndarray], fps: float = 12.0) -> Path:
+    """Write RGB uint8 frames as a looping GIF (Pillow), atomically."""
+    if not frames:
+        raise ValueError("a GIF needs at least one frame")
+    import io
+
+    ims = [Image.fromarray(np.asarray(f, np.uint8)) for f in frames]
+    buf = io.BytesIO()
+    ims[0].save(buf, format="GIF", save_all=True, append_images=ims[1:], duration=int(1000 / fps), loop=0,
+                optimize=False)
+    return atomic_write_bytes(path, buf.getvalue())
+
+
+def draw_colony(points: np.ndarray, box: tuple[float, float, float, float], size: tuple[int, int] = (480, 360),
+                background: np.ndarray | None = None, radius: float | None = None, colors: np.ndarray | None = None,
+                color: tuple[int, int, int] = (20, 90, 200), marks: Iterable[tuple[float, float]] = ()) -> np.ndarray:
+    """Render particles as discs in world box ``(xmin, xmax, ymin, ymax)`` (y down, like images).
+
+    Parameters
+    ----------
+    points : (n, 2) array
+    box : tuple
+        World window drawn onto the canvas.
+    size : (width, height)
+        Canvas size in pixels when ``background`` is None.
+    background : (H, W, 3) uint8, optional
+        Image to draw on; its pixel grid must match ``box`` then.
+    radius : float, optional
+        Disc radius in world units (default: about 0.4 % of the window).
+    colors : (n, 3) uint8, optional
+        Per-particle colours; else ``color``.
+    marks : iterable of (x, y)
+        World points drawn as red crosses (attractors, targets).
+    """
+    if background is None:
+        w, h = size
+        canvas = np.full((h, w, 3), 255, np.uint8)
+    else:
+        canvas = np.ascontiguousarray(background.copy())
+        h, w = canvas.shape[:2]
+    xmin, xmax, ymin, ymax = box
+    sx, sy = w / (xmax - xmin), h / (ymax - ymin)
+    pts = np.asarray(points, float).reshape(-1, 2)
+    finite = np.isfinite(pts).all(axis=1)
+    px = ((pts[:, 0] - xmin) * sx).round().astype(np.int64)
+    py = ((pts[:, 1] - ymin) * sy).round().astype(np.int64)
+    r = max(1, int(round((radius if radius is not None else 0.004 * (xmax - xmin)) * sx)))
+    for k in np.flatnonzero(finite & (px > -r) & (px < w + r) & (py > -r) & (py < h + r)):
+        c = tuple(int(v) for v in (colors[k] if colors is not None else color))
+        cv2.circle(canvas, (int(px[k]), int(py[k])), r, c, -1, lineType=cv2.LINE_AA)
+    for mx, my in marks:
+        cv2.drawMarker(canvas, (int(round((mx - xmin) * sx)), int(round((my - ymin) * sy))), (220, 30, 30),
+                       cv2.MARKER_CROSS, max(8, 4 * r), 2)
+    return canvas
+
+
+def speed_colors(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Map speed relative to the colony's mean velocity to blue (slow) .. orange (fast)."""
+    s = np.hypot(u - np.mean(u), v - np.mean(v)) if len(u) else np.zeros(0)
+    t = np.clip(s / (np.percentile(s, 95) + 1e-12), 0, 1)[:, None]
+    slow, fast = np.array([20, 90, 200]), np.array([240, 120, 20])
+    return (slow * (1 - t) + fast * t).astype(np.uint8)

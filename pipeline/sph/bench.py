@@ -1,0 +1,70 @@
+"""Throughput benchmark of the SPH core (``fluidhand bench sph``).
+
+A jittered square lattice of ``N`` particles (spacing 1, ``h = 1.3``: about
+20 neighbours each) in a periodic box, with every term of Eq. 6 switched on
+unless ``terms`` says otherwise. Compilation and a warm-up step are excluded.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numba
+import numpy as np
+
+from .scene import Scene
+from .setup import lattice, lattice_density
+from .simulation import Simulation
+from .state import ParticleState
+
+ALL_TERMS = ("pressure", "artificial_viscosity", "viscous_stress", "body_force")
+
+
+def bench_sph(particles: int = 40_000, steps: int = 20, threads: int | None = None,
+              terms: tuple[str, ...] = ALL_TERMS, kernel: str = "gaussian", seed: int = 0) -> dict:
+    """Time ``steps`` steps of ``particles`` particles; returns a dict of measurements.
+
+    Examples
+    --------
+    >>> r = bench_sph(particles=400, steps=2, threads=1)
+    >>> r["particles"], r["steps"], r["threads"]
+    (400, 2, 1)
+    """
+    if particles < 1 or steps < 1:
+        raise ValueError("particles and steps must be >= 1")
+    threads = threads or numba.config.NUMBA_NUM_THREADS
+    threads = max(1, min(int(threads), numba.config.NUMBA_NUM_THREADS))
+    numba.set_num_threads(threads)
+    side = max(3, int(math.ceil(math.sqrt(particles))))
+    pos = lattice((0, side, 0, side), 1.0)[:particles]
+    pos += np.random.default_rng(seed).uniform(-0.1, 0.1, pos.shape)
+    pos %= side
+    h = 1.3
+    rho0 = lattice_density(kernel, h, 1.0, 1.0)
+    mu = 0.1 if "viscous_stress" in terms else 0.0
+    scene = Scene(h=h, kernel=kernel, rho0=rho0, B=10.0, mu=mu, terms=terms, box=(0, side, 0, side),
+                  boundary="periodic", dt_policy="fixed", dt=1e-3)
+    state = ParticleState.from_positions(pos, 1.0)
+    force = np.array([2.0, 0.0]) if "body_force" in terms else None
+    t0 = time.perf_counter()
+    sim = Simulation(scene, state, body_force=force)
+    sim.step()
+    setup_s = time.perf_counter() - t0
+    times = []
+    for _ in range(steps):
+        t = time.perf_counter()
+        sim.step()
+        times.append(time.perf_counter() - t)
+    total = float(np.sum(times))
+    return {
+        "particles": int(pos.shape[0]),
+        "steps": int(steps),
+        "threads": threads,
+        "kernel": kernel,
+        "terms": list(terms),
+        "neighbours_mean": round(sim.neighbours_mean, 2),
+        "step_s_median": float(np.median(times)),
+        "particle_steps_per_s": pos.shape[0] * steps / total,
+        "setup_s": setup_s,
+    }

@@ -1,0 +1,218 @@
+"""The paper's equations (Eqs. 4-10) as small compiled passes over a neighbour list.
+
+Each physical term is one small inline function; :func:`force_pass` composes
+only the terms a scene switches on into one numba loop. The switches are
+closure constants, so numba removes the code of a term that is off: no
+per-pair branch is left for it (``tests/test_sph_terms.py`` checks that an
+off term changes nothing, ``benchmarks/bench_sph.py --terms`` that it costs
+nothing).
+
+Notation: ``x_ij = x_i - x_j``, ``v_ij = v_i - v_j``, ``grad_i W_ij = F_ij x_ij``
+with ``F = W'(r)/r`` from the neighbour list.
+"""
+
+from __future__ import annotations
+
+import math
+from functools import lru_cache
+
+import numba
+import numpy as np
+
+# --------------------------------------------------------------------------- density and state
+
+
+@numba.njit(cache=True, parallel=True, fastmath=True)
+def summation_density(m, w0, index, w, count, rho):
+    """Eq. 4: ``rho_i = m_i W(0) + sum_j m_j W_ij`` (self term included)."""
+    for i in numba.prange(m.size):
+        s = m[i] * w0
+        for k in range(count[i]):
+            s += m[index[i, k]] * w[i, k]
+        rho[i] = s
+
+
+@numba.njit(cache=True, parallel=True)
+def tait_pressure(rho, rho0, B, gamma, floor, use_floor, p):
+    """Eq. 10: ``p = B((rho/rho0)**gamma - 1)``, optionally clamped below at ``floor``."""
+    for i in numba.prange(rho.size):
+        v = B * ((rho[i] / rho0) ** gamma - 1.0)
+        if use_floor and v < floor:
+            v = floor
+        p[i] = v
+
+
+@numba.njit(cache=True, parallel=True)
+def ideal_gas_pressure(rho, RT, floor, use_floor, p):
+    """Eq. 9: ``p = rho R T``."""
+    for i in numba.prange(rho.size):
+        v = rho[i] * RT
+        if use_floor and v < floor:
+            v = floor
+        p[i] = v
+
+
+# --------------------------------------------------------------------------- pair terms
+
+
+@numba.njit(cache=True, inline="always")
+def min_image(d, length, periodic):
+    """Minimum-image separation along one axis (identity when not periodic).
+
+    Neighbours lie within 2h <= length/3, so one conditional shift suffices.
+    """
+    if periodic:
+        if d > 0.5 * length:
+            return d - length
+        if d < -0.5 * length:
+            return d + length
+    return d
+
+
+@numba.njit(cache=True, inline="always")
+def pressure_coef(pi, pj, rhoi, rhoj):
+    """Eq. 6 pressure part: ``(p_i + p_j) / (rho_i rho_j)``."""
+    return (pi + pj) / (rhoi * rhoj)
+
+
+@numba.njit(cache=True, inline="always")
+def artificial_viscosity(vdotx, r2, h, rhoi, rhoj, ci, cj, alpha, beta):
+    """Eq. 7: ``Pi_ij = (-alpha c phi + beta phi**2) / rho_bar`` for approaching pairs."""
+    if vdotx >= 0.0:
+        return 0.0
+    phi = h * vdotx / (r2 + 0.01 * h * h)
+    return (-alpha * 0.5 * (ci + cj) * phi + beta * phi * phi) / (0.5 * (rhoi + rhoj))
+
+
+@numba.njit(cache=True, parallel=True, fastmath=True)
+def _strain_kernel(x, y, u, v, m, rho, index, f, count, lx, ly, px, py, exx, exy, eyy):
+    for i in numba.prange(x.size):
+        sxx = 0.0
+        sxy = 0.0
+        syy = 0.0
+        for k in range(count[i]):
+            j = index[i, k]
+            dx = min_image(x[i] - x[j], lx, px)
+            dy = min_image(y[i] - y[j], ly, py)
+            gx = f[i, k] * dx
+            gy = f[i, k] * dy
+            vol = m[j] / rho[j]
+            uji = u[j] - u[i]
+            vji = v[j] - v[i]
+            sxx += vol * (2.0 * uji * gx - vji * gy)
+            sxy += vol * (vji * gx + uji * gy)
+            syy += vol * (2.0 * vji * gy - uji * gx)
+        exx[i] = (2.0 / 3.0) * sxx
+        exy[i] = sxy
+        eyy[i] = (2.0 / 3.0) * syy
+
+
+def strain_rate(x, y, u, v, m, rho, nl, lx, ly, px, py, exx, exy, eyy):
+    """Eq. 8: shear strain rates ``eps_xx, eps_xy, eps_yy`` of every particle (in place)."""
+    _strain_kernel(x, y, u, v, m, rho, nl.index, nl.f, nl.count, lx, ly, px, py, exx, exy, eyy)
+
+
+# --------------------------------------------------------------------------- momentum
+
+
+@lru_cache(maxsize=None)
+def force_pass(pressure: bool, art_visc: bool, viscous: bool, px: bool, py: bool):
+    """Compile Eq. 6 with only the switched-on terms.
+
+    Returns a function
+    ``(x, y, u, v, m, rho, p, c, exx, exy, eyy, mu, h, alpha, beta, lx, ly, index, f, count, ax, ay)``
+    that overwrites ``ax, ay`` with the internal (particle-particle) acceleration.
+    """
+    P, AV, VS, PX, PY = pressure, art_visc, viscous, px, py
+
+    @numba.njit(cache=True, parallel=True, fastmath=True)
+    def forces(x, y, u, v, m, rho, p, c, exx, exy, eyy, mu, h, alpha, beta, lx, ly, index, f, count, ax, ay):
+        for i in numba.prange(x.size):
+            axi = 0.0
+            ayi = 0.0
+            rhoi = rho[i]
+            for k in range(count[i]):
+                j = index[i, k]
+                dx = min_image(x[i] - x[j], lx, PX)
+                dy = min_image(y[i] - y[j], ly, PY)
+                gx = f[i, k] * dx
+                gy = f[i, k] * dy
+                coef = 0.0
+                if P:
+                    coef += pressure_coef(p[i], p[j], rhoi, rho[j])
+                if AV:
+                    vdotx = (u[i] - u[j]) * dx + (v[i] - v[j]) * dy
+                    coef += artificial_viscosity(vdotx, dx * dx + dy * dy, h, rhoi, rho[j], c[i], c[j], alpha, beta)
+                if P or AV:
+                    axi -= m[j] * coef * gx
+                    ayi -= m[j] * coef * gy
+                if VS:
+                    s = m[j] * mu / (rhoi * rho[j])
+                    sxx = exx[i] + exx[j]
+                    sxy = exy[i] + exy[j]
+                    syy = eyy[i] + eyy[j]
+                    axi += s * (sxx * gx + sxy * gy)
+                    ayi += s * (sxy * gx + syy * gy)
+            ax[i] = axi
+            ay[i] = ayi
+
+    return forces
+
+
+@numba.njit(cache=True, parallel=True)
+def tait_sound_speed(rho, rho0, B, gamma, c):
+    """Local sound speed ``sqrt(dp/drho)`` for the Tait equation."""
+    k = gamma * B / rho0
+    for i in numba.prange(rho.size):
+        r = rho[i] / rho0
+        c[i] = math.sqrt(k * r ** (gamma - 1.0)) if r > 0 else 0.0
+
+
+@numba.njit(cache=True)
+def attractor_accel(x, y, target, px, py, strength, radius, ax, ay):
+    """Add the pull of assigned attractor points: ``s (p - x) / max(|p - x|, radius)``.
+
+    ``target[i]`` is the attractor of particle ``i`` or ``-1`` for none. The pull is
+    a linear spring inside ``radius`` and of constant magnitude ``s`` beyond it.
+    """
+    for i in range(x.size):
+        k = target[i]
+        if k < 0:
+            continue
+        dx = px[k] - x[i]
+        dy = py[k] - y[i]
+        d = math.sqrt(dx * dx + dy * dy)
+        scale = strength[k] / max(d, radius[k])
+        ax[i] += scale * dx
+        ay[i] += scale * dy
+
+
+@numba.njit(cache=True, parallel=True)
+def wall_velocity(u, v, mobile, index, w, count, ug, vg):
+    """No-slip velocity of kinematic particles (Adami, Hu & Adams 2012).
+
+    A kinematic particle ``i`` with prescribed velocity ``v_i`` gets
+    ``2 v_i - v~_i`` in the viscous sums, where ``v~_i`` is the Shepard
+    average of the mobile particles around it. The velocity then vanishes at
+    the wall surface instead of being merely smaller there.
+    """
+    for i in numba.prange(u.size):
+        if mobile[i]:
+            ug[i] = u[i]
+            vg[i] = v[i]
+            continue
+        sw = 0.0
+        su = 0.0
+        sv = 0.0
+        for k in range(count[i]):
+            j = index[i, k]
+            if mobile[j]:
+                sw += w[i, k]
+                su += w[i, k] * u[j]
+                sv += w[i, k] * v[j]
+        if sw > 0.0:
+            ug[i] = 2.0 * u[i] - su / sw
+            vg[i] = 2.0 * v[i] - sv / sw
+        else:
+            ug[i] = u[i]
+            vg[i] = v[i]

@@ -1,0 +1,134 @@
+"""Smoothing kernels W(r, h) in two dimensions, all with support radius 2h.
+
+Three kernels are offered, selected by name in a :class:`~pipeline.sph.scene.Scene`:
+
+``gaussian``
+    The paper's Eq. 3: ``W = alpha_d * exp(-R**2)`` for ``R = r/h <= 2``, with
+    ``alpha_d = 1/(pi h**2)``. Cut at 2h it loses ``exp(-4)`` (1.8 %) of its weight,
+    so a uniform lattice sums to about 0.982 rho0 and Tait pressure there is about
+    ``-0.12 B``. We therefore renormalise by default (``alpha_d / (1 - exp(-4))``,
+    so that the truncated kernel integrates to exactly 1). Its jump at 2h also
+    biases the gradient: ``-int x dW/dx dA = 1 - 5 exp(-4)`` (0.908), so SPH
+    derivatives (strain rate, viscosity) come out 8 % low, and 15 % for the
+    second derivative of the viscous term. Renormalising therefore also
+    scales the gradient by ``1/(1 - 5 exp(-4))`` so that it is first-order
+    consistent. Set ``renormalise_kernel = false`` in a scene to get the
+    paper's constant for both.
+``cubic_spline``
+    Monaghan & Lattanzio (1985), ``alpha = 10/(7 pi h**2)``.
+``wendland_c2``
+    Wendland (1995) C2, ``alpha = 7/(4 pi h**2)``; no pairing instability.
+
+The numba functions return ``(W, F)`` where ``F = (dW/dr) / r``, so that
+``grad_i W_ij = F * (x_i - x_j)``. ``F`` stays finite at ``r = 0`` for all three
+kernels, which is why coincident particles need no special case.
+
+Examples
+--------
+>>> from pipeline.sph.kernels import kernel_integral
+>>> round(kernel_integral("gaussian", h=1.0, renormalise=False), 4)
+0.9817
+>>> round(kernel_integral("wendland_c2", h=0.5), 6)
+1.0
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+KERNELS = ("gaussian", "cubic_spline", "wendland_c2")
+GAUSSIAN, CUBIC_SPLINE, WENDLAND_C2 = 0, 1, 2
+SUPPORT = 2.0  # support radius in units of h, the same for all kernels
+_GAUSS_TRUNC = 1.0 - math.exp(-4.0)
+
+
+def kernel_id(name: str) -> int:
+    """Return the integer code a compiled pass uses for kernel ``name``."""
+    try:
+        return KERNELS.index(name)
+    except ValueError:
+        raise ValueError(f"unknown kernel {name!r}; choose one of {', '.join(KERNELS)}") from None
+
+
+def kernel_alpha(name: str, h: float, renormalise: bool = True) -> float:
+    """Normalisation constant ``alpha_d`` of the value of kernel ``name`` at smoothing length ``h``."""
+    k = kernel_id(name)
+    if k == GAUSSIAN:
+        a = 1.0 / (math.pi * h * h)
+        return a / _GAUSS_TRUNC if renormalise else a
+    if k == CUBIC_SPLINE:
+        return 10.0 / (7.0 * math.pi * h * h)
+    return 7.0 / (4.0 * math.pi * h * h)
+
+
+def gradient_scale(name: str, renormalise: bool = True) -> float:
+    """Factor applied to the gradient of kernel ``name`` (not 1 only for the renormalised Gaussian)."""
+    if kernel_id(name) == GAUSSIAN and renormalise:
+        return _GAUSS_TRUNC / (1.0 - 5.0 * math.exp(-4.0))
+    return 1.0
+
+
+@numba.njit(cache=True, inline="always")
+def kernel_wf(kid, q, alpha, h, gscale=1.0):
+    """Kernel value W and F = W'(r)/r at ``q = r/h`` (q >= 0) for kernel code ``kid``.
+
+    ``gscale`` multiplies ``F`` (see :func:`gradient_scale`).
+    """
+    if q >= 2.0:
+        return 0.0, 0.0
+    if kid == 0:
+        e = alpha * math.exp(-q * q)
+        return e, -2.0 * gscale * e / (h * h)
+    elif kid == 1:
+        if q < 1.0:
+            w = alpha * (1.0 - 1.5 * q * q + 0.75 * q * q * q)
+            f = alpha * (-3.0 + 2.25 * q) / (h * h)
+        else:
+            t = 2.0 - q
+            w = alpha * 0.25 * t * t * t
+            f = -alpha * 0.75 * t * t / (q * h * h)
+        return w, f
+    else:
+        t = 1.0 - 0.5 * q
+        t3 = t * t * t
+        return alpha * t3 * t * (2.0 * q + 1.0), -5.0 * alpha * t3 / (h * h)
+
+
+def kernel_value(name: str, r: np.ndarray, h: float, renormalise: bool = True) -> np.ndarray:
+    """Vectorised kernel value ``W(r, h)`` (numpy, for analysis and scoring).
+
+    Parameters
+    ----------
+    name : {'gaussian', 'cubic_spline', 'wendland_c2'}
+    r : array_like
+        Distances (>= 0).
+    h : float
+        Smoothing length.
+
+    Returns
+    -------
+    ndarray
+        ``W`` with the shape of ``r``; zero beyond ``2h``.
+    """
+    k = kernel_id(name)
+    q = np.asarray(r, dtype=float) / h
+    a = kernel_alpha(name, h, renormalise)
+    inside = q < SUPPORT
+    if k == GAUSSIAN:
+        w = a * np.exp(-q * q)
+    elif k == CUBIC_SPLINE:
+        w = np.where(q < 1.0, a * (1 - 1.5 * q**2 + 0.75 * q**3), a * 0.25 * np.clip(2 - q, 0, None) ** 3)
+    else:
+        t = np.clip(1 - 0.5 * q, 0, None)
+        w = a * t**4 * (2 * q + 1)
+    return np.where(inside, w, 0.0)
+
+
+def kernel_integral(name: str, h: float = 1.0, renormalise: bool = True, n: int = 20001) -> float:
+    """Numerical integral of ``W`` over the plane (``2 pi int_0^2h W r dr``, midpoint rule)."""
+    dr = SUPPORT * h / n
+    r = (np.arange(n) + 0.5) * dr
+    return float(np.sum(2 * np.pi * r * kernel_value(name, r, h, renormalise)) * dr)

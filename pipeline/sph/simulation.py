@@ -1,0 +1,229 @@
+"""One SPH run: a scene, a particle state, and the controller's inputs.
+
+Examples
+--------
+>>> import numpy as np
+>>> from pipeline.sph import Scene, Simulation, ParticleState, lattice
+>>> pos = lattice((0, 10, 0, 10), 1.0)
+>>> scene = Scene(h=1.3, terms=("pressure", "body_force"), box=(-50, 50, -50, 50))
+>>> sim = Simulation(scene, ParticleState.from_positions(pos, 1.0), body_force=np.array([2.0, 0.0]))
+>>> sim.run(10)
+>>> bool(sim.state.centroid()[0] > 5.0)
+True
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Callable
+
+import numpy as np
+
+from ..errors import SceneError, SimulationDiverged
+from . import equations as eq
+from .integrator import apply_boundaries, drift, extremes, kick, stable_dt
+from .kernels import gradient_scale, kernel_alpha, kernel_id, kernel_wf
+from .neighbours import NeighbourSearch
+from .scene import Scene
+from .state import AttractorInput, Attractors, BodyForce, ParticleState
+
+_BOUNDARY_CODE = {"open": 0, "wall": 1, "periodic": 2}
+#: A fixed step this many times above the stability bound (at Courant number 1) is refused.
+UNSTABLE_FACTOR = 4.0
+
+
+class Simulation:
+    """Drive a particle colony under a :class:`Scene`.
+
+    Parameters
+    ----------
+    scene : Scene
+        What to model. Only its switched-on terms are compiled and computed.
+    state : ParticleState
+        Initial particles (copied).
+    body_force : array (2,) or (n, 2), or callable ``f(state, t) -> (n, 2)``
+        Required when the scene's ``body_force`` term is on, refused otherwise.
+    attractors : Attractors or callable ``f(state, t) -> Attractors``
+        Required when the ``attractors`` term is on, refused otherwise.
+    """
+
+    def __init__(self, scene: Scene, state: ParticleState, body_force: BodyForce | None = None,
+                 attractors: AttractorInput = None):
+        self.scene = scene
+        for term, given in (("body_force", body_force), ("attractors", attractors)):
+            if scene.has(term) and given is None:
+                raise SceneError(f"term {term!r} is on but no {term} was given")
+            if not scene.has(term) and given is not None:
+                raise SceneError(f"a {term} was given but the scene's term {term!r} is off")
+        self.state = ParticleState(state.x, state.y, state.u, state.v, state.m, state.rho, state.p, state.active,
+                                   state.mobile)
+        self.body_force = body_force
+        self.attractors = attractors
+        s = scene
+        self._kid = kernel_id(s.kernel)
+        self._alpha = kernel_alpha(s.kernel, s.h, s.renormalise_kernel)
+        self._w0 = kernel_wf(self._kid, 0.0, self._alpha, s.h)[0]
+        self._periodic = tuple(b == "periodic" for b in s.boundary)
+        self._lx, self._ly = s.box[1] - s.box[0], s.box[3] - s.box[2]
+        self.search = NeighbourSearch(self._kid, s.h, self._alpha, s.box, self._periodic,
+                                      gradient_scale(s.kernel, s.renormalise_kernel))
+        self._forces = eq.force_pass(s.has("pressure"), s.has("artificial_viscosity"), s.has("viscous_stress"),
+                                     *self._periodic)
+        n = self.state.n
+        self.ax, self.ay = np.zeros(n), np.zeros(n)
+        self.c = np.zeros(n)
+        self.exx, self.exy, self.eyy = np.zeros(n), np.zeros(n), np.zeros(n)
+        self.t = 0.0
+        self.steps = 0
+        self.escaped = 0
+        self.dt = 0.0
+        self.neighbours_mean = 0.0
+        self._bcodes = tuple(_BOUNDARY_CODE[b] for b in s.boundary)
+        self.escaped += apply_boundaries(self.state.x, self.state.y, self.state.u, self.state.v, self.state.active,
+                                         *s.box, *self._bcodes)
+        self._accelerate()
+        self._check()
+
+    # ------------------------------------------------------------------ physics
+    def _accelerate(self) -> None:
+        s, st = self.scene, self.state
+        nl = self.search.build(st.x, st.y, st.active)
+        self.neighbours_mean = nl.mean
+        eq.summation_density(st.m, self._w0, nl.index, nl.w, nl.count, st.rho)
+        uses_p = s.has("pressure") or s.has("artificial_viscosity")
+        if s.has("pressure"):
+            floor = 0.0 if s.pressure_floor is None else s.pressure_floor
+            if s.eos == "tait":
+                eq.tait_pressure(st.rho, s.rho0, s.B, s.gamma, floor, s.pressure_floor is not None, st.p)
+            else:
+                eq.ideal_gas_pressure(st.rho, s.RT, floor, s.pressure_floor is not None, st.p)
+        if uses_p and s.has("artificial_viscosity") and s.alpha_pi > 0:
+            if s.eos == "tait":
+                eq.tait_sound_speed(st.rho, s.rho0, s.B, s.gamma, self.c)
+            else:
+                self.c.fill(math.sqrt(s.RT))
+        u, v = st.u, st.v
+        if s.has("viscous_stress"):
+            if not st.mobile.all():  # walls: no-slip velocities for the viscous sums
+                u, v = np.empty_like(st.u), np.empty_like(st.v)
+                eq.wall_velocity(st.u, st.v, st.mobile, nl.index, nl.w, nl.count, u, v)
+            eq.strain_rate(st.x, st.y, u, v, st.m, st.rho, nl, self._lx, self._ly, *self._periodic,
+                           self.exx, self.exy, self.eyy)
+        if s.has("pressure") or s.has("artificial_viscosity") or s.has("viscous_stress"):
+            self._forces(st.x, st.y, u, v, st.m, st.rho, st.p, self.c, self.exx, self.exy, self.eyy,
+                         s.mu, s.h, s.alpha_pi, s.beta_pi, self._lx, self._ly, nl.index, nl.f, nl.count,
+                         self.ax, self.ay)
+        else:
+            self.ax.fill(0.0)
+            self.ay.fill(0.0)
+        if s.has("body_force"):
+            f = self._body_force()
+            self.ax += f[:, 0]
+            self.ay += f[:, 1]
+        if s.has("attractors"):
+            a = self.attractors(st, self.t) if callable(self.attractors) else self.attractors
+            if not isinstance(a, Attractors) or a.target.size != st.n:
+                raise SceneError(f"attractors must be an Attractors with one target per particle ({st.n})")
+            eq.attractor_accel(st.x, st.y, a.target, a.points[:, 0].copy(), a.points[:, 1].copy(),
+                               a.strength, a.radius, self.ax, self.ay)
+        inactive = ~st.active
+        self.ax[inactive] = 0.0
+        self.ay[inactive] = 0.0
+
+    def _body_force(self) -> np.ndarray:
+        bf = self.body_force
+        f = bf(self.state, self.t) if callable(bf) else bf
+        f = np.asarray(f, dtype=float)
+        n = self.state.n
+        if f.shape == (2,):
+            return np.broadcast_to(f, (n, 2))
+        if f.shape != (n, 2):
+            raise SceneError(f"body force must have shape (2,) or ({n}, 2), got {f.shape}")
+        return f
+
+    # ------------------------------------------------------------------ time stepping
+    def _bounds(self, vmax: float, amax: float, rho_max: float) -> float:
+        s = self.scene
+        c = 0.0
+        if s.has("pressure") or s.alpha_pi > 0:
+            if s.eos == "tait":
+                c = math.sqrt(s.gamma * s.B / s.rho0 * max(rho_max / s.rho0, 1.0) ** (s.gamma - 1.0))
+            else:
+                c = math.sqrt(s.RT)
+        nu = s.mu / s.rho0 if s.has("viscous_stress") else 0.0
+        return stable_dt(s.h, c, vmax, amax, nu, s.cfl)
+
+    def _check(self) -> None:
+        st = self.state
+        finite, vmax, amax, rmax, _ = extremes(st.u, st.v, self.ax, self.ay, st.rho, st.active)
+        pos_ok = np.isfinite(st.x[st.active]).all() and np.isfinite(st.y[st.active]).all()
+        self._vmax, self._amax, self._rmax = vmax, amax, rmax
+        if not (finite and pos_ok):
+            self._diverged("velocity/acceleration/density", "became non-finite")
+        if vmax > self.scene.max_speed:
+            self._diverged("speed", f"reached {vmax:.3g} > max_speed {self.scene.max_speed:.3g}")
+
+    def _diverged(self, quantity: str, what: str) -> None:
+        bound = getattr(self, "_last_bound", math.inf)
+        if self.dt > bound:
+            cause = f"(dt = {self.dt:.3g} is {self.dt / bound:.3g}x the stability bound {bound:.3g})"
+        else:
+            cause = f"(dt = {self.dt:.3g} within its bound {bound:.3g}; forces or density ratio too extreme)"
+        raise SimulationDiverged(self.steps, quantity, f"{what} {cause}")
+
+    def next_dt(self) -> float:
+        """The step the next :meth:`step` will take."""
+        s = self.scene
+        bound = self._bounds(self._vmax, self._amax, self._rmax)
+        self._last_bound = bound
+        if s.dt_policy == "fixed":
+            hard = bound / s.cfl  # the bound itself, at Courant number 1
+            if s.dt > UNSTABLE_FACTOR * hard:
+                raise SimulationDiverged(self.steps, "time step",
+                                         f"dt = {s.dt:.3g} is {s.dt / hard:.3g}x the stability bound {hard:.3g}; "
+                                         "the explicit scheme cannot stay stable (use dt_policy = 'cfl')")
+            return s.dt
+        dt = min(s.dt, bound)
+        if dt < 1e-12 * s.dt:
+            raise SimulationDiverged(self.steps, "time step",
+                                     f"collapsed to {dt:.3g} (max speed {self._vmax:.3g}, "
+                                     f"max acceleration {self._amax:.3g}, max density {self._rmax:.3g})")
+        return dt
+
+    def step(self) -> None:
+        """Advance one leapfrog step."""
+        st = self.state
+        dt = self.next_dt()
+        self.dt = dt
+        kickable = st.active & st.mobile
+        kick(st.u, st.v, self.ax, self.ay, kickable, 0.5 * dt)
+        drift(st.x, st.y, st.u, st.v, st.active, dt)
+        if not (np.isfinite(st.x).all() and np.isfinite(st.y).all()):
+            self._diverged("position", "became non-finite")
+        self.escaped += apply_boundaries(st.x, st.y, st.u, st.v, st.active, *self.scene.box, *self._bcodes)
+        self.t += dt
+        self.steps += 1
+        self._accelerate()
+        kick(st.u, st.v, self.ax, self.ay, kickable & st.active, 0.5 * dt)
+        self._check()
+
+    def run(self, steps: int, callback: Callable[["Simulation"], bool | None] | None = None) -> None:
+        """Advance ``steps`` steps; ``callback(sim)`` after each, returning True stops early."""
+        if steps < 0:
+            raise ValueError(f"steps must be >= 0, got {steps}")
+        for _ in range(int(steps)):
+            self.step()
+            if callback is not None and callback(self):
+                break
+
+    def run_until(self, t_end: float) -> None:
+        """Advance until simulated time reaches ``t_end`` (last step shortened to land on it)."""
+        while self.t < t_end - 1e-12 * max(1.0, abs(t_end)):
+            saved = self.scene
+            dt = self.next_dt()
+            if self.t + dt > t_end:
+                self.scene = saved.replace(dt_policy="fixed", dt=t_end - self.t)
+            try:
+                self.step()
+            finally:
+                self.scene = saved
