@@ -1,0 +1,165 @@
+"""Geometric hand features from a mask: palm, arm direction, wrist cut, fingertips, holes.
+
+All lengths are measured in palm radii ``r`` (the largest inscribed circle,
+from the distance transform), so the rules hold at any image scale.
+
+Fingertips are the prominent peaks of the contour's distance from the palm
+centre (the "radial profile"): a peak that reaches beyond ``EXTENDED`` palm
+radii and rises ``PROMINENCE`` radii above its valleys is an extended finger.
+Peaks towards the arm are ignored.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+from scipy.ndimage import gaussian_filter1d
+from scipy.signal import find_peaks
+
+#: A fingertip reaches at least this many palm radii from the palm centre.
+EXTENDED = 1.6
+#: ... and stands this many palm radii above the valleys beside it.
+PROMINENCE = 0.25
+#: Contour points within this angle of the arm direction are the wrist, not fingers.
+ARM_HALF_ANGLE = np.deg2rad(55)
+
+
+@dataclass(frozen=True)
+class Palm:
+    center: np.ndarray  # (x, y)
+    radius: float
+    arm: np.ndarray  # unit vector from the palm towards the wrist/arm
+
+
+def palm(mask: np.ndarray) -> Palm:
+    """Palm centre and radius (largest inscribed disc), and the direction of the arm."""
+    dt = cv2.distanceTransform(mask, cv2.DIST_L2, 5)
+    iy, ix = np.unravel_index(int(np.argmax(dt)), dt.shape)
+    r = float(dt[iy, ix])
+    c = np.array([ix, iy], float)
+    h, w = mask.shape
+    border = np.zeros_like(mask, bool)
+    band = max(1, min(h, w) // 50)
+    border[:band], border[-band:], border[:, :band], border[:, -band:] = True, True, True, True
+    ys, xs = np.nonzero(border & (mask > 0))
+    if len(xs) >= 3:
+        a = np.array([xs.mean(), ys.mean()]) - c
+    else:  # floating hand: the arm is opposite to the mass beyond the palm
+        ys, xs = np.nonzero(mask)
+        a = c - np.array([xs.mean(), ys.mean()])
+        if np.hypot(*a) < 0.1 * r:
+            a = np.array([0.0, 1.0])
+    a = a / max(np.hypot(*a), 1e-9)
+    return Palm(c, r, a)
+
+
+def cut_wrist(mask: np.ndarray, p: Palm, reach: float = 1.35, half_width: float = 1.5) -> np.ndarray:
+    """Remove the forearm: pixels beyond ``reach`` palm radii along the arm, within the arm's width."""
+    h, w = mask.shape
+    yy, xx = np.mgrid[0:h, 0:w]
+    dx, dy = xx - p.center[0], yy - p.center[1]
+    along = dx * p.arm[0] + dy * p.arm[1]
+    across = np.abs(-dx * p.arm[1] + dy * p.arm[0])
+    arm = (along > reach * p.radius) & (across < half_width * p.radius)
+    out = mask.copy()
+    out[arm] = 0
+    n, labels, stats, _ = cv2.connectedComponentsWithStats(out, connectivity=8)
+    if n > 2:  # keep the part holding the palm
+        keep = labels[int(p.center[1]), int(p.center[0])]
+        if keep == 0:
+            keep = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
+        out = (labels == keep).astype(np.uint8)
+    return out
+
+
+def outer_contour(mask: np.ndarray) -> np.ndarray:
+    """The largest external contour as an ``(n, 2)`` int array (every boundary pixel)."""
+    cnts, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+    if not cnts:
+        return np.zeros((0, 2), int)
+    return max(cnts, key=cv2.contourArea).reshape(-1, 2)
+
+
+@dataclass(frozen=True)
+class Tip:
+    point: np.ndarray  # (x, y)
+    reach: float  # distance from the palm centre, in palm radii
+    prominence: float  # in palm radii
+    angle: float  # radians from the "away from arm" axis, positive clockwise in image coordinates
+
+
+def fingertips(contour: np.ndarray, p: Palm, extended: float | None = None,
+               prominence: float | None = None) -> list[Tip]:
+    """Extended fingertips: prominent peaks of the radial profile, ordered by angle.
+
+    ``extended`` and ``prominence`` (palm radii) default to :data:`EXTENDED`
+    and :data:`PROMINENCE`.
+    """
+    extended = EXTENDED if extended is None else extended
+    prominence = PROMINENCE if prominence is None else prominence
+    n = len(contour)
+    if n < 20:
+        return []
+    v = contour - p.center
+    d = np.hypot(v[:, 0], v[:, 1]) / p.radius
+    cos_arm = (v @ p.arm) / np.maximum(np.hypot(v[:, 0], v[:, 1]), 1e-9)
+    prof = np.where(cos_arm > np.cos(ARM_HALF_ANGLE), 0.0, d)
+    prof = gaussian_filter1d(prof, sigma=max(1.0, n / 300), mode="wrap")
+    # unroll the circle starting at the arm, so no peak straddles the seam
+    start = int(np.argmax(cos_arm))
+    rolled = np.roll(prof, -start)
+    padded = np.concatenate([[0.0], rolled, [0.0]])
+    peaks, props = find_peaks(padded, height=extended, prominence=prominence, distance=max(3, n // 40))
+    up = -p.arm
+    tips = []
+    for k, prom in zip(peaks, props["prominences"]):
+        i = (k - 1 + start) % n
+        vec = v[i]
+        ang = float(np.arctan2(up[0] * vec[1] - up[1] * vec[0], up @ vec))
+        tips.append(Tip(contour[i].astype(float), float(d[i]), float(prom), ang))
+    return sorted(tips, key=lambda t: t.angle)
+
+
+def holes(mask: np.ndarray, min_fraction: float = 0.01) -> list[np.ndarray]:
+    """Inner contours (real holes such as the ring of an OK sign) above ``min_fraction`` of the area."""
+    cnts, hier = cv2.findContours(mask, cv2.RETR_CCOMP, cv2.CHAIN_APPROX_NONE)
+    if hier is None:
+        return []
+    area = float(np.count_nonzero(mask))
+    return [c.reshape(-1, 2) for c, hh in zip(cnts, hier.reshape(-1, 4))
+            if hh[3] >= 0 and cv2.contourArea(c) >= min_fraction * area]
+
+
+def closed_by_hole(tip: Tip, p: Palm, hole_list: list[np.ndarray]) -> bool:
+    """Whether a tip curls round a hole (a finger closing a ring with the thumb, not extended).
+
+    True when a hole's centre lies near the segment palm -> tip, beyond the palm.
+    """
+    seg = tip.point - p.center
+    length = max(np.hypot(*seg), 1e-9)
+    u = seg / length
+    for h in hole_list:
+        c = h.mean(axis=0) - p.center
+        along = c @ u
+        across = abs(c[0] * u[1] - c[1] * u[0])
+        if 0.6 * p.radius < along < length + 0.5 * p.radius and across < 1.0 * p.radius:
+            return True
+    return False
+
+
+def thumb_index(tips: list[Tip]) -> int | None:
+    """Which tip is the thumb, when the geometry says so (an outermost finger set well apart)."""
+    if not tips:
+        return None
+    if len(tips) == 1:
+        return 0 if abs(tips[0].angle) > np.deg2rad(55) else None
+    gaps = [tips[1].angle - tips[0].angle, tips[-1].angle - tips[-2].angle]
+    side = int(np.argmax(gaps))
+    k = 0 if side == 0 else len(tips) - 1
+    others = [t for i, t in enumerate(tips) if i != k]
+    inner = np.diff([t.angle for t in others]).max(initial=0.0) if len(others) > 1 else 0.0
+    if gaps[side] > np.deg2rad(28) and gaps[side] > 1.3 * inner and abs(tips[k].angle) > np.deg2rad(30):
+        return k
+    return None

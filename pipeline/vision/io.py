@@ -1,0 +1,125 @@
+"""Reading any image a user may hand us, or refusing it with one clear line.
+
+JPEG, PNG, BMP, TIFF, WebP, GIF (first frame); grey, RGB, RGBA, 16-bit,
+CMYK; EXIF orientation honoured. Pillow reads the header first, so an absurd
+size is refused before any pixel is decoded.
+"""
+
+from __future__ import annotations
+
+import warnings
+from pathlib import Path
+
+import numpy as np
+from PIL import Image, ImageOps, UnidentifiedImageError
+
+from ..errors import InvalidImage
+
+#: Largest image accepted, in pixels (a 50-megapixel photo passes; a decompression bomb does not).
+MAX_PIXELS = 80_000_000
+MIN_SIDE = 16
+
+
+def _check_size(w: int, h: int, what: str) -> None:
+    if w <= 0 or h <= 0:
+        raise InvalidImage(f"{what} has zero size ({w}x{h})")
+    if w * h > MAX_PIXELS:
+        raise InvalidImage(f"{what} is {w}x{h} = {w * h:,} pixels, over the {MAX_PIXELS:,}-pixel limit")
+    if min(w, h) < MIN_SIDE:
+        raise InvalidImage(f"{what} is {w}x{h}, too small to hold a hand (need at least {MIN_SIDE} px a side)")
+
+
+def to_rgb8(arr: np.ndarray, what: str = "image") -> np.ndarray:
+    """Convert a grey, RGB or RGBA array of any integer/float depth to ``(H, W, 3) uint8``."""
+    a = np.asarray(arr)
+    if a.ndim == 2:
+        a = a[:, :, None]
+    if a.ndim != 3 or a.shape[2] not in (1, 2, 3, 4):
+        raise InvalidImage(f"{what} has shape {a.shape}; expected (H, W), (H, W, 3) or (H, W, 4)")
+    _check_size(a.shape[1], a.shape[0], what)
+    if a.dtype == bool:
+        a = a.astype(np.uint8) * 255
+    elif a.dtype == np.uint16 or (np.issubdtype(a.dtype, np.integer) and a.max(initial=0) > 255):
+        a = (a.astype(np.float64) / max(1, np.iinfo(a.dtype).max if np.issubdtype(a.dtype, np.integer) else 1) * 255)
+    elif np.issubdtype(a.dtype, np.floating):
+        if not np.isfinite(a).all():
+            raise InvalidImage(f"{what} contains NaN or infinite values")
+        a = a * (255.0 if a.max(initial=0) <= 1.0 else 1.0)
+    a = np.clip(a, 0, 255).astype(np.uint8)
+    c = a.shape[2]
+    if c == 1:
+        return np.repeat(a, 3, axis=2)
+    if c == 2:  # grey + alpha
+        a = np.concatenate([np.repeat(a[:, :, :1], 3, axis=2), a[:, :, 1:]], axis=2)
+        c = 4
+    if c == 4:  # composite on white: transparent background is background
+        alpha = a[:, :, 3:4].astype(np.float32) / 255.0
+        return (a[:, :, :3] * alpha + 255.0 * (1 - alpha)).astype(np.uint8)
+    return np.ascontiguousarray(a)
+
+
+def load_image(source: str | Path | np.ndarray) -> np.ndarray:
+    """Read ``source`` (a path or an array) as an ``(H, W, 3) uint8`` RGB array.
+
+    Raises
+    ------
+    InvalidImage
+        Missing, unreadable, truncated or non-image file; zero, tiny or absurd size.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> load_image(np.zeros((20, 30), np.uint16)).shape
+    (20, 30, 3)
+    >>> load_image(np.zeros((0, 5)))
+    Traceback (most recent call last):
+    ...
+    pipeline.errors.InvalidImage: image has zero size (5x0)
+    """
+    if isinstance(source, np.ndarray):
+        return to_rgb8(source)
+    path = Path(source)
+    name = path.name
+    if not path.exists():
+        raise InvalidImage(f"{path}: no such file")
+    if path.is_dir():
+        raise InvalidImage(f"{path}: is a folder, not an image")
+    try:
+        if path.stat().st_size == 0:
+            raise InvalidImage(f"{name}: empty file (0 bytes)")
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", Image.DecompressionBombWarning)
+            old = Image.MAX_IMAGE_PIXELS
+            Image.MAX_IMAGE_PIXELS = MAX_PIXELS
+            try:
+                with Image.open(path) as im:
+                    _check_size(im.width, im.height, name)
+                    im.seek(0)
+                    im = ImageOps.exif_transpose(im)
+                    im.load()
+                    return _pil_to_rgb8(im, name)
+            finally:
+                Image.MAX_IMAGE_PIXELS = old
+    except InvalidImage:
+        raise
+    except UnidentifiedImageError:
+        raise InvalidImage(f"{name}: not an image file (format not recognised)") from None
+    except (Image.DecompressionBombError, Image.DecompressionBombWarning):
+        raise InvalidImage(f"{name}: image dimensions exceed the {MAX_PIXELS:,}-pixel limit") from None
+    except PermissionError:
+        raise InvalidImage(f"{name}: permission denied") from None
+    except (OSError, SyntaxError, ValueError) as e:
+        raise InvalidImage(f"{name}: unreadable or truncated image ({e})") from None
+
+
+def _pil_to_rgb8(im: Image.Image, name: str) -> np.ndarray:
+    mode = im.mode
+    if mode in ("I;16", "I;16B", "I;16L", "I"):
+        a = np.asarray(im, dtype=np.int64)
+        top = 65535 if mode.startswith("I;16") or a.max(initial=0) > 255 else 255
+        return to_rgb8((np.clip(a, 0, top) * (255.0 / top)).astype(np.uint8), name)
+    if mode == "F":
+        return to_rgb8(np.asarray(im, dtype=np.float64), name)
+    if mode in ("RGBA", "LA", "PA") or (mode == "P" and "transparency" in im.info):
+        return to_rgb8(np.asarray(im.convert("RGBA")), name)
+    return to_rgb8(np.asarray(im.convert("RGB")), name)

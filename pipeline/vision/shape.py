@@ -1,0 +1,99 @@
+"""The contract between vision and mapper: :class:`HandShape`."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+PRESHAPES = ("fist", "point", "V", "three", "four", "open_palm", "ok", "O_ring")
+
+
+@dataclass(frozen=True)
+class Finger:
+    """One extended finger: its tip, skeleton polyline (palm -> tip) and whether it is the thumb."""
+
+    tip: np.ndarray  # (x, y) input pixels
+    polyline: np.ndarray  # (k, 2) input pixels, palm first
+    reach: float  # tip distance from the palm centre, in palm radii
+    is_thumb: bool = False
+
+
+@dataclass(frozen=True)
+class HandShape:
+    """A perceived hand, in input-image pixel coordinates (x right, y down).
+
+    Attributes
+    ----------
+    mask : (H, W) uint8
+        The hand silhouette (0/1), forearm cut at the wrist, at input size.
+    contour : (n, 2) int
+        Outer contour of ``mask``.
+    hull : (m, 2) int
+        Its convex hull.
+    defects : (k, 4) int
+        ``cv2.convexityDefects`` rows (start, end, far index, depth * 256).
+    fingers : tuple of Finger
+        Extended fingers ordered by angle around the palm.
+    holes : tuple of (n, 2) int arrays
+        Real holes (the ring of an OK / O sign).
+    finger_count, preshape, confidence
+        0-5 extended fingers, a label from :data:`PRESHAPES`, and a 0..1 confidence.
+    """
+
+    mask: np.ndarray
+    contour: np.ndarray
+    hull: np.ndarray
+    defects: np.ndarray
+    palm_center: np.ndarray
+    palm_radius: float
+    orientation: float  # degrees: direction from wrist to fingers, 0 = up, clockwise positive
+    fingers: tuple[Finger, ...]
+    holes: tuple[np.ndarray, ...]
+    finger_count: int
+    preshape: str
+    confidence: float
+    image_size: tuple[int, int]  # (width, height)
+    segmentation: str = "colour"
+    timings: dict = field(default_factory=dict)
+
+    @property
+    def fingertips(self) -> np.ndarray:
+        """``(finger_count, 2)`` tip positions."""
+        return np.array([f.tip for f in self.fingers], float).reshape(-1, 2)
+
+    @property
+    def skeleton(self) -> list[np.ndarray]:
+        """One polyline per finger, palm -> tip."""
+        return [f.polyline for f in self.fingers]
+
+    @property
+    def thumb(self) -> int | None:
+        """Index of the thumb among ``fingers``, or None when it cannot be told."""
+        for i, f in enumerate(self.fingers):
+            if f.is_thumb:
+                return i
+        return None
+
+    @property
+    def area(self) -> int:
+        return int(np.count_nonzero(self.mask))
+
+    def to_json(self) -> dict:
+        """JSON-ready summary (what ``fluidhand perceive`` writes to ``hand.json``)."""
+        return {
+            "finger_count": self.finger_count,
+            "preshape": self.preshape,
+            "confidence": round(self.confidence, 3),
+            "fingertips": [[round(float(v), 1) for v in t] for t in self.fingertips],
+            "thumb": self.thumb,
+            "palm_center": [round(float(v), 1) for v in self.palm_center],
+            "palm_radius": round(float(self.palm_radius), 2),
+            "orientation_deg": round(float(self.orientation), 1),
+            "skeleton": [[[round(float(v), 1) for v in p] for p in line] for line in self.skeleton],
+            "holes": len(self.holes),
+            "area_px": self.area,
+            "image_size": list(self.image_size),
+            "segmentation": self.segmentation,
+            "timings_ms": {k: round(v * 1e3, 2) for k, v in self.timings.items()},
+        }
