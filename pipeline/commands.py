@@ -1,13 +1,98 @@
-"""Sub-commands of the CLI beyond ``bench`` (perceive, imitate, score, batch).
+"""Sub-commands of the CLI beyond ``bench``: perceive, imitate, score.
 
-Each handler parses nothing itself: it receives the argparse namespace, calls
-the Python API and prints.
+Each handler receives the argparse namespace, calls the Python API and prints.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+from pathlib import Path
+
+SCORE_ROWS = ("iou", "iou_ceiling", "coverage", "precision", "chamfer", "hausdorff95", "hu_distance", "uniformity",
+              "finger_count_target", "finger_count_colony", "preshape_target", "preshape_colony", "particles",
+              "steps", "wall_s")
+
+
+def _table(scores: dict) -> str:
+    lines = []
+    for k in SCORE_ROWS:
+        if k in scores:
+            v = scores[k]
+            lines.append(f"  {k:<20} {v:.4f}" if isinstance(v, float) else f"  {k:<20} {v}")
+    return "\n".join(lines)
+
+
+def _perceive(args: argparse.Namespace) -> int:
+    from .outputs import draw_hand
+    from .render import atomic_write_json, write_png
+    from .vision import load_image, perceive
+
+    image = load_image(args.image)
+    hand = perceive(image)
+    info = hand.to_json()
+    out = args.out if args.out is not None else Path("out") / Path(args.image).stem
+    atomic_write_json(out / "hand.json", info)
+    write_png(out / "overlay.png", draw_hand(image, hand))
+    if args.json:
+        print(json.dumps(info))
+    else:
+        print(f"{Path(args.image).name}: {hand.preshape}, {hand.finger_count} fingers "
+              f"(confidence {hand.confidence:.2f}) -> {out}/hand.json, overlay.png")
+    return 0
+
+
+def _imitate(args: argparse.Namespace) -> int:
+    from .imitate import imitate
+
+    out = args.out if args.out is not None else Path("out") / Path(args.image).stem
+    result = imitate(args.image, preset=args.preset, seed=args.seed, particles=args.particles, steps=args.steps,
+                     out=out, progress=not args.quiet)
+    for note in result.plan.notes:
+        print(f"note: {note}")
+    print(f"{Path(args.image).name}: {result.hand.preshape}, {result.hand.finger_count} fingers; "
+          f"{result.plan.n} particles, {result.scores['steps']} steps")
+    print(_table(result.scores))
+    print(f"results in {out}/ (colony.png, imitation.gif, scores.json, colony.npz, run.json, target.png)")
+    return 0
+
+
+def _score(args: argparse.Namespace) -> int:
+    from .scoring import Colony, score
+
+    colony = Colony.load(args.colony)
+    scores = score(args.image, colony)
+    print(json.dumps(scores, default=float) if args.json else _table(scores))
+    return 0
+
+
+def _steps(text: str) -> int:
+    v = int(text)
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {v}")
+    return v
 
 
 def register(sub: argparse._SubParsersAction) -> None:
     """Add the stage commands to the ``fluidhand`` parser."""
+    p = sub.add_parser("perceive", help="find the hand in an image: hand.json and overlay.png")
+    p.add_argument("image", type=str)
+    p.add_argument("--out", type=Path, default=None, help="output folder (default out/<image stem>/)")
+    p.add_argument("--json", action="store_true", help="also print hand.json to stdout")
+    p.set_defaults(func=_perceive)
+
+    m = sub.add_parser("imitate", help="make a fluid colony imitate the hand in an image")
+    m.add_argument("image", type=str)
+    m.add_argument("--out", type=Path, default=None, help="output folder (default out/<image stem>/)")
+    m.add_argument("--preset", choices=("fast", "balanced", "accurate"), default="balanced")
+    m.add_argument("--particles", type=_steps, default=None, help="particle budget (default: the preset's)")
+    m.add_argument("--steps", type=_steps, default=None, help="stop after this many steps")
+    m.add_argument("--seed", type=int, default=0)
+    m.add_argument("--quiet", action="store_true", help="no progress bar")
+    m.set_defaults(func=_imitate)
+
+    s = sub.add_parser("score", help="score a saved colony.npz against an image or mask")
+    s.add_argument("image", type=str)
+    s.add_argument("colony", type=str)
+    s.add_argument("--json", action="store_true")
+    s.set_defaults(func=_score)

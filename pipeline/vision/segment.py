@@ -104,6 +104,9 @@ def hand_likeness(blob: np.ndarray, image_area: int) -> float:
     area = float(np.count_nonzero(blob))
     if area < 0.005 * image_area:
         return 0.0
+    sides = int(blob[0].any()) + int(blob[-1].any()) + int(blob[:, 0].any()) + int(blob[:, -1].any())
+    if sides >= 3 and area > 0.6 * image_area:  # a wall, a table: the scene, not a hand in it
+        return 0.0
     dt = cv2.distanceTransform(blob, cv2.DIST_L2, 5)
     r = float(dt.max())
     if r < 2:
@@ -137,6 +140,8 @@ def segment(rgb: np.ndarray) -> Segmentation:
         method = "binary"
     else:
         score = skin_score(rgb)
+        if float(np.percentile(score, 99) - np.percentile(score, 1)) < 0.05:
+            raise NoHandFound("no hand-like region found: the image is uniform")
         s8 = np.clip(score * 255, 0, 255).astype(np.uint8)
         s8 = cv2.GaussianBlur(s8, (5, 5), 0)
         t, _ = cv2.threshold(s8, 0, 255, cv2.THRESH_BINARY + cv2.THRESH_OTSU)

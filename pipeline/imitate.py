@@ -1,0 +1,110 @@
+"""The main job: image -> hand -> plan -> colony -> scores (and the files ``fluidhand imitate`` writes)."""
+
+from __future__ import annotations
+
+import platform
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .errors import FluidhandError
+from .mapper import ControlPlan, Controller, build_plan
+from .presets import KE_TOL, settings_for
+from .scoring import Colony, score
+from .sph import ParticleState, Simulation
+from .vision import HandShape, load_image, perceive
+
+
+@dataclass
+class Imitation:
+    """Result of :func:`imitate`."""
+
+    hand: HandShape
+    plan: ControlPlan
+    colony: Colony
+    scores: dict
+    frames: list = field(default_factory=list)  # (t, positions world) samples for the animation
+    params: dict = field(default_factory=dict)
+
+
+def simulate(plan: ControlPlan, steps: int | None = None, n_frames: int = 60, progress: bool = False):
+    """Run the SPH colony under ``plan``; returns ``(sim, frames, steps_taken)``.
+
+    The run ends at ``plan.t_end``, after ``steps`` steps if given, or early in the
+    hold phase once the mean kinetic energy per particle is below :data:`KE_TOL`.
+    """
+    ctrl = Controller(plan)
+    state = ParticleState.from_positions(plan.start, plan.scene.rho0)  # unit area each: m = rho0 A / N
+    sim = Simulation(plan.scene, state, body_force=ctrl.body_force, attractors=ctrl.attractors)
+    frames = [(0.0, sim.state.positions, plan.phase_at(0.0))]
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=round(plan.t_end, 2), unit="t", desc="simulating", leave=False,
+                   bar_format="{desc} {bar} {n:.1f}/{total:.1f} [{elapsed}<{remaining}]")
+    every = plan.t_end / n_frames
+    next_frame = every
+    try:
+        while sim.t < plan.t_end and (steps is None or sim.steps < steps):
+            sim.step()
+            if bar is not None:
+                bar.update(min(sim.t, plan.t_end) - bar.n)
+            phase = plan.phase_at(sim.t)
+            if sim.t >= next_frame:
+                frames.append((sim.t, sim.state.positions, phase))
+                next_frame += every
+            if phase == "hold" and steps is None and sim.state.kinetic_energy() / plan.n < KE_TOL:
+                break
+    finally:
+        if bar is not None:
+            bar.close()
+    frames.append((sim.t, sim.state.positions, plan.phase_at(sim.t)))
+    return sim, frames
+
+
+def imitate(source, preset: str = "balanced", seed: int = 0, particles: int | None = None,
+            steps: int | None = None, out: str | Path | None = None, progress: bool = False) -> Imitation:
+    """Make a fluid colony imitate the hand in ``source`` (a path or an image array).
+
+    Returns an :class:`Imitation` with ``.scores``, ``.hand`` and ``.colony``; with
+    ``out`` the result files are written there too (see :mod:`pipeline.outputs`).
+    """
+    t0 = time.perf_counter()
+    image = load_image(source)
+    hand = perceive(image)
+    t_vision = time.perf_counter()
+    settings = settings_for(preset, particles)
+    plan = build_plan(hand, settings, seed)
+    sim, frames = simulate(plan, steps=steps, progress=progress)
+    t_sim = time.perf_counter()
+    st = sim.state
+    colony = Colony(st.positions, st.velocities, st.rho.copy(), st.m.copy(), plan.scene.h, plan.dx,
+                    plan.scene.kernel, frames={"t": np.array([f[0] for f in frames]),
+                                               "positions": np.stack([f[1] for f in frames])})
+    scores = score(hand, colony)
+    t_end = time.perf_counter()
+    scores.update(steps=sim.steps, t_simulated=round(sim.t, 3), escaped=sim.escaped,
+                  wall_s=round(t_end - t0, 3))
+    import numba
+
+    params = {
+        "source": str(source) if not isinstance(source, np.ndarray) else "<array>",
+        "preset": preset, "seed": seed, "particles": plan.n, "steps_limit": steps,
+        "settings": asdict(settings), "scene": asdict(plan.scene), "dx_px": plan.dx,
+        "schedule": [asdict(p) for p in plan.schedule], "notes": plan.notes,
+        "timings_s": {"vision": t_vision - t0, "simulate": t_sim - t_vision, "score": t_end - t_sim,
+                      "total": t_end - t0},
+        "versions": {"python": platform.python_version(), "numpy": np.__version__, "numba": numba.__version__},
+    }
+    result = Imitation(hand, plan, colony, scores, frames, params)
+    if out is not None:
+        from .outputs import write_imitation
+
+        write_imitation(result, image, Path(out))
+    return result
+
+
+__all__ = ["FluidhandError", "Imitation", "imitate", "simulate"]

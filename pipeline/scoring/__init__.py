@@ -1,0 +1,51 @@
+"""Scoring stage: how well a colony matches a hand."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from ..mapper import ideal_lattice
+from ..vision import HandShape, perceive
+from .colony import Colony
+from .footprint import colour_field, footprint
+from .metrics import contour_distances, rerecognise, shape_scores, uniformity
+
+
+def score(target: str | Path | np.ndarray | HandShape, colony: Colony, ceiling: bool = True) -> dict:
+    """All shape-match scores of ``colony`` against a hand.
+
+    Parameters
+    ----------
+    target : image path, image/mask array or HandShape
+        The hand (perceived first unless a HandShape is given).
+    colony : Colony
+    ceiling : bool
+        Also score an ideal placement of the same number of particles (a lattice
+        clipped to the mask): ``iou_ceiling`` and friends.
+
+    Returns
+    -------
+    dict
+        ``iou, coverage, precision, chamfer, hausdorff95, hu_distance, uniformity,
+        finger_count_target, finger_count_colony, preshape_target, preshape_colony,
+        iou_ceiling, coverage_ceiling, particles``.
+    """
+    hand = target if isinstance(target, HandShape) else perceive(target)
+    mask = hand.mask
+    foot = footprint(colony.positions, colony.volumes, colony.h, mask.shape, colony.dx, colony.kernel)
+    out = shape_scores(mask, foot, colony.positions_px)
+    fc, ps = rerecognise(foot)
+    out.update(finger_count_target=hand.finger_count, finger_count_colony=fc, preshape_target=hand.preshape,
+               preshape_colony=ps, particles=colony.n)
+    if ceiling:
+        pts, dx = ideal_lattice(mask, colony.n, inset=0.5)
+        ideal = footprint(pts / dx, np.ones(len(pts)), colony.h, mask.shape, dx, colony.kernel)
+        best = shape_scores(mask, ideal, pts)
+        out.update(iou_ceiling=best["iou"], coverage_ceiling=best["coverage"])
+    return out
+
+
+__all__ = ["Colony", "colour_field", "contour_distances", "footprint", "rerecognise", "score", "shape_scores",
+           "uniformity"]

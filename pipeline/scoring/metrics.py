@@ -1,0 +1,75 @@
+"""Shape-match scores of a colony against a hand mask.
+
+``score`` is usable on its own: give it a mask (or image) and particle
+positions in pixel coordinates.
+"""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+from scipy.spatial import cKDTree
+
+from ..errors import FluidhandError
+from ..vision import perceive
+from .footprint import footprint
+
+
+def _contour(mask: np.ndarray) -> np.ndarray:
+    cnts, _ = cv2.findContours(mask.astype(np.uint8), cv2.RETR_LIST, cv2.CHAIN_APPROX_NONE)
+    return np.vstack([c.reshape(-1, 2) for c in cnts]).astype(float) if cnts else np.zeros((0, 2))
+
+
+def contour_distances(a: np.ndarray, b: np.ndarray) -> tuple[float, float]:
+    """Symmetric Chamfer (mean) and 95th-percentile Hausdorff distance between two masks' contours (px)."""
+    ca, cb = _contour(a), _contour(b)
+    if len(ca) == 0 or len(cb) == 0:
+        return float("inf"), float("inf")
+    dab = cKDTree(cb).query(ca)[0]
+    dba = cKDTree(ca).query(cb)[0]
+    both = np.r_[dab, dba]
+    return float(0.5 * (dab.mean() + dba.mean())), float(np.percentile(both, 95))
+
+
+def uniformity(points: np.ndarray) -> float:
+    """Coefficient of variation of nearest-neighbour distances (0 for a perfect lattice)."""
+    pts = np.asarray(points, float).reshape(-1, 2)
+    if len(pts) < 3:
+        return float("nan")
+    d = cKDTree(pts).query(pts, k=2)[0][:, 1]
+    return float(d.std() / max(d.mean(), 1e-12))
+
+
+def shape_scores(mask: np.ndarray, foot: np.ndarray, points_px: np.ndarray) -> dict:
+    """IoU, coverage, precision, Chamfer, Hausdorff95 (both / sqrt(area)), Hu distance, uniformity."""
+    m = mask > 0
+    f = foot > 0
+    inter = np.count_nonzero(m & f)
+    union = np.count_nonzero(m | f)
+    area = max(np.count_nonzero(m), 1)
+    pts = np.asarray(points_px, float).reshape(-1, 2)
+    ij = np.round(pts[:, ::-1]).astype(int)
+    ok = (ij[:, 0] >= 0) & (ij[:, 0] < m.shape[0]) & (ij[:, 1] >= 0) & (ij[:, 1] < m.shape[1])
+    inside = np.zeros(len(pts), bool)
+    inside[ok] = m[ij[ok, 0], ij[ok, 1]]
+    chamfer, h95 = contour_distances(m, f)
+    hu = cv2.matchShapes(m.astype(np.uint8), f.astype(np.uint8), cv2.CONTOURS_MATCH_I1, 0) if f.any() else float("inf")
+    norm = np.sqrt(area)
+    return {
+        "iou": inter / union if union else 0.0,
+        "coverage": inter / area,
+        "precision": float(inside.mean()) if len(pts) else 0.0,
+        "chamfer": chamfer / norm,
+        "hausdorff95": h95 / norm,
+        "hu_distance": float(hu),
+        "uniformity": uniformity(pts),
+    }
+
+
+def rerecognise(foot: np.ndarray) -> tuple[int, str]:
+    """Finger count and preshape the vision stage sees in a footprint (-1, 'none' if it sees no hand)."""
+    try:
+        h = perceive(foot.astype(np.uint8) * 255)
+    except FluidhandError:
+        return -1, "none"
+    return h.finger_count, h.preshape

@@ -1,0 +1,92 @@
+"""The CLI end to end, as a user runs it (real subprocesses)."""
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+DATA = ROOT / "data" / "hands"
+
+
+def fluidhand(*args, cwd=None):
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    return subprocess.run([sys.executable, "-m", "pipeline", *map(str, args)], capture_output=True, text=True,
+                          cwd=cwd, env=env, timeout=300)
+
+
+@pytest.fixture(scope="module")
+def imitated(tmp_path_factory):
+    out = tmp_path_factory.mktemp("imitate") / "res"
+    r = fluidhand("imitate", DATA / "asl_2_v.jpg", "--out", out, "--preset", "fast", "--quiet")
+    assert r.returncode == 0, r.stderr
+    return out, r
+
+
+def test_imitate_writes_every_file(imitated):
+    out, r = imitated
+    for f in ("target.png", "colony.png", "imitation.gif", "scores.json", "colony.npz", "run.json"):
+        assert (out / f).stat().st_size > 0, f
+    s = json.loads((out / "scores.json").read_text())
+    for k in ("iou", "coverage", "precision", "chamfer", "hausdorff95", "hu_distance", "uniformity",
+              "finger_count_target", "finger_count_colony", "preshape_target", "preshape_colony", "iou_ceiling",
+              "particles", "steps", "wall_s"):
+        assert k in s, k
+    assert s["iou"] > 0.8 and s["finger_count_target"] == 2
+    run = json.loads((out / "run.json").read_text())
+    assert run["preset"] == "fast" and run["scene"]["kernel"] == "gaussian"
+    assert "iou" in r.stdout and "results in" in r.stdout
+    from PIL import Image
+
+    assert Image.open(out / "imitation.gif").n_frames > 10
+
+
+def test_score_recomputes_the_saved_scores(imitated):
+    out, _ = imitated
+    r = fluidhand("score", DATA / "asl_2_v.jpg", out / "colony.npz", "--json")
+    assert r.returncode == 0, r.stderr
+    again = json.loads(r.stdout)
+    saved = json.loads((out / "scores.json").read_text())
+    assert again["iou"] == pytest.approx(saved["iou"], abs=1e-9)
+
+
+def test_perceive_writes_json_and_overlay(tmp_path):
+    r = fluidhand("perceive", DATA / "asl_5_open_palm.jpg", "--out", tmp_path, "--json")
+    assert r.returncode == 0, r.stderr
+    info = json.loads(r.stdout)
+    assert info["finger_count"] == 5 and len(info["skeleton"]) == 5
+    assert json.loads((tmp_path / "hand.json").read_text()) == info
+    assert (tmp_path / "overlay.png").stat().st_size > 0
+
+
+@pytest.mark.parametrize("args, message", [
+    (["imitate", "nope.jpg"], "no such file"),
+    (["perceive", "README.md"], "not an image"),
+    (["score", "data/hands/asl_2_v.jpg", "README.md"], "unreadable colony"),
+    (["bench", "sph", "--terms", "gravity"], "unknown term"),
+])
+def test_bad_input_is_one_line_and_nonzero(args, message):
+    r = fluidhand(*args, cwd=ROOT)
+    assert r.returncode == 2
+    assert "Traceback" not in r.stderr
+    lines = [line for line in r.stderr.splitlines() if line.strip()]
+    assert len(lines) == 1 and message in lines[0]
+
+
+def test_failed_run_keeps_earlier_results(imitated, tmp_path):
+    out, _ = imitated
+    before = (out / "scores.json").read_bytes()
+    r = fluidhand("imitate", tmp_path / "missing.png", "--out", out)
+    assert r.returncode == 2 and (out / "scores.json").read_bytes() == before
+
+
+def test_blank_image_says_no_hand(tmp_path):
+    from PIL import Image
+
+    Image.fromarray(np.full((120, 160, 3), 230, np.uint8)).save(tmp_path / "blank.png")
+    r = fluidhand("imitate", tmp_path / "blank.png", "--out", tmp_path / "o")
+    assert r.returncode == 2 and "no hand" in r.stderr

@@ -1,0 +1,76 @@
+import numpy as np
+import pytest
+
+from hands import synthetic_hand
+from pipeline.mapper import Controller, MapperSettings, build_plan, ideal_lattice
+from pipeline.sph import ParticleState
+from pipeline.vision import perceive
+
+
+@pytest.fixture(scope="module")
+def hand():
+    return perceive(synthetic_hand(3))
+
+
+def test_budget_gives_unit_area_particles(hand):
+    plan = build_plan(hand, MapperSettings(particles=800))
+    assert abs(plan.n - 800) <= 8
+    # each particle owns dx^2 pixels: n dx^2 = the area inside the wall, which sits half a spacing
+    # inside the mask edge (the colour function then reaches the edge itself, without a halo)
+    from pipeline.mapper import signed_distance
+
+    inner = np.count_nonzero(signed_distance(hand.mask) < -0.5 * plan.dx)
+    assert plan.n * plan.dx**2 == pytest.approx(inner, rel=0.05)
+    assert inner < hand.area
+    assert plan.scene.has("attractors") and plan.scene.pressure_floor == 0.0
+    assert not plan.notes
+
+
+def test_too_few_particles_is_said(hand):
+    plan = build_plan(hand, MapperSettings(particles=40))
+    assert plan.notes and "too few" in plan.notes[0]
+
+
+def test_targets_fill_the_mask_and_fingers_get_their_share(hand):
+    plan = build_plan(hand, MapperSettings(particles=800))
+    px = np.round(plan.to_pixels(plan.targets)).astype(int)
+    assert hand.mask[px[:, 1], px[:, 0]].all()
+    counts = np.bincount(plan.region + 1, minlength=4)
+    assert counts[0] > 0 and (counts[1:] > 0.05 * plan.n).all()  # palm and all three fingers
+
+
+def test_schedule_and_leaders_run_from_palm_to_tips(hand):
+    plan = build_plan(hand, MapperSettings(particles=800))
+    assert [p.name for p in plan.schedule] == ["gather", "branch", "extend", "hold"]
+    ctrl = Controller(plan)
+    fingers = plan.region >= 0
+    early = ctrl.targets_at(plan.schedule[1].start + 0.1)
+    late = ctrl.targets_at(plan.schedule[3].start)
+    center = plan.to_world(hand.palm_center)
+    r_early = np.hypot(*(early[fingers] - center).T).mean()
+    r_late = np.hypot(*(late[fingers] - center).T).mean()
+    assert r_late > 1.5 * r_early  # finger particles are led outwards over time
+    np.testing.assert_allclose(late, plan.targets)
+
+
+def test_inward_force_points_into_the_mask(hand):
+    plan = build_plan(hand, MapperSettings(particles=800))
+    ctrl = Controller(plan)
+    center = plan.to_world(hand.palm_center)
+    outside = center + np.array([[60.0, 0.0], [-60.0, 0.0]]) / plan.dx * 1.5
+    st = ParticleState.from_positions(np.vstack([outside, center]), 1.0)
+    f = ctrl.body_force(st, 0.0)
+    assert f[0, 0] < 0 < f[1, 0]  # pushed back towards the hand
+    assert np.allclose(f[2], 0.0)  # nothing inside
+
+
+def test_ok_sign_converges(tmp_path):
+    plan = build_plan(perceive(synthetic_hand(3, ring=True)), MapperSettings(particles=600))
+    assert [p.name for p in plan.schedule][2] == "converge" and plan.contact is not None
+
+
+def test_ideal_lattice_count():
+    mask = np.zeros((100, 100), np.uint8)
+    mask[20:80, 30:70] = 1
+    pts, dx = ideal_lattice(mask, 500)
+    assert abs(len(pts) - 500) <= 5 and dx == pytest.approx(np.sqrt(2400 / 500), rel=0.05)

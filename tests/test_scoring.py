@@ -1,0 +1,62 @@
+import numpy as np
+import pytest
+
+from pipeline.scoring import Colony, footprint, shape_scores
+from pipeline.sph import lattice
+
+
+def _square_mask(shape=(120, 120), lo=30, hi=90):
+    m = np.zeros(shape, np.uint8)
+    m[lo:hi, lo:hi] = 1
+    return m
+
+
+def _square_colony(lo=30, hi=90, dx=2.0, h=1.3, shift=0.0):
+    # a lattice of unit spacing in world units (dx pixels) held half a spacing inside the square
+    pts = lattice(((lo - 0.5 + shift) / dx, (hi - 0.5 + shift) / dx, (lo - 0.5) / dx, (hi - 0.5) / dx), 1.0)
+    return pts
+
+
+def test_square_colony_on_square_mask_scores_near_perfect():
+    m = _square_mask()
+    pts = _square_colony()
+    foot = footprint(pts, np.ones(len(pts)), 1.3, m.shape, 2.0)
+    s = shape_scores(m, foot, pts * 2.0)
+    assert s["iou"] > 0.95 and s["precision"] == 1.0 and s["coverage"] > 0.97
+    assert s["chamfer"] < 0.02 and s["hausdorff95"] < 0.05 and s["hu_distance"] < 0.05
+    assert s["uniformity"] < 1e-6  # a perfect lattice
+
+
+def test_shifted_colony_loses_exactly_its_overlap():
+    m = _square_mask()
+    shift = 15.0  # pixels: overlap 45/60 of the width
+    pts = _square_colony(shift=shift)
+    foot = footprint(pts, np.ones(len(pts)), 1.3, m.shape, 2.0)
+    s = shape_scores(m, foot, pts * 2.0)
+    expected_iou = 45 / 75
+    assert s["iou"] == pytest.approx(expected_iou, abs=0.03)
+    assert s["precision"] == pytest.approx(0.75, abs=0.03)
+
+
+def test_empty_colony():
+    m = _square_mask()
+    s = shape_scores(m, np.zeros_like(m), np.zeros((0, 2)))
+    assert s["iou"] == 0.0 and s["coverage"] == 0.0 and s["precision"] == 0.0
+    assert s["chamfer"] == float("inf")
+
+
+def test_colony_file_round_trip_and_bad_files(tmp_path):
+    from pipeline.errors import InvalidColony
+
+    c = Colony(np.random.rand(10, 2), np.zeros((10, 2)), np.ones(10), np.ones(10), 1.3, 2.0)
+    p = tmp_path / "c.npz"
+    p.write_bytes(c.to_bytes())
+    back = Colony.load(p)
+    np.testing.assert_array_equal(back.positions, c.positions)
+    assert back.h == 1.3 and back.dx == 2.0
+    (tmp_path / "bad.npz").write_bytes(b"not a zip")
+    with pytest.raises(InvalidColony, match="unreadable"):
+        Colony.load(tmp_path / "bad.npz")
+    np.savez(tmp_path / "other.npz", a=np.zeros(3))
+    with pytest.raises(InvalidColony, match="missing positions"):
+        Colony.load(tmp_path / "other.npz")

@@ -1,0 +1,111 @@
+from pathlib import Path
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from hands import synthetic_hand
+from pipeline.errors import InvalidImage, NoHandFound
+from pipeline.vision import perceive
+from pipeline.vision.features import EXTENDED
+
+DATA = Path(__file__).resolve().parents[1] / "data" / "hands"
+
+
+@pytest.mark.parametrize("n", [1, 2, 3, 4, 5])
+def test_synthetic_finger_counts(n):
+    hand = perceive(synthetic_hand(n))
+    assert hand.finger_count == n
+    assert len(hand.skeleton) == n and all(len(line) >= 2 for line in hand.skeleton)
+    # each polyline runs from the palm (near the centre) to its tip
+    for f in hand.fingers:
+        assert np.hypot(*(f.polyline[0] - hand.palm_center)) < hand.palm_radius
+        assert np.hypot(*(f.polyline[-1] - f.tip)) < 3
+        assert f.reach >= EXTENDED
+
+
+def test_fist_has_no_fingers():
+    assert perceive(synthetic_hand(0)).preshape == "fist"
+
+
+def test_ring_is_kept_open_and_labelled():
+    hand = perceive(synthetic_hand(3, ring=True))
+    assert len(hand.holes) == 1 and hand.preshape == "ok"
+
+
+def test_large_images_are_mapped_back_to_input_pixels():
+    small = perceive(synthetic_hand(2, size=200))
+    big = perceive(np.kron(synthetic_hand(2, size=200), np.ones((4, 4), np.uint8)))
+    assert big.image_size == (800, 800) and big.mask.shape == (800, 800)
+    assert big.finger_count == 2
+    np.testing.assert_allclose(big.palm_center, 4 * small.palm_center, atol=8)
+    np.testing.assert_allclose(big.fingertips, 4 * small.fingertips, atol=10)
+
+
+@pytest.mark.parametrize("name, count, label", [("asl_1_point.jpg", 1, "point"), ("asl_2_v.jpg", 2, "V"),
+                                                ("asl_5_open_palm.jpg", 5, "open_palm"),
+                                                ("silhouette_five.png", 5, "open_palm")])
+def test_bundled_photos(name, count, label):
+    hand = perceive(DATA / name)
+    assert (hand.finger_count, hand.preshape) == (count, label)
+    assert 0.1 < hand.area / (hand.image_size[0] * hand.image_size[1]) < 0.8
+
+
+def test_photo_formats_agree(tmp_path):
+    src = Image.open(DATA / "asl_2_v.jpg")
+    ref = perceive(DATA / "asl_2_v.jpg").finger_count
+    src.save(tmp_path / "a.png")
+    src.convert("RGBA").save(tmp_path / "b.png")
+    src.save(tmp_path / "c.bmp")
+    src.save(tmp_path / "d.webp", quality=95)
+    src.save(tmp_path / "e.tiff")
+    for f in sorted(tmp_path.iterdir()):
+        assert perceive(f).finger_count == ref, f.name
+
+
+def test_exif_rotation_is_honoured(tmp_path):
+    img = Image.fromarray(synthetic_hand(1)).rotate(90, expand=True)  # stored sideways
+    exif = Image.Exif()
+    exif[0x0112] = 6  # "rotate 90 clockwise to view" -> upright again
+    img.convert("RGB").save(tmp_path / "r.jpg", exif=exif, quality=95)
+    hand = perceive(tmp_path / "r.jpg")
+    assert hand.finger_count == 1 and abs(hand.orientation) < 25
+
+
+@pytest.mark.parametrize("make, message", [
+    (lambda p: p.write_bytes(b""), "empty file"),
+    (lambda p: p.write_text("hello"), "not an image"),
+    (lambda p: p.write_bytes((DATA / "asl_2_v.jpg").read_bytes()[:400]), "truncated"),
+])
+def test_bad_files_are_one_line_errors(tmp_path, make, message):
+    p = tmp_path / "bad.jpg"
+    make(p)
+    with pytest.raises(InvalidImage, match=message) as e:
+        perceive(p)
+    assert "\n" not in str(e.value)
+
+
+def test_decompression_bomb_is_refused_from_the_header(tmp_path):
+    import struct
+    import zlib
+
+    def chunk(kind, data):
+        return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data))
+
+    png = b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", 100000, 100000, 8, 0, 0, 0, 0)) + \
+        chunk(b"IDAT", zlib.compress(b"\x00" * 10)) + chunk(b"IEND", b"")
+    (tmp_path / "bomb.png").write_bytes(png)
+    with pytest.raises(InvalidImage, match="pixel"):
+        perceive(tmp_path / "bomb.png")
+
+
+def test_tiny_and_blank_images():
+    with pytest.raises(InvalidImage, match="too small"):
+        perceive(np.zeros((1, 1, 3), np.uint8))
+    with pytest.raises(NoHandFound, match="no hand-like region"):
+        perceive(np.full((120, 160, 3), 200, np.uint8))
+
+
+def test_sixteen_bit_input():
+    hand = perceive(synthetic_hand(2).astype(np.uint16) * 257)
+    assert hand.finger_count == 2
