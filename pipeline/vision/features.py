@@ -22,6 +22,14 @@ from scipy.signal import find_peaks
 EXTENDED = 1.6
 #: ... and stands this many palm radii above the valleys beside it.
 PROMINENCE = 0.25
+#: Pressed-together fingers: a shallow peak this prominent ...
+PRESSED_PROMINENCE = 0.05
+#: ... this many palm radii along the contour from the next peak ...
+PRESSED_SEPARATION = 0.45
+#: ... reaching this many radii beyond ``EXTENDED`` is a finger too.
+PRESSED_REACH = 0.6
+#: A finger is at most this wide (palm radii) half-way out; wider is a knuckle or a fist's corner.
+MAX_WIDTH = 1.1
 #: Contour points within this angle of the arm direction are the wrist, not fingers.
 ARM_HALF_ANGLE = np.deg2rad(55)
 
@@ -39,13 +47,9 @@ def palm(mask: np.ndarray) -> Palm:
     iy, ix = np.unravel_index(int(np.argmax(dt)), dt.shape)
     r = float(dt[iy, ix])
     c = np.array([ix, iy], float)
-    h, w = mask.shape
-    border = np.zeros_like(mask, bool)
-    band = max(1, min(h, w) // 50)
-    border[:band], border[-band:], border[:, :band], border[:, -band:] = True, True, True, True
-    ys, xs = np.nonzero(border & (mask > 0))
-    if len(xs) >= 3:
-        a = np.array([xs.mean(), ys.mean()]) - c
+    entry = arm_entry(mask)
+    if entry is not None:
+        a = entry - c
     else:  # floating hand: the arm is opposite to the mass beyond the palm
         ys, xs = np.nonzero(mask)
         a = c - np.array([xs.mean(), ys.mean()])
@@ -53,6 +57,27 @@ def palm(mask: np.ndarray) -> Palm:
             a = np.array([0.0, 1.0])
     a = a / max(np.hypot(*a), 1e-9)
     return Palm(c, r, a)
+
+
+def arm_entry(mask: np.ndarray) -> np.ndarray | None:
+    """Middle of the longest stretch of image border the mask touches (where the arm comes in)."""
+    h, w = mask.shape
+    xs = np.r_[np.arange(w), np.full(h, w - 1), np.arange(w - 1, -1, -1), np.zeros(h, int)]
+    ys = np.r_[np.zeros(w, int), np.arange(h), np.full(w, h - 1), np.arange(h - 1, -1, -1)]
+    on = mask[ys, xs] > 0
+    if not on.any():
+        return None
+    if on.all():
+        return np.array([w / 2, h - 1.0])
+    k = int(np.argmin(on))  # start the walk on a background pixel so no run wraps
+    on, xs, ys = np.roll(on, -k), np.roll(xs, -k), np.roll(ys, -k)
+    edges = np.diff(np.r_[0, on.astype(int), 0])
+    starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
+    i = int(np.argmax(ends - starts))
+    if ends[i] - starts[i] < 3:
+        return None
+    sl = slice(starts[i], ends[i])
+    return np.array([xs[sl].mean(), ys[sl].mean()])
 
 
 def cut_wrist(mask: np.ndarray, p: Palm, reach: float = 1.35, half_width: float = 1.5) -> np.ndarray:
@@ -90,12 +115,64 @@ class Tip:
     angle: float  # radians from the "away from arm" axis, positive clockwise in image coordinates
 
 
-def fingertips(contour: np.ndarray, p: Palm, extended: float | None = None,
-               prominence: float | None = None) -> list[Tip]:
-    """Extended fingertips: prominent peaks of the radial profile, ordered by angle.
+def finger_widths(mask: np.ndarray, p: Palm, tips: list["Tip"]) -> list[float]:
+    """Width of each tip's finger (palm radii), measured across it half-way out from the palm.
 
-    ``extended`` and ``prominence`` (palm radii) default to :data:`EXTENDED`
-    and :data:`PROMINENCE`.
+    The mask is sampled on a circle about the palm centre; the run of mask
+    pixels holding the tip's direction is its finger, shared equally among all
+    tips in that run (fingers pressed together form one run).
+    """
+    if not tips:
+        return []
+    h, w = mask.shape
+    out = []
+    n = 720
+    theta = np.linspace(-np.pi, np.pi, n, endpoint=False)
+    up = -p.arm
+    base = np.arctan2(up[1], up[0])
+    for t in tips:
+        rad = p.radius * (1.0 + 0.5 * (t.reach - 1.0))
+        xs = np.clip(np.round(p.center[0] + rad * np.cos(base + theta)).astype(int), 0, w - 1)
+        ys = np.clip(np.round(p.center[1] + rad * np.sin(base + theta)).astype(int), 0, h - 1)
+        on = mask[ys, xs] > 0
+        k = int(np.round((t.angle + np.pi) / (2 * np.pi) * n)) % n
+        if not on[k]:  # a slanted finger: take the nearest run within 15 degrees
+            near = [j % n for j in sorted(range(k - n // 24, k + n // 24 + 1), key=lambda j: abs(j - k)) if on[j % n]]
+            if not near:
+                out.append(float("nan"))
+                continue
+            k = near[0]
+        if on.all():
+            out.append(2 * np.pi * rad / p.radius)
+            continue
+        lo = k
+        while on[(lo - 1) % n]:
+            lo -= 1
+        hi = k
+        while on[(hi + 1) % n]:
+            hi += 1
+        span = (hi - lo + 1) * 2 * np.pi / n
+        shared = sum(1 for u in tips if _in_arc(u.angle, theta[lo % n], span))
+        out.append(span * rad / p.radius / max(shared, 1))
+    return out
+
+
+def _in_arc(angle: float, start: float, span: float) -> bool:
+    return (angle - start) % (2 * np.pi) <= span + 1e-9
+
+
+def fingertips(contour: np.ndarray, p: Palm, extended: float | None = None,
+               prominence: float | None = None, mask: np.ndarray | None = None) -> list[Tip]:
+    """Extended fingertips: peaks of the radial profile, ordered by angle.
+
+    A peak is a fingertip when it reaches ``extended`` palm radii and either
+    stands ``prominence`` radii above its valleys, or is a finger pressed
+    against a neighbour: a shallower peak (``PRESSED_PROMINENCE``) at least
+    ``PRESSED_SEPARATION`` palm radii away along the contour that reaches
+    ``PRESSED_REACH`` radii further than ``extended``. With ``mask`` given,
+    a tip whose finger is wider than ``MAX_WIDTH`` radii (a knuckle, a fist's
+    corner) is rejected. ``extended`` and ``prominence`` default to
+    :data:`EXTENDED` and :data:`PROMINENCE`.
     """
     extended = EXTENDED if extended is None else extended
     prominence = PROMINENCE if prominence is None else prominence
@@ -111,15 +188,22 @@ def fingertips(contour: np.ndarray, p: Palm, extended: float | None = None,
     start = int(np.argmax(cos_arm))
     rolled = np.roll(prof, -start)
     padded = np.concatenate([[0.0], rolled, [0.0]])
-    peaks, props = find_peaks(padded, height=extended, prominence=prominence, distance=max(3, n // 40))
+    sep = max(3, int(PRESSED_SEPARATION * p.radius))
+    peaks, props = find_peaks(padded, height=extended, prominence=PRESSED_PROMINENCE, distance=sep)
     up = -p.arm
     tips = []
     for k, prom in zip(peaks, props["prominences"]):
         i = (k - 1 + start) % n
+        if prom < prominence and d[i] < extended + PRESSED_REACH:
+            continue
         vec = v[i]
         ang = float(np.arctan2(up[0] * vec[1] - up[1] * vec[0], up @ vec))
         tips.append(Tip(contour[i].astype(float), float(d[i]), float(prom), ang))
-    return sorted(tips, key=lambda t: t.angle)
+    tips.sort(key=lambda t: t.angle)
+    if mask is not None and tips:
+        widths = finger_widths(mask, p, tips)
+        tips = [t for t, wd in zip(tips, widths) if not wd > MAX_WIDTH]  # unknown (nan) width: keep
+    return tips
 
 
 def holes(mask: np.ndarray, min_fraction: float = 0.01) -> list[np.ndarray]:

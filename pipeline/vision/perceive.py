@@ -63,7 +63,8 @@ def perceive(source: str | Path | np.ndarray, work_side: int = WORK_SIDE) -> Han
     p = features.Palm(p.center, p.radius, p0.arm)
     contour = features.outer_contour(hand)
     hole_list = features.holes(hand)
-    tips = [t for t in features.fingertips(contour, p) if not features.closed_by_hole(t, p, hole_list)][:5]
+    tips = features.fingertips(contour, p, mask=hand)
+    tips = [t for t in tips if not features.closed_by_hole(t, p, hole_list)][:5]
     thumb = features.thumb_index(tips)
     lines = finger_polylines(hand, p.center, [t.point for t in tips])
     t_feat = time.perf_counter()
