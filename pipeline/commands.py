@@ -66,6 +66,21 @@ def _score(args: argparse.Namespace) -> int:
     return 0
 
 
+def _batch(args: argparse.Namespace) -> int:
+    from .batch import batch
+    from .summary import table
+
+    out = args.out if args.out is not None else Path("out") / "batch" / Path(args.folder).resolve().name
+    rows = batch(args.folder, out=out, preset=args.preset, workers=args.workers, scheduler=args.scheduler,
+                 resume=args.resume, pattern=args.glob, seed=args.seed, progress=not args.quiet)
+    print(table(rows))
+    for r in rows:
+        if r["status"] != "ok":
+            print(f"  failed: {r['file']}: {r['error']}")
+    print(f"results in {out}/ (summary.csv, summary.json, index.html)")
+    return 0
+
+
 def _steps(text: str) -> int:
     v = int(text)
     if v < 1:
@@ -90,6 +105,19 @@ def register(sub: argparse._SubParsersAction) -> None:
     m.add_argument("--seed", type=int, default=0)
     m.add_argument("--quiet", action="store_true", help="no progress bar")
     m.set_defaults(func=_imitate)
+
+    b = sub.add_parser("batch", help="imitate every image in a folder tree (resumable)")
+    b.add_argument("folder", type=str)
+    b.add_argument("--out", type=Path, default=None, help="output folder (default out/batch/<folder name>/)")
+    b.add_argument("--preset", choices=("fast", "balanced", "accurate"), default="balanced")
+    b.add_argument("--workers", type=_steps, default=None, help="local worker processes (default: cores)")
+    b.add_argument("--scheduler", default=None, help="tcp://HOST:PORT of a running Dask scheduler")
+    b.add_argument("--resume", action=argparse.BooleanOptionalAction, default=True,
+                   help="skip images already done (default) or redo all")
+    b.add_argument("--glob", default="*", help="only file names matching this pattern")
+    b.add_argument("--seed", type=int, default=0, help="base seed (each image's derives from its path)")
+    b.add_argument("--quiet", action="store_true", help="no progress bar")
+    b.set_defaults(func=_batch)
 
     s = sub.add_parser("score", help="score a saved colony.npz against an image or mask")
     s.add_argument("image", type=str)

@@ -29,7 +29,7 @@ class Imitation:
     params: dict = field(default_factory=dict)
 
 
-def simulate(plan: ControlPlan, steps: int | None = None, n_frames: int = 60, progress: bool = False):
+def simulate(plan: ControlPlan, steps: int | None = None, n_frames: int = 40, progress: bool = False):
     """Run the SPH colony under ``plan``; returns ``(sim, frames, steps_taken)``.
 
     The run ends at ``plan.t_end``, after ``steps`` steps if given, or early in the
@@ -83,7 +83,7 @@ def imitate(source, preset: str = "balanced", seed: int = 0, particles: int | No
     st = sim.state
     colony = Colony(st.positions, st.velocities, st.rho.copy(), st.m.copy(), plan.scene.h, plan.dx,
                     plan.scene.kernel, frames={"t": np.array([f[0] for f in frames]),
-                                               "positions": np.stack([f[1] for f in frames])})
+                                               "positions": np.stack([f[1] for f in frames]).astype(np.float32)})
     scores = score(hand, colony)
     t_end = time.perf_counter()
     scores.update(steps=sim.steps, t_simulated=round(sim.t, 3), escaped=sim.escaped,

@@ -11,7 +11,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from .render import atomic_write_bytes, atomic_write_json, draw_colony, write_gif, write_png
+from .render import atomic_write_bytes, draw_colony
 
 OUTPUT_FILES = ("target.png", "colony.png", "imitation.gif", "scores.json", "colony.npz", "run.json")
 
@@ -53,20 +53,41 @@ def _colony_frame(image_dim: np.ndarray, positions_world: np.ndarray, dx: float,
     return frame
 
 
-def write_imitation(result, image: np.ndarray, out: Path) -> None:
-    """Write the result files of an :class:`~pipeline.imitate.Imitation` into ``out``."""
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "run.json").unlink(missing_ok=True)  # an old run.json would mark a half-rewritten folder complete
+def render_files(result, image: np.ndarray) -> dict[str, bytes]:
+    """The result files of an :class:`~pipeline.imitate.Imitation` as ``{name: bytes}`` (nothing written)."""
+    from .render import encode_gif, encode_png, json_bytes
+
     hand, colony = result.hand, result.colony
-    write_png(out / "target.png", draw_hand(image, hand))
     disp, s = _display(image)
     sil = (disp * 0.35 + 165).astype(np.uint8)
     m = cv2.resize(hand.mask, (disp.shape[1], disp.shape[0]), interpolation=cv2.INTER_NEAREST) > 0
     sil[m] = (sil[m] * 0.6 + np.array([90, 90, 90]) * 0.4).astype(np.uint8)
     final = _colony_frame(sil, colony.positions, colony.dx, s, f"IoU {result.scores['iou']:.3f}")
-    write_png(out / "colony.png", np.hstack([draw_hand(image, hand), final]))
     frames = [_colony_frame(sil, pos, colony.dx, s, f"{phase}  t={t:.1f}") for t, pos, phase in result.frames]
-    write_gif(out / "imitation.gif", frames, fps=12)
-    atomic_write_json(out / "scores.json", result.scores)
-    atomic_write_bytes(out / "colony.npz", colony.to_bytes())
-    atomic_write_json(out / "run.json", result.params)
+    target = draw_hand(image, hand)
+    return {
+        "target.png": encode_png(target),
+        "colony.png": encode_png(np.hstack([target, final])),
+        "imitation.gif": encode_gif(frames, fps=12),
+        "scores.json": json_bytes(result.scores),
+        "colony.npz": colony.to_bytes(),
+        "run.json": json_bytes(result.params),
+    }
+
+
+def write_files(out: Path, files: dict[str, bytes]) -> None:
+    """Write result files atomically, ``run.json`` last: its presence marks the folder complete."""
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "run.json").unlink(missing_ok=True)  # an old run.json would mark a half-rewritten folder complete
+    for name in sorted(files, key=lambda n: n == "run.json"):
+        atomic_write_bytes(out / name, files[name])
+
+
+def is_complete(out: Path) -> bool:
+    """Whether ``out`` holds every result file (``run.json`` is written last)."""
+    return all((out / f).is_file() for f in OUTPUT_FILES)
+
+
+def write_imitation(result, image: np.ndarray, out: Path) -> None:
+    """Write the result files of an :class:`~pipeline.imitate.Imitation` into ``out``."""
+    write_files(out, render_files(result, image))

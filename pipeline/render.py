@@ -17,12 +17,17 @@ import numpy as np
 from PIL import Image
 
 
+_UMASK = os.umask(0)
+os.umask(_UMASK)
+
+
 def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
     """Write ``data`` to ``path`` atomically (temporary file in the same folder, then rename)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
+        os.fchmod(fd, 0o666 & ~_UMASK)  # mkstemp makes 0600; results are ordinary files
         with os.fdopen(fd, "wb") as f:
             f.write(data)
             f.flush()
@@ -34,8 +39,23 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
     return path
 
 
+def json_bytes(obj) -> bytes:
+    """Pretty, sorted JSON (numpy scalars and arrays allowed; NaN written as null)."""
+    return (json.dumps(_nan_to_none(obj), indent=2, sort_keys=True, default=_jsonable) + "\n").encode()
+
+
+def _nan_to_none(o):
+    if isinstance(o, float) and o != o:
+        return None
+    if isinstance(o, dict):
+        return {k: _nan_to_none(v) for k, v in o.items()}
+    if isinstance(o, (list, tuple)):
+        return [_nan_to_none(v) for v in o]
+    return o
+
+
 def atomic_write_json(path: str | Path, obj) -> Path:
-    return atomic_write_bytes(path, (json.dumps(obj, indent=2, sort_keys=True, default=_jsonable) + "\n").encode())
+    return atomic_write_bytes(path, json_bytes(obj))
 
 
 def _jsonable(o):
@@ -48,28 +68,38 @@ def _jsonable(o):
     raise TypeError(f"not JSON serialisable: {type(o).__name__}")
 
 
-def write_png(path: str | Path, image: np.ndarray) -> Path:
-    """Write an RGB (or grey) uint8 image as PNG, atomically."""
+def encode_png(image: np.ndarray) -> bytes:
+    """PNG bytes of an RGB (or grey) uint8 image."""
     img = np.asarray(image)
     if img.ndim == 3:
         img = cv2.cvtColor(img, cv2.COLOR_RGB2BGR)
     ok, buf = cv2.imencode(".png", img)
     if not ok:  # pragma: no cover - cv2 only fails on absurd input
-        raise ValueError(f"could not encode {path} as PNG")
-    return atomic_write_bytes(path, buf.tobytes())
+        raise ValueError("could not encode PNG")
+    return buf.tobytes()
 
 
-def write_gif(path: str | Path, frames: Sequence[np.ndarray], fps: float = 12.0) -> Path:
-    """Write RGB uint8 frames as a looping GIF (Pillow), atomically."""
+def write_png(path: str | Path, image: np.ndarray) -> Path:
+    """Write an RGB (or grey) uint8 image as PNG, atomically."""
+    return atomic_write_bytes(path, encode_png(image))
+
+
+def encode_gif(frames: Sequence[np.ndarray], fps: float = 12.0) -> bytes:
+    """Looping GIF bytes of RGB uint8 frames (Pillow, 64-colour palette)."""
     if not frames:
         raise ValueError("a GIF needs at least one frame")
     import io
 
-    ims = [Image.fromarray(np.asarray(f, np.uint8)) for f in frames]
+    ims = [Image.fromarray(np.asarray(f, np.uint8)).quantize(colors=64, method=Image.Quantize.MEDIANCUT)
+           for f in frames]
     buf = io.BytesIO()
-    ims[0].save(buf, format="GIF", save_all=True, append_images=ims[1:], duration=int(1000 / fps), loop=0,
-                optimize=False)
-    return atomic_write_bytes(path, buf.getvalue())
+    ims[0].save(buf, format="GIF", save_all=True, append_images=ims[1:], duration=int(1000 / fps), loop=0)
+    return buf.getvalue()
+
+
+def write_gif(path: str | Path, frames: Sequence[np.ndarray], fps: float = 12.0) -> Path:
+    """Write RGB uint8 frames as a looping GIF, atomically."""
+    return atomic_write_bytes(path, encode_gif(frames, fps))
 
 
 def draw_colony(points: np.ndarray, box: tuple[float, float, float, float], size: tuple[int, int] = (480, 360),

@@ -36,13 +36,13 @@ class MapperSettings:
     particles: int = 1000
     hfac: float = 1.3  # h in particle spacings
     kernel: str = "gaussian"
-    B: float = 2.0  # Tait stiffness
+    B: float = 4.0  # Tait stiffness
     cfl: float = 0.3
     t_gather: float = 1.5
     t_branch: float = 4.0
     t_extend: float = 9.0
     t_end: float = 14.0
-    attract: float = 6.0  # attractor pull (acceleration) toward each particle's moving target
+    attract: float = 20.0  # attractor pull (acceleration) toward each particle's moving target
     attract_radius: float = 1.0  # spring zone of the pull, in spacings
     hold_attract: float = 0.3  # fraction of the pull kept in the hold phase
     inward: float = 8.0  # inward signed-distance force gain

@@ -10,7 +10,7 @@ from ..mapper import ideal_lattice
 from ..vision import HandShape, perceive
 from .colony import Colony
 from .footprint import colour_field, footprint
-from .metrics import contour_distances, rerecognise, shape_scores, uniformity
+from .metrics import contour_distances, fingertip_recall, holes_open, rerecognise, shape_scores, uniformity
 
 
 def score(target: str | Path | np.ndarray | HandShape, colony: Colony, ceiling: bool = True) -> dict:
@@ -30,7 +30,8 @@ def score(target: str | Path | np.ndarray | HandShape, colony: Colony, ceiling: 
     dict
         ``iou, coverage, precision, chamfer, hausdorff95, hu_distance, uniformity,
         finger_count_target, finger_count_colony, preshape_target, preshape_colony,
-        iou_ceiling, coverage_ceiling, particles``.
+        fingertip_recall, holes_open (nan without holes), particles`` and, with
+        ``ceiling``, ``iou_ceiling, coverage_ceiling, fingertip_recall_ceiling``.
     """
     hand = target if isinstance(target, HandShape) else perceive(target)
     mask = hand.mask
@@ -38,14 +39,16 @@ def score(target: str | Path | np.ndarray | HandShape, colony: Colony, ceiling: 
     out = shape_scores(mask, foot, colony.positions_px)
     fc, ps = rerecognise(foot)
     out.update(finger_count_target=hand.finger_count, finger_count_colony=fc, preshape_target=hand.preshape,
-               preshape_colony=ps, particles=colony.n)
+               preshape_colony=ps, particles=colony.n, fingertip_recall=fingertip_recall(hand, foot),
+               holes_open=holes_open(hand, foot))
     if ceiling:
-        pts, dx = ideal_lattice(mask, colony.n, inset=0.5)
+        pts, dx = ideal_lattice(mask, colony.n)  # a lattice clipped to the mask: the best n particles reach
         ideal = footprint(pts / dx, np.ones(len(pts)), colony.h, mask.shape, dx, colony.kernel)
         best = shape_scores(mask, ideal, pts)
-        out.update(iou_ceiling=best["iou"], coverage_ceiling=best["coverage"])
+        out.update(iou_ceiling=best["iou"], coverage_ceiling=best["coverage"],
+                   fingertip_recall_ceiling=fingertip_recall(hand, ideal))
     return out
 
 
-__all__ = ["Colony", "colour_field", "contour_distances", "footprint", "rerecognise", "score", "shape_scores",
-           "uniformity"]
+__all__ = ["Colony", "colour_field", "contour_distances", "fingertip_recall", "footprint", "holes_open", "rerecognise",
+           "score", "shape_scores", "uniformity"]

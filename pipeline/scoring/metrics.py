@@ -73,3 +73,30 @@ def rerecognise(foot: np.ndarray) -> tuple[int, str]:
     except FluidhandError:
         return -1, "none"
     return h.finger_count, h.preshape
+
+
+def fingertip_recall(hand, foot: np.ndarray) -> float:
+    """Fraction of the hand's fingertip pixels (within one palm radius of a tip) the footprint covers."""
+    m = hand.mask > 0
+    if not len(hand.fingers):
+        return float("nan")
+    yy, xx = np.nonzero(m)
+    near = np.zeros(len(xx), bool)
+    for tip in hand.fingertips:
+        near |= np.hypot(xx - tip[0], yy - tip[1]) < hand.palm_radius
+    if not near.any():
+        return float("nan")
+    return float(foot[yy[near], xx[near]].astype(bool).mean())
+
+
+def holes_open(hand, foot: np.ndarray) -> float:
+    """Fraction of the hand's real holes (rings) the footprint leaves at least half open; nan if none."""
+    if not hand.holes:
+        return float("nan")
+    opened = 0
+    for hole in hand.holes:
+        m = np.zeros(foot.shape, np.uint8)
+        cv2.fillPoly(m, [np.round(hole).astype(np.int32).reshape(-1, 1, 2)], 1)
+        inside = m > 0
+        opened += int(inside.any() and foot[inside].mean() < 0.5)
+    return opened / len(hand.holes)

@@ -1,0 +1,109 @@
+"""A batch's summaries: ``summary.csv``, ``summary.json`` and the static gallery ``index.html``."""
+
+from __future__ import annotations
+
+import csv
+import html
+import io
+import math
+import os
+from pathlib import Path
+from statistics import median
+
+from .render import atomic_write_bytes, json_bytes
+
+SCORE_KEYS = ("iou", "iou_ceiling", "coverage", "precision", "chamfer", "hausdorff95", "hu_distance", "uniformity",
+              "fingertip_recall", "holes_open", "finger_count_target", "finger_count_colony", "preshape_target",
+              "preshape_colony", "particles", "steps")
+
+
+def _num(v) -> float | None:
+    return float(v) if isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) else None
+
+
+def _aggregate(rows: list[dict]) -> dict:
+    ok = [r for r in rows if r["status"] == "ok"]
+    ious = [x for x in (_num(r.get("iou")) for r in ok) if x is not None]
+    rr = [r.get("finger_count_colony") == r.get("finger_count_target") for r in ok]
+    return {"images": len(rows), "ok": len(ok), "failed": len(rows) - len(ok),
+            "iou_mean": sum(ious) / len(ious) if ious else None, "iou_median": median(ious) if ious else None,
+            "iou_worst": min(ious) if ious else None, "rerecognised": sum(rr) / len(rr) if rr else None}
+
+
+def write_summaries(out: Path, jobs, outcomes: dict, problems: list[str]) -> list[dict]:
+    """Write the three summary files of a batch into ``out``; returns the CSV rows."""
+    rows = []
+    for j in jobs:
+        o = outcomes.get(j.rel, {"status": "failed", "error": "not processed (interrupted)", "scores": {},
+                                 "wall_s": 0.0})
+        # NaN (e.g. holes_open of a hand without holes) reads back from JSON as None: store None
+        s = {k: (None if isinstance(v, float) and v != v else v) for k, v in o.get("scores", {}).items()}
+        rows.append({"file": j.rel, "status": o["status"], "error": o.get("error", ""),
+                     **{k: s.get(k) for k in SCORE_KEYS}, "wall_s": round(float(o.get("wall_s", 0.0)), 3),
+                     "_dir": os.path.relpath(j.out, out), "_skipped": o.get("skipped", False)})
+    buf = io.StringIO()
+    fields = ["file", "status", "error", *SCORE_KEYS, "wall_s"]
+    w = csv.DictWriter(buf, fieldnames=fields, extrasaction="ignore", lineterminator="\n")
+    w.writeheader()
+    for r in rows:
+        w.writerow({k: ("" if r.get(k) is None else r.get(k)) for k in fields})
+    atomic_write_bytes(out / "summary.csv", buf.getvalue().encode("utf-8"))
+    labels = sorted({r["preshape_target"] for r in rows if r.get("preshape_target")})
+    summary = {"overall": _aggregate(rows),
+               "by_preshape": {lab: _aggregate([r for r in rows if r.get("preshape_target") == lab])
+                               for lab in labels},
+               "problems": problems}
+    atomic_write_bytes(out / "summary.json", json_bytes(summary))
+    atomic_write_bytes(out / "index.html", gallery(rows, summary).encode("utf-8"))
+    return rows
+
+
+def gallery(rows: list[dict], summary: dict) -> str:
+    """A static HTML gallery (relative links only: it opens from disk, no server)."""
+    cards = []
+    for r in rows:
+        name = html.escape(r["file"])
+        if r["status"] == "ok":
+            d = "/".join(html.escape(p) for p in Path(r["_dir"]).parts)
+            iou = r.get("iou") or 0.0
+            cards.append(
+                f'<div class="card" data-iou="{iou:.5f}"><div class="name">{name}</div>'
+                f'<a href="{d}/imitation.gif"><img src="{d}/colony.png" alt="colony" loading="lazy"></a>'
+                f'<div>IoU <b>{iou:.3f}</b> (ceiling {r.get("iou_ceiling") or 0:.3f}) &middot; '
+                f'{html.escape(str(r.get("preshape_target")))}, {r.get("finger_count_target")} fingers &rarr; '
+                f'{r.get("finger_count_colony")}</div></div>')
+        else:
+            cards.append(f'<div class="card failed" data-iou="-1"><div class="name">{name}</div>'
+                         f'<div class="err">failed: {html.escape(r["error"])}</div></div>')
+    o = summary["overall"]
+    head = (f"{o['images']} images, {o['ok']} imitated, {o['failed']} failed; mean IoU "
+            f"{o['iou_mean'] if o['iou_mean'] is None else round(o['iou_mean'], 3)}")
+    return f"""<!doctype html>
+<html><head><meta charset="utf-8"><title>fluidhand batch</title>
+<style>
+body{{font-family:sans-serif;margin:1em;background:#fafafa}} .grid{{display:flex;flex-wrap:wrap;gap:10px}}
+.card{{background:#fff;border:1px solid #ddd;padding:6px;width:380px;font-size:13px}} .card img{{width:100%}}
+.name{{font-weight:bold;word-break:break-all}} .failed{{background:#fff0f0}} .err{{color:#a00}}
+</style></head><body>
+<h1>fluidhand batch</h1><p>{html.escape(head)}</p>
+<p>Sort by IoU: <button onclick="sortCards(1)">best first</button> <button onclick="sortCards(-1)">worst first</button></p>
+<div class="grid" id="grid">
+{chr(10).join(cards)}
+</div>
+<script>
+function sortCards(dir){{const g=document.getElementById('grid');
+[...g.children].sort((a,b)=>dir*(parseFloat(b.dataset.iou)-parseFloat(a.dataset.iou))).forEach(c=>g.appendChild(c));}}
+</script></body></html>
+"""
+
+
+def table(rows: list[dict]) -> str:
+    """The final console table: processed, skipped, failed, mean/median IoU."""
+    agg = _aggregate(rows)
+    skipped = sum(1 for r in rows if r["_skipped"])
+    lines = [f"  images     {agg['images']}", f"  processed  {agg['images'] - skipped}", f"  skipped    {skipped}",
+             f"  failed     {agg['failed']}"]
+    if agg["iou_mean"] is not None:
+        lines += [f"  IoU mean   {agg['iou_mean']:.4f}", f"  IoU median {agg['iou_median']:.4f}",
+                  f"  IoU worst  {agg['iou_worst']:.4f}"]
+    return "\n".join(lines)
