@@ -4,17 +4,18 @@ from __future__ import annotations
 
 import platform
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
 
 from .errors import FluidhandError
-from .mapper import ControlPlan, Controller, build_plan
+from .mapper import ControlPlan, Controller, MapperSettings, build_plan
 from .presets import KE_TOL, settings_for
 from .scoring import Colony, score
 from .sph import ParticleState, Simulation
 from .vision import HandShape, load_image, perceive
+from .vision.perceive import WORK_SIDE
 
 
 @dataclass
@@ -29,11 +30,13 @@ class Imitation:
     params: dict = field(default_factory=dict)
 
 
-def simulate(plan: ControlPlan, steps: int | None = None, n_frames: int = 40, progress: bool = False):
-    """Run the SPH colony under ``plan``; returns ``(sim, frames, steps_taken)``.
+def simulate(plan: ControlPlan, steps: int | None = None, n_frames: int = 40, progress: bool = False,
+             ke_tol: float = KE_TOL):
+    """Run the SPH colony under ``plan``; returns ``(sim, frames)``.
 
     The run ends at ``plan.t_end``, after ``steps`` steps if given, or early in the
-    hold phase once the mean kinetic energy per particle is below :data:`KE_TOL`.
+    hold phase once the mean kinetic energy per particle is below ``ke_tol``
+    (:data:`~pipeline.presets.KE_TOL`; 0 disables early stopping).
     """
     ctrl = Controller(plan)
     state = ParticleState.from_positions(plan.start, plan.scene.rho0)  # unit area each: m = rho0 A / N
@@ -56,7 +59,7 @@ def simulate(plan: ControlPlan, steps: int | None = None, n_frames: int = 40, pr
             if sim.t >= next_frame:
                 frames.append((sim.t, sim.state.positions, phase))
                 next_frame += every
-            if phase == "hold" and steps is None and sim.state.kinetic_energy() / plan.n < KE_TOL:
+            if phase == "hold" and steps is None and sim.state.kinetic_energy() / plan.n < ke_tol:
                 break
     finally:
         if bar is not None:
@@ -66,19 +69,26 @@ def simulate(plan: ControlPlan, steps: int | None = None, n_frames: int = 40, pr
 
 
 def imitate(source, preset: str = "balanced", seed: int = 0, particles: int | None = None,
-            steps: int | None = None, out: str | Path | None = None, progress: bool = False) -> Imitation:
+            steps: int | None = None, out: str | Path | None = None, progress: bool = False,
+            settings: MapperSettings | None = None, ke_tol: float = KE_TOL,
+            work_side: int = WORK_SIDE) -> Imitation:
     """Make a fluid colony imitate the hand in ``source`` (a path or an image array).
 
-    Returns an :class:`Imitation` with ``.scores``, ``.hand`` and ``.colony``; with
-    ``out`` the result files are written there too (see :mod:`pipeline.outputs`).
+    ``preset`` picks the settings (``settings`` overrides it whole, ``particles``
+    the budget); ``ke_tol`` is the early-stopping tolerance, ``work_side`` the
+    vision working size. Returns an :class:`Imitation` with ``.scores``, ``.hand``
+    and ``.colony``; with ``out`` the result files are written there too (see
+    :mod:`pipeline.outputs`).
     """
     t0 = time.perf_counter()
     image = load_image(source)
-    hand = perceive(image)
+    hand = perceive(image, work_side=work_side)
     t_vision = time.perf_counter()
-    settings = settings_for(preset, particles)
+    settings = settings if settings is not None else settings_for(preset, particles)
+    if settings is not None and particles:
+        settings = replace(settings, particles=particles)
     plan = build_plan(hand, settings, seed)
-    sim, frames = simulate(plan, steps=steps, progress=progress)
+    sim, frames = simulate(plan, steps=steps, progress=progress, ke_tol=ke_tol)
     t_sim = time.perf_counter()
     st = sim.state
     colony = Colony(st.positions, st.velocities, st.rho.copy(), st.m.copy(), plan.scene.h, plan.dx,
@@ -92,7 +102,8 @@ def imitate(source, preset: str = "balanced", seed: int = 0, particles: int | No
 
     params = {
         "source": str(source) if not isinstance(source, np.ndarray) else "<array>",
-        "preset": preset, "seed": seed, "particles": plan.n, "steps_limit": steps,
+        "preset": preset, "seed": seed, "ke_tol": ke_tol, "work_side": work_side, "particles": plan.n,
+        "steps_limit": steps,
         "settings": asdict(settings), "scene": asdict(plan.scene), "dx_px": plan.dx,
         "schedule": [asdict(p) for p in plan.schedule], "notes": plan.notes,
         "timings_s": {"vision": t_vision - t0, "simulate": t_sim - t_vision, "score": t_end - t_sim,

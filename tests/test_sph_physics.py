@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from pipeline.sph import ParticleState, Scene, Simulation, random_in_box
-from sph_cases import periodic_lattice
+from pipeline.sph.validation import periodic_lattice
 
 ALL = ("pressure", "artificial_viscosity", "viscous_stress", "body_force")
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from pipeline.sph import Simulation
-from sph_cases import periodic_lattice
+from pipeline.sph.validation import periodic_lattice
 
 K = 2 * math.pi  # one wavelength across the unit box
 NU = 0.05

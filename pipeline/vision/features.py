@@ -30,6 +30,10 @@ PRESSED_SEPARATION = 0.45
 PRESSED_REACH = 0.6
 #: A finger is at most this wide (palm radii) half-way out; wider is a knuckle or a fist's corner.
 MAX_WIDTH = 1.1
+#: Split a peak twice a finger wide into two pressed fingers.
+SPLIT_PRESSED = True
+#: Typical finger width (palm radii) when no single finger shows it.
+FINGER_WIDTH = 0.5
 #: Contour points within this angle of the arm direction are the wrist, not fingers.
 ARM_HALF_ANGLE = np.deg2rad(55)
 
@@ -202,8 +206,34 @@ def fingertips(contour: np.ndarray, p: Palm, extended: float | None = None,
     tips.sort(key=lambda t: t.angle)
     if mask is not None and tips:
         widths = finger_widths(mask, p, tips)
-        tips = [t for t, wd in zip(tips, widths) if not wd > MAX_WIDTH]  # unknown (nan) width: keep
+        keep = [(t, wd) for t, wd in zip(tips, widths) if not wd > MAX_WIDTH]  # unknown (nan) width: keep
+        tips = [t for t, _ in keep]
+        if SPLIT_PRESSED:
+            tips = split_pressed(keep, p)
     return tips
+
+
+def split_pressed(tips_widths: list[tuple["Tip", float]], p: Palm) -> list["Tip"]:
+    """Two fingers pressed together show one peak of twice a finger's width: split it in two.
+
+    The typical width is the median of the clearly single fingers (else
+    ``FINGER_WIDTH``); a tip at least ``1.7x`` as wide is two fingers, whose
+    tips are placed a quarter of the width to either side.
+    """
+    singles = [wd for _, wd in tips_widths if np.isfinite(wd) and wd < 0.7]
+    typical = float(np.median(singles)) if singles else FINGER_WIDTH
+    out = []
+    for t, wd in tips_widths:
+        if np.isfinite(wd) and wd >= 1.7 * typical:
+            # across the finger: perpendicular to its direction from the palm centre
+            d = (t.point - p.center) / max(np.hypot(*(t.point - p.center)), 1e-9)
+            off = 0.25 * wd * p.radius * np.array([-d[1], d[0]])
+            da = 0.25 * wd / max(t.reach, 1e-9)
+            out.append(Tip(t.point - off, t.reach, t.prominence, t.angle - da))
+            out.append(Tip(t.point + off, t.reach, t.prominence, t.angle + da))
+        else:
+            out.append(t)
+    return sorted(out, key=lambda u: u.angle)
 
 
 def holes(mask: np.ndarray, min_fraction: float = 0.01) -> list[np.ndarray]:

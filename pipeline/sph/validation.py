@@ -1,4 +1,7 @@
-"""Small, known-answer SPH set-ups shared by the physics tests and the validation benchmark."""
+"""Known-answer SPH set-ups: periodic lattices, Poiseuille channel flow and its analytic solution.
+
+Used by the physics tests and ``benchmarks/validate_sph.py``.
+"""
 
 from __future__ import annotations
 
@@ -6,8 +9,10 @@ import math
 
 import numpy as np
 
-from pipeline.sph import ParticleState, Scene, Simulation, lattice
-from pipeline.sph.setup import lattice_density
+from .scene import Scene
+from .setup import lattice, lattice_density
+from .simulation import Simulation
+from .state import ParticleState
 
 
 def periodic_lattice(n: int = 32, length: float = 1.0, hfac: float = 1.3, **scene_kw):
@@ -42,6 +47,7 @@ def poiseuille(ny: int = 20, width: float = 1.0, nu: float = 1.0, umax: float = 
 
 
 def poiseuille_exact(y, t, width=1.0, nu=1.0, force=0.8, terms=60):
+    """Morris et al. (1997) Eq. 21: the start-up of plane Poiseuille flow under body force ``force``."""
     u = force / (2 * nu) * y * (width - y)
     for n in range(terms):
         k = 2 * n + 1
