@@ -77,7 +77,8 @@ def main() -> int:
             wall = time.perf_counter() - t
             row = {"preset": preset, "file": rel, "label": label, "status": status, "wall_s": round(wall, 3),
                    **{k: s.get(k) for k in ("iou", "iou_ceiling", "fingertip_recall", "fingertip_recall_ceiling",
-                                            "holes_open", "finger_count_target", "finger_count_colony",
+                                            "holes_open", "holes_open_ceiling", "finger_count_target",
+                                            "finger_count_colony", "finger_count_ceiling",
                                             "particles", "steps")}}
             rows.append(row)
             res.append(row)
@@ -91,7 +92,9 @@ def main() -> int:
             "tip_recall": nanmean([r["fingertip_recall"] for r in ok]),
             "tip_recall_ceiling": nanmean([r["fingertip_recall_ceiling"] for r in ok]),
             "rings_open": nanmean([r["holes_open"] for r in ok]),
+            "rings_open_ceiling": nanmean([r["holes_open_ceiling"] for r in ok]),
             "rerecognised": nanmean([r["finger_count_colony"] == r["finger_count_target"] for r in ok]),
+            "rerecognised_ceiling": nanmean([r["finger_count_ceiling"] == r["finger_count_target"] for r in ok]),
             "vision_vs_label": nanmean([r["finger_count_target"] == r["label"] for r in ok if r["label"] is not None]),
             "particles": int(np.median([r["particles"] for r in ok])) if ok else 0,
             "wall_s_median": float(np.median([r["wall_s"] for r in res])),
@@ -104,7 +107,8 @@ def main() -> int:
         w.writeheader()
         w.writerows(rows)
     cols = ["preset", "images", "particles", "iou_mean", "iou_worst", "ceiling_ratio", "tip_recall",
-            "tip_recall_ceiling", "rings_open", "rerecognised", "diverged", "wall_s_median"]
+            "tip_recall_ceiling", "rings_open", "rings_open_ceiling", "rerecognised", "rerecognised_ceiling",
+            "diverged", "wall_s_median"]
     md = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
     for line in table:
         md.append("| " + " | ".join(f"{line[c]:.3f}" if isinstance(line[c], float) else str(line[c]) for c in cols)

@@ -37,7 +37,7 @@ import numpy as np  # noqa: E402
 
 from pipeline.errors import FluidhandError, NeighbourOverflow, SimulationDiverged  # noqa: E402
 from pipeline.imitate import imitate  # noqa: E402
-from pipeline.presets import KE_TOL, PRESETS  # noqa: E402
+from pipeline.presets import PRESETS, SETTLE_TOL  # noqa: E402
 
 EXTS = {".jpg", ".jpeg", ".png", ".bmp", ".tif", ".tiff", ".webp"}
 
@@ -55,8 +55,13 @@ def configs() -> list[tuple[str, dict]]:
         out.append((f"h {hf} dx", {"settings": replace(base, hfac=hf)}))
     for c in (0.15, 0.6, 1.0):
         out.append((f"cfl {c}", {"settings": replace(base, cfl=c)}))
-    for tol in (0.0, 1e-4, 1e-2):
-        out.append((f"ke_tol {tol:g}", {"settings": base, "ke_tol": tol}))
+    for tol in (0.0, 0.005, 0.05, 0.1):
+        out.append((f"settle_tol {tol:g}", {"settings": base, "settle_tol": tol}))
+    for n in (300, 400, 700, 1000, 1500, 2000, 3000):  # the CFL number is the cheapest knob: ladder at 1.0
+        out.append((f"cfl 1.0 n{n}", {"settings": replace(base, particles=n, cfl=1.0)}))
+    for n in (400, 1000):
+        out.append((f"cfl 1.0 n{n} short", {"settings": replace(base, particles=n, cfl=1.0, t_gather=1.0,
+                                                                 t_branch=2.5, t_extend=5.0, t_end=8.0)}))
     out.append(("no artificial viscosity",
                 {"settings": replace(base, terms=("pressure", "body_force", "attractors"))}))
     out.append(("short schedule", {"settings": replace(base, t_gather=1.0, t_branch=2.5, t_extend=5.0, t_end=8.0)}))
@@ -89,7 +94,7 @@ def run(files: list[Path], kw: dict) -> dict:
     for f in files:
         t = time.perf_counter()
         try:
-            s = imitate(f, ke_tol=kw.get("ke_tol", KE_TOL), settings=kw["settings"],
+            s = imitate(f, settle_tol=kw.get("settle_tol", SETTLE_TOL), settings=kw["settings"],
                         work_side=kw.get("work_side", 256)).scores
         except (SimulationDiverged, NeighbourOverflow) as e:
             diverged += 1

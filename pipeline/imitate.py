@@ -11,7 +11,7 @@ import numpy as np
 
 from .errors import FluidhandError
 from .mapper import ControlPlan, Controller, MapperSettings, build_plan
-from .presets import KE_TOL, settings_for
+from .presets import SETTLE_TOL, SETTLE_WINDOW, settings_for
 from .scoring import Colony, score
 from .sph import ParticleState, Simulation
 from .vision import HandShape, load_image, perceive
@@ -31,12 +31,13 @@ class Imitation:
 
 
 def simulate(plan: ControlPlan, steps: int | None = None, n_frames: int = 40, progress: bool = False,
-             ke_tol: float = KE_TOL):
+             settle_tol: float = SETTLE_TOL):
     """Run the SPH colony under ``plan``; returns ``(sim, frames)``.
 
     The run ends at ``plan.t_end``, after ``steps`` steps if given, or early in the
-    hold phase once the mean kinetic energy per particle is below ``ke_tol``
-    (:data:`~pipeline.presets.KE_TOL`; 0 disables early stopping).
+    hold phase once the colony has settled: its RMS displacement over a window of
+    :data:`~pipeline.presets.SETTLE_WINDOW`, per unit time, is below ``settle_tol``
+    spacings (0 disables early stopping).
     """
     ctrl = Controller(plan)
     state = ParticleState.from_positions(plan.start, plan.scene.rho0)  # unit area each: m = rho0 A / N
@@ -50,6 +51,7 @@ def simulate(plan: ControlPlan, steps: int | None = None, n_frames: int = 40, pr
                    bar_format="{desc} {bar} {n:.1f}/{total:.1f} [{elapsed}<{remaining}]")
     every = plan.t_end / n_frames
     next_frame = every
+    check_t, check_pos = None, None
     try:
         while sim.t < plan.t_end and (steps is None or sim.steps < steps):
             sim.step()
@@ -59,8 +61,15 @@ def simulate(plan: ControlPlan, steps: int | None = None, n_frames: int = 40, pr
             if sim.t >= next_frame:
                 frames.append((sim.t, sim.state.positions, phase))
                 next_frame += every
-            if phase == "hold" and steps is None and sim.state.kinetic_energy() / plan.n < ke_tol:
-                break
+            if phase == "hold" and steps is None and settle_tol > 0:
+                if check_t is None:
+                    check_t, check_pos = sim.t, sim.state.positions
+                elif sim.t - check_t >= SETTLE_WINDOW:
+                    pos = sim.state.positions
+                    rms = float(np.sqrt(np.mean(np.sum((pos - check_pos) ** 2, axis=1))))
+                    if rms / (sim.t - check_t) < settle_tol:
+                        break
+                    check_t, check_pos = sim.t, pos
     finally:
         if bar is not None:
             bar.close()
@@ -70,12 +79,12 @@ def simulate(plan: ControlPlan, steps: int | None = None, n_frames: int = 40, pr
 
 def imitate(source, preset: str = "balanced", seed: int = 0, particles: int | None = None,
             steps: int | None = None, out: str | Path | None = None, progress: bool = False,
-            settings: MapperSettings | None = None, ke_tol: float = KE_TOL,
+            settings: MapperSettings | None = None, settle_tol: float = SETTLE_TOL,
             work_side: int = WORK_SIDE) -> Imitation:
     """Make a fluid colony imitate the hand in ``source`` (a path or an image array).
 
     ``preset`` picks the settings (``settings`` overrides it whole, ``particles``
-    the budget); ``ke_tol`` is the early-stopping tolerance, ``work_side`` the
+    the budget); ``settle_tol`` is the early-stopping tolerance, ``work_side`` the
     vision working size. Returns an :class:`Imitation` with ``.scores``, ``.hand``
     and ``.colony``; with ``out`` the result files are written there too (see
     :mod:`pipeline.outputs`).
@@ -88,7 +97,7 @@ def imitate(source, preset: str = "balanced", seed: int = 0, particles: int | No
     if settings is not None and particles:
         settings = replace(settings, particles=particles)
     plan = build_plan(hand, settings, seed)
-    sim, frames = simulate(plan, steps=steps, progress=progress, ke_tol=ke_tol)
+    sim, frames = simulate(plan, steps=steps, progress=progress, settle_tol=settle_tol)
     t_sim = time.perf_counter()
     st = sim.state
     colony = Colony(st.positions, st.velocities, st.rho.copy(), st.m.copy(), plan.scene.h, plan.dx,
@@ -102,7 +111,7 @@ def imitate(source, preset: str = "balanced", seed: int = 0, particles: int | No
 
     params = {
         "source": str(source) if not isinstance(source, np.ndarray) else "<array>",
-        "preset": preset, "seed": seed, "ke_tol": ke_tol, "work_side": work_side, "particles": plan.n,
+        "preset": preset, "seed": seed, "settle_tol": settle_tol, "work_side": work_side, "particles": plan.n,
         "steps_limit": steps,
         "settings": asdict(settings), "scene": asdict(plan.scene), "dx_px": plan.dx,
         "schedule": [asdict(p) for p in plan.schedule], "notes": plan.notes,

@@ -1,7 +1,10 @@
 """Named speed/accuracy presets: ``fast``, ``balanced``, ``accurate``.
 
-Each is a :class:`~pipeline.mapper.MapperSettings` plus the early-stopping
-tolerance. (Issue #4 is to re-pick them from a measured Pareto front.)
+Each is a :class:`~pipeline.mapper.MapperSettings`, picked from the Pareto
+front that ``benchmarks/tradeoff.py`` measures (see the README): the CFL
+number is the cheapest knob (Courant 1.0 gives the IoU of 0.3 in a third of
+the steps), the particle count buys the rest. ``accurate`` keeps a safety
+margin (Courant 0.6) and the full schedule.
 """
 
 from __future__ import annotations
@@ -11,13 +14,16 @@ from dataclasses import replace
 from .mapper import MapperSettings
 
 PRESETS: dict[str, MapperSettings] = {
-    "fast": MapperSettings(particles=400, t_gather=1.0, t_branch=3.0, t_extend=6.0, t_end=9.0),
-    "balanced": MapperSettings(particles=1000),
-    "accurate": MapperSettings(particles=3000, t_gather=2.0, t_branch=6.0, t_extend=14.0, t_end=22.0),
+    "fast": MapperSettings(particles=400, cfl=1.0, t_gather=1.0, t_branch=2.5, t_extend=5.0, t_end=8.0),
+    "balanced": MapperSettings(particles=1500, cfl=1.0),
+    "accurate": MapperSettings(particles=3000, cfl=0.6, t_gather=2.0, t_branch=6.0, t_extend=14.0, t_end=22.0),
 }
 
-#: Stop the hold phase once the mean kinetic energy per particle falls below this.
-KE_TOL = 1e-3
+#: Early stopping: the hold phase ends once the colony has settled, i.e. the RMS particle
+#: displacement over a window of ``SETTLE_WINDOW`` time units, divided by the window, falls
+#: below this many particle spacings per unit time. 0 runs the whole schedule.
+SETTLE_TOL = 0.02
+SETTLE_WINDOW = 0.5
 
 
 def settings_for(preset: str, particles: int | None = None) -> MapperSettings:

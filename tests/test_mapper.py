@@ -44,13 +44,15 @@ def test_schedule_and_leaders_run_from_palm_to_tips(hand):
     assert [p.name for p in plan.schedule] == ["gather", "branch", "extend", "hold"]
     ctrl = Controller(plan)
     fingers = plan.region >= 0
-    early = ctrl.targets_at(plan.schedule[1].start + 0.1)
-    late = ctrl.targets_at(plan.schedule[3].start)
     center = plan.to_world(hand.palm_center)
-    r_early = np.hypot(*(early[fingers] - center).T).mean()
-    r_late = np.hypot(*(late[fingers] - center).T).mean()
-    assert r_late > 1.5 * r_early  # finger particles are led outwards over time
-    np.testing.assert_allclose(late, plan.targets)
+    times = np.linspace(plan.schedule[1].start, plan.schedule[3].start, 6)
+    reach = [np.hypot(*(ctrl.targets_at(t)[fingers] - center).T).mean() for t in times]
+    assert np.all(np.diff(reach) > 0)  # finger particles are led outwards over time
+    start = ctrl.targets_at(plan.schedule[1].start)
+    assert np.hypot(*(start[fingers] - center).T).min() < 1.3 * plan.palm_radius  # from the palm edge
+    np.testing.assert_allclose(ctrl.targets_at(plan.schedule[3].start), plan.targets)
+    gather = ctrl.targets_at(0.0)
+    assert np.hypot(*(gather[fingers] - center).T).max() < plan.palm_radius  # gathered at the palm
 
 
 def test_inward_force_points_into_the_mask(hand):

@@ -133,4 +133,5 @@ def build_plan(hand: HandShape, settings: MapperSettings = MapperSettings(), see
     gains = {"attract": s.attract, "attract_radius": s.attract_radius, "hold_attract": s.hold_attract,
              "inward": s.inward, "wall_inset": s.wall_inset, "damping": s.damping}
     return ControlPlan(scene=scene, n=n, dx=dx, start=start, targets=targets, region=region, paths=paths, sdf=sdf,
-                       schedule=schedule, t_end=s.t_end, gains=gains, notes=notes, contact=contact)
+                       schedule=schedule, t_end=s.t_end, gains=gains, notes=notes, contact=contact,
+                       palm_radius=hand.palm_radius / dx)

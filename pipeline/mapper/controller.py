@@ -3,8 +3,8 @@
 * **Attractors** — every particle is pulled toward its own moving target.
   In *gather* the targets sit at the palm; in *branch* and *extend* each
   finger's particles follow a leader point that runs along the finger's
-  skeleton from palm to tip, peeling off to their final places as it passes
-  them (the paper's fingering and branching); in *converge* the thumb and
+  skeleton from the palm's edge to the tip, peeling off to their final places
+  as it passes them (the paper's fingering and branching); in *converge* the thumb and
   index leaders meet at the contact point; in *hold* a weak pull remains.
 * **Body force** — an inward field from the signed distance to the mask
   (zero inside the wall, which sits half a spacing inside the edge, growing
@@ -48,11 +48,13 @@ class Controller:
         self._nx, self._ny = gx / norm, gy / norm
         # where along its finger's path each finger target lies (its arrival arclength)
         self._arrive = np.zeros(plan.n)
-        self._length = []
+        self._length, self._start = [], []
         for k, path in enumerate(plan.paths):
             idx = np.flatnonzero(plan.region == k)
             cum = _arclength(path)
             self._length.append(cum[-1])
+            out = np.flatnonzero(np.hypot(*(path - path[0]).T) > plan.palm_radius)
+            self._start.append(float(cum[out[0]]) if len(out) else 0.0)  # where the path leaves the palm
             if len(idx) and len(path) > 1:
                 dense = _along(path, np.linspace(0, cum[-1], 200))
                 d = np.hypot(plan.targets[idx, None, 0] - dense[None, :, 0], plan.targets[idx, None, 1] - dense[None, :, 1])
@@ -80,7 +82,7 @@ class Controller:
             idx = np.flatnonzero(p.region == k)
             if not len(idx) or len(path) < 2:
                 continue
-            lead = s * self._length[k]
+            lead = self._start[k] + s * (self._length[k] - self._start[k])
             waiting = idx[self._arrive[idx] > lead]
             if len(waiting):
                 tg[waiting] = _along(path, np.full(len(waiting), lead))

@@ -71,6 +71,7 @@ class ControlPlan:
     gains: dict = field(default_factory=dict)
     notes: list[str] = field(default_factory=list)
     contact: np.ndarray | None = None  # OK/O: where thumb and index tips meet (world)
+    palm_radius: float = 0.0  # world units; finger leaders start where their path leaves the palm
 
     def to_world(self, px: np.ndarray) -> np.ndarray:
         return np.asarray(px, float) / self.dx

@@ -31,7 +31,8 @@ def score(target: str | Path | np.ndarray | HandShape, colony: Colony, ceiling: 
         ``iou, coverage, precision, chamfer, hausdorff95, hu_distance, uniformity,
         finger_count_target, finger_count_colony, preshape_target, preshape_colony,
         fingertip_recall, holes_open (nan without holes), particles`` and, with
-        ``ceiling``, ``iou_ceiling, coverage_ceiling, fingertip_recall_ceiling``.
+        ``ceiling``, ``iou_ceiling, coverage_ceiling, fingertip_recall_ceiling,
+        holes_open_ceiling, finger_count_ceiling``.
     """
     hand = target if isinstance(target, HandShape) else perceive(target)
     mask = hand.mask
@@ -46,7 +47,8 @@ def score(target: str | Path | np.ndarray | HandShape, colony: Colony, ceiling: 
         ideal = footprint(pts / dx, np.ones(len(pts)), colony.h, mask.shape, dx, colony.kernel)
         best = shape_scores(mask, ideal, pts)
         out.update(iou_ceiling=best["iou"], coverage_ceiling=best["coverage"],
-                   fingertip_recall_ceiling=fingertip_recall(hand, ideal))
+                   fingertip_recall_ceiling=fingertip_recall(hand, ideal), holes_open_ceiling=holes_open(hand, ideal),
+                   finger_count_ceiling=rerecognise(ideal)[0])
     return out
 
 
