@@ -121,6 +121,16 @@ def run(files: list[Path], kw: dict) -> dict:
             "errors": ";".join(sorted(errors))}
 
 
+def dominated(r: dict, rows: list[dict], time_tol: float = 0.10, iou_tol: float = 0.002) -> bool:
+    """Whether another configuration is clearly better: over 10 % faster and 0.002 IoU higher.
+
+    The tolerances keep timing noise from pushing a configuration off the front
+    (the same configuration measured twice differs by up to ~20 % here).
+    """
+    return any(o is not r and o["time_s_median"] < (1 - time_tol) * r["time_s_median"]
+               and o["iou_mean"] > r["iou_mean"] + iou_tol for o in rows if math.isfinite(o["iou_mean"]))
+
+
 def pareto(rows: list[dict]) -> list[dict]:
     pts = sorted((r for r in rows if math.isfinite(r["iou_mean"])), key=lambda r: r["time_s_median"])
     front, best = [], -1.0
@@ -216,7 +226,7 @@ def main() -> int:
     md += ["", "| preset | median s/image | mean IoU | re-recognised | on the front |", "|---|---|---|---|---|"]
     for r in presets:
         md.append(f"| {r['config'][7:]} | {r['time_s_median']:.3f} | {r['iou_mean']:.4f} | {r['rerecognised']:.2f} | "
-                  f"{'yes' if r in front else 'no'} |")
+                  f"{'yes' if r in front else ('within noise' if not dominated(r, rows) else 'no')} |")
     (a.out / "tradeoff.md").write_text("\n".join(md) + "\n")
     print("\nPareto front\n" + "\n".join(md))
     if not a.no_stability:

@@ -143,8 +143,8 @@ def previous(job: Job) -> dict | None:
     return None
 
 
-def _local(jobs: list[Job], preset: str, workers: int, done):
-    threads = max(1, (os.cpu_count() or 1) // workers)
+def _local(jobs: list[Job], preset: str, workers: int, done, threads: int | None = None):
+    threads = threads or max(1, (os.cpu_count() or 1) // workers)
     import multiprocessing as mp
 
     with ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn"), initializer=_worker_init,
@@ -194,8 +194,11 @@ def _dask(jobs: list[Job], preset: str, address: str, done):
 
 def batch(folder: str | Path, out: str | Path | None = None, preset: str = "balanced", workers: int | None = None,
           scheduler: str | None = None, resume: bool = True, pattern: str = "*", seed: int = 0,
-          progress: bool = True) -> list[dict]:
-    """Imitate every image under ``folder``; returns one summary row per image (see :mod:`pipeline.summary`)."""
+          progress: bool = True, threads: int | None = None) -> list[dict]:
+    """Imitate every image under ``folder``; returns one summary row per image (see :mod:`pipeline.summary`).
+
+    ``threads`` sets the numba threads of each local worker (default: cores / workers).
+    """
     from .summary import write_summaries
 
     folder = Path(folder)
@@ -240,7 +243,7 @@ def batch(folder: str | Path, out: str | Path | None = None, preset: str = "bala
             if scheduler:
                 _dask(todo, preset, scheduler, done)
             else:
-                _local(todo, preset, max(1, workers or os.cpu_count() or 1), done)
+                _local(todo, preset, max(1, workers or os.cpu_count() or 1), done, threads)
     finally:
         signal.signal(signal.SIGTERM, old)
         if bar is not None:

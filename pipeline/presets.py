@@ -15,7 +15,7 @@ from .mapper import MapperSettings
 
 PRESETS: dict[str, MapperSettings] = {
     "fast": MapperSettings(particles=400, cfl=1.0, t_gather=1.0, t_branch=2.5, t_extend=5.0, t_end=8.0),
-    "balanced": MapperSettings(particles=1500, cfl=1.0),
+    "balanced": MapperSettings(particles=2000, cfl=1.0),
     "accurate": MapperSettings(particles=3000, cfl=0.6, t_gather=2.0, t_branch=6.0, t_extend=14.0, t_end=22.0),
 }
 
