@@ -36,7 +36,7 @@ import cv2  # noqa: E402
 import numpy as np  # noqa: E402
 
 from pipeline.errors import FluidhandError, NeighbourOverflow, SimulationDiverged  # noqa: E402
-from pipeline.imitate import imitate  # noqa: E402
+from pipeline.imitation import imitate  # noqa: E402
 from pipeline.presets import PRESETS, SETTLE_TOL  # noqa: E402
 
 EXTS = {".jpg", ".jpeg", ".png", ".bmp", ".tif", ".tiff", ".webp"}

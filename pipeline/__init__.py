@@ -14,7 +14,7 @@ def __getattr__(name):  # lazy: `import pipeline.sph` alone must not load vision
 
         return perceive
     if name in ("imitate", "Imitation"):
-        from . import imitate as _m
+        from . import imitation as _m
 
         return getattr(_m, name)
     if name == "score":

@@ -92,7 +92,7 @@ def seed_for(rel: str, base: int) -> int:
 
 def run_job(job: Job, preset: str) -> dict:
     """Imitate one image (in a worker); returns ``{'status', 'error', 'scores', 'files'}``."""
-    from .imitate import imitate
+    from .imitation import imitate
     from .outputs import render_files
     from .vision import load_image
 

@@ -43,7 +43,7 @@ def _perceive(args: argparse.Namespace) -> int:
 
 
 def _imitate(args: argparse.Namespace) -> int:
-    from .imitate import imitate
+    from .imitation import imitate
 
     out = args.out if args.out is not None else Path("out") / Path(args.image).stem
     result = imitate(args.image, preset=args.preset, seed=args.seed, particles=args.particles, steps=args.steps,

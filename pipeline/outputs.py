@@ -54,7 +54,7 @@ def _colony_frame(image_dim: np.ndarray, positions_world: np.ndarray, dx: float,
 
 
 def render_files(result, image: np.ndarray) -> dict[str, bytes]:
-    """The result files of an :class:`~pipeline.imitate.Imitation` as ``{name: bytes}`` (nothing written)."""
+    """The result files of an :class:`~pipeline.imitation.Imitation` as ``{name: bytes}`` (nothing written)."""
     from .render import encode_gif, encode_png, json_bytes
 
     hand, colony = result.hand, result.colony
@@ -89,5 +89,5 @@ def is_complete(out: Path) -> bool:
 
 
 def write_imitation(result, image: np.ndarray, out: Path) -> None:
-    """Write the result files of an :class:`~pipeline.imitate.Imitation` into ``out``."""
+    """Write the result files of an :class:`~pipeline.imitation.Imitation` into ``out``."""
     write_files(out, render_files(result, image))

@@ -90,3 +90,14 @@ def test_blank_image_says_no_hand(tmp_path):
     Image.fromarray(np.full((120, 160, 3), 230, np.uint8)).save(tmp_path / "blank.png")
     r = fluidhand("imitate", tmp_path / "blank.png", "--out", tmp_path / "o")
     assert r.returncode == 2 and "no hand" in r.stderr
+
+
+def test_python_api_names_stay_functions():
+    import pipeline
+    from pipeline import imitate, perceive, score
+
+    import pipeline.imitation  # noqa: F401 - importing the module must not shadow the function
+    from pipeline import imitate as again
+
+    assert callable(imitate) and callable(perceive) and callable(score)
+    assert again is imitate and not isinstance(pipeline.imitate, type(pipeline))
