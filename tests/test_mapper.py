@@ -76,3 +76,12 @@ def test_ideal_lattice_count():
     mask[20:80, 30:70] = 1
     pts, dx = ideal_lattice(mask, 500)
     assert abs(len(pts) - 500) <= 5 and dx == pytest.approx(np.sqrt(2400 / 500), rel=0.05)
+
+
+def test_palm_at_the_image_edge_loses_no_particles():
+    from pipeline.imitation import imitate
+
+    img = synthetic_hand(2)[:150]  # palm centre 26 px above the bottom edge
+    r = imitate(img, preset="fast")
+    assert r.scores["escaped"] == 0 and r.scores["iou"] > 0.9
+    assert r.plan.scene.boundary == ("wall", "wall")

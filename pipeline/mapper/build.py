@@ -111,9 +111,13 @@ def build_plan(hand: HandShape, settings: MapperSettings = MapperSettings(), see
         region = np.where(beyond & near, d.argmin(axis=0), -1)
     rng = np.random.default_rng(seed)
     radius = 1.3 * math.sqrt(n / math.pi)
+    h, w = hand.mask.shape
+    # the start disc sits at the palm, moved inwards so that it lies inside the image
+    lo, hi = radius, np.array([w, h]) / dx - radius
+    start_center = np.where(lo < hi, np.clip(center, lo, hi), np.array([w, h]) / (2 * dx))
     rr = radius * np.sqrt(rng.uniform(0, 1, n))
     th = rng.uniform(0, 2 * np.pi, n)
-    start = center + np.column_stack([rr * np.cos(th), rr * np.sin(th)])
+    start = start_center + np.column_stack([rr * np.cos(th), rr * np.sin(th)])
     perm = _polar_match(start, targets, center)
     targets, region = targets[perm], region[perm]
     contact = None
@@ -125,10 +129,11 @@ def build_plan(hand: HandShape, settings: MapperSettings = MapperSettings(), see
     schedule = [Phase("gather", 0.0, s.t_gather), Phase("branch", s.t_gather, s.t_branch),
                 Phase("converge" if converge else "extend", s.t_branch, s.t_extend), Phase("hold", s.t_extend, s.t_end)]
     rho0 = rest_density(s.kernel, s.hfac)
-    h, w = hand.mask.shape
     margin = 4 * s.hfac + 2
+    # walls a few spacings outside the image: nothing escapes, and the inward force brings strays back
     scene = Scene(h=s.hfac, kernel=s.kernel, rho0=rho0, B=s.B * rho0, pressure_floor=0.0, alpha_pi=0.5, beta_pi=1.0,
-                  terms=s.terms, cfl=s.cfl, dt=0.2, box=(-margin, w / dx + margin, -margin, h / dx + margin))
+                  terms=s.terms, cfl=s.cfl, dt=0.2, box=(-margin, w / dx + margin, -margin, h / dx + margin),
+                  boundary="wall")
     sdf = signed_distance(hand.mask) / dx
     gains = {"attract": s.attract, "attract_radius": s.attract_radius, "hold_attract": s.hold_attract,
              "inward": s.inward, "wall_inset": s.wall_inset, "damping": s.damping}
