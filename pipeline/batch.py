@@ -28,7 +28,7 @@ from pathlib import Path
 
 from .errors import FluidhandError
 from .outputs import is_complete, write_files
-from .render import atomic_write_json, json_bytes
+from .render import atomic_write_json
 
 EXTENSIONS = {".jpg", ".jpeg", ".png", ".bmp", ".tif", ".tiff", ".webp", ".gif"}
 
@@ -252,4 +252,4 @@ def batch(folder: str | Path, out: str | Path | None = None, preset: str = "bala
     return rows
 
 
-__all__ = ["BatchError", "Job", "batch", "find_images", "json_bytes", "result_dir", "run_job", "seed_for"]
+__all__ = ["BatchError", "Job", "batch", "find_images", "result_dir", "run_job", "seed_for"]

@@ -59,7 +59,6 @@ class Controller:
                 dense = _along(path, np.linspace(0, cum[-1], 200))
                 d = np.hypot(plan.targets[idx, None, 0] - dense[None, :, 0], plan.targets[idx, None, 1] - dense[None, :, 1])
                 self._arrive[idx] = np.linspace(0, cum[-1], 200)[d.argmin(axis=1)]
-        self.center = plan.to_world(np.zeros(2))
         self._palm = np.median(plan.targets[plan.region < 0], axis=0) if np.any(plan.region < 0) else \
             plan.targets.mean(axis=0)
         self._all = np.arange(plan.n)
