@@ -30,17 +30,10 @@ def _bench(args: argparse.Namespace) -> int:
     return 0
 
 
-def _positive_int(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
-    if v < 1:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {v}")
-    return v
-
-
 def build_parser() -> argparse.ArgumentParser:
+    from . import commands
+    from .commands import positive_int as _positive_int
+
     p = argparse.ArgumentParser(prog="fluidhand", description="A fluid colony that imitates a human hand.")
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
@@ -54,8 +47,6 @@ def build_parser() -> argparse.ArgumentParser:
     bs.add_argument("--kernel", default="gaussian", choices=("gaussian", "cubic_spline", "wendland_c2"))
     bs.add_argument("--json", action="store_true", help="print one JSON line")
     bs.set_defaults(func=_bench)
-
-    from . import commands
 
     commands.register(sub)
     return p

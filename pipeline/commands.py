@@ -81,11 +81,26 @@ def _batch(args: argparse.Namespace) -> int:
     return 0
 
 
-def _steps(text: str) -> int:
-    v = int(text)
+PRESET_NAMES = ("fast", "balanced", "accurate")  # pipeline.presets.PRESETS, without importing OpenCV here
+
+
+def positive_int(text: str) -> int:
+    """argparse type: an integer >= 1, with a one-line error otherwise."""
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
     if v < 1:
         raise argparse.ArgumentTypeError(f"expected a positive integer, got {v}")
     return v
+
+
+def _run_options(p: argparse.ArgumentParser, out_help: str, seed_help: str) -> None:
+    """Options shared by ``imitate`` and ``batch``."""
+    p.add_argument("--out", type=Path, default=None, help=out_help)
+    p.add_argument("--preset", choices=PRESET_NAMES, default="balanced")
+    p.add_argument("--seed", type=int, default=0, help=seed_help)
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -98,25 +113,20 @@ def register(sub: argparse._SubParsersAction) -> None:
 
     m = sub.add_parser("imitate", help="make a fluid colony imitate the hand in an image")
     m.add_argument("image", type=str)
-    m.add_argument("--out", type=Path, default=None, help="output folder (default out/<image stem>/)")
-    m.add_argument("--preset", choices=("fast", "balanced", "accurate"), default="balanced")
-    m.add_argument("--particles", type=_steps, default=None, help="particle budget (default: the preset's)")
-    m.add_argument("--steps", type=_steps, default=None, help="stop after this many steps")
-    m.add_argument("--seed", type=int, default=0)
-    m.add_argument("--quiet", action="store_true", help="no progress bar")
+    _run_options(m, "output folder (default out/<image stem>/)", "seed of the random start")
+    m.add_argument("--particles", type=positive_int, default=None, help="particle budget (default: the preset's)")
+    m.add_argument("--steps", type=positive_int, default=None, help="stop after this many steps")
     m.set_defaults(func=_imitate)
 
     b = sub.add_parser("batch", help="imitate every image in a folder tree (resumable)")
     b.add_argument("folder", type=str)
-    b.add_argument("--out", type=Path, default=None, help="output folder (default out/batch/<folder name>/)")
-    b.add_argument("--preset", choices=("fast", "balanced", "accurate"), default="balanced")
-    b.add_argument("--workers", type=_steps, default=None, help="local worker processes (default: cores)")
+    _run_options(b, "output folder (default out/batch/<folder name>/)",
+                 "base seed (each image's derives from its path)")
+    b.add_argument("--workers", type=positive_int, default=None, help="local worker processes (default: cores)")
     b.add_argument("--scheduler", default=None, help="tcp://HOST:PORT of a running Dask scheduler")
     b.add_argument("--resume", action=argparse.BooleanOptionalAction, default=True,
                    help="skip images already done (default) or redo all")
     b.add_argument("--glob", default="*", help="only file names matching this pattern")
-    b.add_argument("--seed", type=int, default=0, help="base seed (each image's derives from its path)")
-    b.add_argument("--quiet", action="store_true", help="no progress bar")
     b.set_defaults(func=_batch)
 
     s = sub.add_parser("score", help="score a saved colony.npz against an image or mask")

@@ -93,8 +93,9 @@ def imitate(source, preset: str = "balanced", seed: int = 0, particles: int | No
     image = load_image(source)
     hand = perceive(image, work_side=work_side)
     t_vision = time.perf_counter()
-    settings = settings if settings is not None else settings_for(preset, particles)
-    if settings is not None and particles:
+    if settings is None:
+        settings = settings_for(preset, particles)
+    elif particles:
         settings = replace(settings, particles=particles)
     plan = build_plan(hand, settings, seed)
     sim, frames = simulate(plan, steps=steps, progress=progress, settle_tol=settle_tol)

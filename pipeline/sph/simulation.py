@@ -190,10 +190,12 @@ class Simulation:
                                      f"max acceleration {self._amax:.3g}, max density {self._rmax:.3g})")
         return dt
 
-    def step(self) -> None:
-        """Advance one leapfrog step."""
+    def step(self, max_dt: float | None = None) -> None:
+        """Advance one leapfrog step (no longer than ``max_dt`` if given)."""
         st = self.state
         dt = self.next_dt()
+        if max_dt is not None:
+            dt = min(dt, max_dt)
         self.dt = dt
         kickable = st.active & st.mobile
         kick(st.u, st.v, self.ax, self.ay, kickable, 0.5 * dt)
@@ -219,11 +221,4 @@ class Simulation:
     def run_until(self, t_end: float) -> None:
         """Advance until simulated time reaches ``t_end`` (last step shortened to land on it)."""
         while self.t < t_end - 1e-12 * max(1.0, abs(t_end)):
-            saved = self.scene
-            dt = self.next_dt()
-            if self.t + dt > t_end:
-                self.scene = saved.replace(dt_policy="fixed", dt=t_end - self.t)
-            try:
-                self.step()
-            finally:
-                self.scene = saved
+            self.step(max_dt=t_end - self.t)
