@@ -34,3 +34,25 @@ def synthetic_hand(fingers: int = 5, ring: bool = False, size: int = 200, angle_
         m = cv2.getRotationMatrix2D((size / 2, size / 2), angle_deg, 1.0)
         img = cv2.warpAffine(img, m, (size, size), flags=cv2.INTER_NEAREST)
     return img
+
+
+def skin_photo(mask: np.ndarray, skin=(205, 160, 135), background=(170, 180, 190), seed: int = 0) -> np.ndarray:
+    """An RGB "photo" of a silhouette: skin with lightness shading on a textured background."""
+    rng = np.random.default_rng(seed)
+    h, w = mask.shape
+    yy, xx = np.mgrid[0:h, 0:w]
+    shade = 0.85 + 0.15 * np.cos(xx / w * 3.0 + yy / h * 2.0)[..., None]  # lighting, not colour
+    bg = np.asarray(background, float) * (0.9 + 0.1 * yy[..., None] / h)
+    img = np.where(mask[..., None] > 0, np.asarray(skin, float) * shade, bg)
+    return np.clip(img + rng.normal(0, 3, img.shape), 0, 255).astype(np.uint8)
+
+
+def draw_face(img: np.ndarray, centre: tuple[int, int], size: int, skin=(205, 160, 135)) -> None:
+    """A head and neck of ``skin`` colour with hair, eyes and mouth, drawn in place."""
+    cx, cy = centre
+    cv2.rectangle(img, (cx - size // 3, cy), (cx + size // 3, cy + int(1.6 * size)), [0.9 * c for c in skin], -1)
+    cv2.ellipse(img, (cx, cy), (int(0.8 * size), size), 0, 0, 360, skin, -1)
+    cv2.ellipse(img, (cx, cy - size // 3), (int(0.8 * size) + 2, int(0.75 * size)), 0, 180, 360, (50, 35, 25), -1)
+    for ex in (-size // 3, size // 3):
+        cv2.circle(img, (cx + ex, cy), max(2, size // 8), (40, 30, 30), -1)
+    cv2.ellipse(img, (cx, cy + size // 2), (size // 3, max(2, size // 10)), 0, 0, 180, (150, 60, 60), -1)

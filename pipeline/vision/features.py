@@ -34,6 +34,9 @@ MAX_WIDTH = 1.1
 SPLIT_PRESSED = True
 #: Typical finger width (palm radii) when no single finger shows it.
 FINGER_WIDTH = 0.5
+#: A finger sticks out beyond the palm at least this fraction of the longest one's length;
+#: a shorter peak beside long fingers is a knuckle or the side of a curled finger.
+MIN_RELATIVE_LENGTH = 0.4
 #: Contour points within this angle of the arm direction are the wrist, not fingers.
 ARM_HALF_ANGLE = np.deg2rad(55)
 
@@ -234,6 +237,25 @@ def split_pressed(tips_widths: list[tuple["Tip", float]], p: Palm) -> list["Tip"
         else:
             out.append(t)
     return sorted(out, key=lambda u: u.angle)
+
+
+def drop_short(tips: list[Tip], fraction: float | None = None) -> list[Tip]:
+    """Drop tips sticking out beyond the palm less than ``fraction`` of the longest finger.
+
+    Lengths are ``reach - 1`` palm radii (beyond the palm disc); ``fraction``
+    defaults to :data:`MIN_RELATIVE_LENGTH`.
+
+    Examples
+    --------
+    >>> tip = lambda reach: Tip(np.zeros(2), reach, 1.0, 0.0)
+    >>> [t.reach for t in drop_short([tip(3.0), tip(1.7), tip(2.6)])]
+    [3.0, 2.6]
+    """
+    fraction = MIN_RELATIVE_LENGTH if fraction is None else fraction
+    if not tips:
+        return []
+    top = max(t.reach for t in tips) - 1.0
+    return [t for t in tips if t.reach - 1.0 >= fraction * top]
 
 
 def holes(mask: np.ndarray, min_fraction: float = 0.01) -> list[np.ndarray]:

@@ -10,12 +10,16 @@ import numpy as np
 
 from . import classify, features
 from .io import load_image
-from .segment import segment
+from .segment import is_binary, segment
 from .shape import Finger, HandShape
 from .skeleton import finger_polylines
 
 #: Longest side of the working image; results are mapped back to input pixels.
 WORK_SIDE = 256
+#: Smaller photos are upsampled (bicubic) to this longest side before segmentation, so that a
+#: one-pixel gap between two fingers survives thresholding and morphology as a notch. Binary
+#: silhouettes are not: they carry no sub-pixel information.
+MIN_PHOTO_SIDE = 150
 
 
 def perceive(source: str | Path | np.ndarray, work_side: int = WORK_SIDE) -> HandShape:
@@ -53,9 +57,15 @@ def perceive(source: str | Path | np.ndarray, work_side: int = WORK_SIDE) -> Han
     t_load = time.perf_counter()
     H, W = rgb.shape[:2]
     scale = min(1.0, work_side / max(H, W))
-    work = cv2.resize(rgb, (max(1, round(W * scale)), max(1, round(H * scale))), interpolation=cv2.INTER_AREA) \
-        if scale < 1.0 else rgb
-    seg = segment(work)
+    binary = is_binary(rgb)
+    if max(H, W) < MIN_PHOTO_SIDE and not binary:
+        scale = MIN_PHOTO_SIDE / max(H, W)
+    if scale != 1.0:
+        work = cv2.resize(rgb, (max(1, round(W * scale)), max(1, round(H * scale))),
+                          interpolation=cv2.INTER_AREA if scale < 1 else cv2.INTER_CUBIC)
+    else:
+        work = rgb
+    seg = segment(work, binary)
     t_seg = time.perf_counter()
     p0 = features.palm(seg.mask)
     hand = features.cut_wrist(seg.mask, p0)
@@ -65,12 +75,18 @@ def perceive(source: str | Path | np.ndarray, work_side: int = WORK_SIDE) -> Han
     hole_list = features.holes(hand)
     tips = features.fingertips(contour, p, mask=hand)
     tips = [t for t in tips if not features.closed_by_hole(t, p, hole_list)][:5]
+    tips = features.drop_short(tips)
     thumb = features.thumb_index(tips)
     lines = finger_polylines(hand, p.center, [t.point for t in tips])
     t_feat = time.perf_counter()
 
     inv = 1.0 / scale
-    mask = cv2.resize(hand, (W, H), interpolation=cv2.INTER_NEAREST) if scale < 1.0 else hand
+    if scale < 1.0:
+        mask = cv2.resize(hand, (W, H), interpolation=cv2.INTER_NEAREST)
+    elif scale > 1.0:  # majority vote of the working pixels under each input pixel
+        mask = (cv2.resize(hand.astype(np.float32), (W, H), interpolation=cv2.INTER_AREA) >= 0.5).astype(np.uint8)
+    else:
+        mask = hand
     contour_in = features.outer_contour(mask)
     hull_idx = cv2.convexHull(contour_in.reshape(-1, 1, 2), returnPoints=False)
     try:

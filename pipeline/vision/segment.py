@@ -9,8 +9,9 @@ combined per image:
    robust to the arm entering through one side;
 3. the two log-likelihoods are combined into one score, thresholded with
    Otsu's method, cleaned by morphology;
-4. **candidates** — every connected blob is scored for hand-likeness (a palm
-   disc, protrusions, a plausible size, skin agreement) instead of taking the
+4. **candidates** — every sizeable region is scored for hand-likeness
+   (:mod:`.candidates`: a palm disc once the forearm is cut, finger-like
+   protrusions, solidity, not a rectangle, one chroma) instead of taking the
    largest; nothing hand-like means :class:`~pipeline.errors.NoHandFound`;
 5. **holes** — small holes are filled, a real one (the ring of an OK sign)
    is kept.
@@ -24,6 +25,7 @@ import cv2
 import numpy as np
 
 from ..errors import NoHandFound
+from .candidates import MIN_SCORE, best_candidate
 
 # Generic skin chroma (YCrCb, 8-bit): centre and covariance from common skin-detection practice.
 _SKIN_MEAN = np.array([152.0, 110.0])
@@ -42,7 +44,12 @@ class Segmentation:
 
 
 def is_binary(rgb: np.ndarray) -> bool:
-    """Whether the image is a silhouette: grey, and nearly all pixels near black or white."""
+    """Whether the image is a silhouette: grey, and nearly all pixels near black or white.
+
+    Decided on a regular sample of about 40 000 pixels.
+    """
+    step = max(1, int(np.sqrt(rgb.shape[0] * rgb.shape[1] / 40_000)))
+    rgb = rgb[::step, ::step]
     chroma = np.abs(rgb.astype(np.int16) - rgb.mean(axis=2, keepdims=True)).max()
     if chroma > 24:
         return False
@@ -51,10 +58,21 @@ def is_binary(rgb: np.ndarray) -> bool:
     return extreme >= 0.97 * g.size
 
 
+def _quad(d: np.ndarray, inv: np.ndarray) -> np.ndarray:
+    """``d^T inv d`` per pixel for a symmetric ``inv`` (written out: einsum is several times slower)."""
+    k = d.shape[-1]
+    out = np.zeros(d.shape[:-1], np.float32)
+    for i in range(k):
+        out += np.float32(inv[i, i]) * d[..., i] * d[..., i]
+        for j in range(i + 1, k):
+            out += np.float32(2 * inv[i, j]) * d[..., i] * d[..., j]
+    return out
+
+
 def _gauss_loglik(x: np.ndarray, mean: np.ndarray, cov: np.ndarray) -> np.ndarray:
     inv = np.linalg.inv(cov + 1e-6 * np.eye(2))
-    d = x - mean
-    return -0.5 * np.einsum("...i,ij,...j->...", d, inv, d) - 0.5 * np.log(np.linalg.det(cov) + 1e-12)
+    d = x - mean.astype(np.float32)
+    return -0.5 * _quad(d, inv) - np.float32(0.5 * np.log(np.linalg.det(cov) + 1e-12))
 
 
 def skin_score(rgb: np.ndarray) -> np.ndarray:
@@ -73,11 +91,11 @@ def skin_score(rgb: np.ndarray) -> np.ndarray:
     bg_mean = bg.mean(axis=0)
     bg_cov = np.cov(bg.T) + np.diag([900.0, 4.0, 4.0])  # tolerant of brightness (vignetting, shade)
     inv = np.linalg.inv(bg_cov)
-    d = lab - bg_mean
-    bg_dist = np.sqrt(np.einsum("...i,ij,...j->...", d, inv, d))
+    bg_dist = np.sqrt(_quad(lab - bg_mean.astype(np.float32), inv))
     # skin: generic model, refitted to this image's most skin-like, non-background pixels
     ll = _gauss_loglik(crcb, _SKIN_MEAN, _SKIN_COV)
-    seed = (ll > np.percentile(ll, 80)) & (bg_dist > np.percentile(bg_dist, 60))
+    step = max(1, int(np.sqrt(ll.size / 20_000)))  # quantiles from a regular sample
+    seed = (ll > np.percentile(ll[::step, ::step], 80)) & (bg_dist > np.percentile(bg_dist[::step, ::step], 60))
     if np.count_nonzero(seed) > 50:
         px = crcb[seed]
         mean = 0.5 * (px.mean(axis=0) + _SKIN_MEAN)
@@ -88,42 +106,11 @@ def skin_score(rgb: np.ndarray) -> np.ndarray:
     return (0.5 * skin + 0.5 * bgs).astype(np.float32)
 
 
-def _fill_small_holes(mask: np.ndarray, max_area: float) -> np.ndarray:
-    cnts, hier = cv2.findContours(mask, cv2.RETR_CCOMP, cv2.CHAIN_APPROX_SIMPLE)
-    out = mask.copy()
-    if hier is None:
-        return out
-    for c, hh in zip(cnts, hier.reshape(-1, 4)):
-        if hh[3] >= 0 and cv2.contourArea(c) < max_area:
-            cv2.drawContours(out, [c], -1, 1, -1)
-    return out
-
-
-def hand_likeness(blob: np.ndarray, image_area: int) -> float:
-    """Score 0..1 of how hand-like a binary blob is (size, palm disc, protrusions, solidity)."""
-    area = float(np.count_nonzero(blob))
-    if area < 0.005 * image_area:
-        return 0.0
-    sides = int(blob[0].any()) + int(blob[-1].any()) + int(blob[:, 0].any()) + int(blob[:, -1].any())
-    if sides >= 3 and area > 0.6 * image_area:  # a wall, a table: the scene, not a hand in it
-        return 0.0
-    dt = cv2.distanceTransform(blob, cv2.DIST_L2, 5)
-    r = float(dt.max())
-    if r < 2:
-        return 0.0
-    palm_fraction = np.pi * r * r / area  # a palm disc covers 20..70 % of a hand
-    cnts, _ = cv2.findContours(blob, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
-    c = max(cnts, key=cv2.contourArea)
-    hull_area = cv2.contourArea(cv2.convexHull(c))
-    solidity = cv2.contourArea(c) / max(hull_area, 1.0)
-    size = min(1.0, area / (0.03 * image_area))
-    s_palm = np.exp(-((palm_fraction - 0.4) / 0.3) ** 2)
-    s_sol = np.exp(-((solidity - 0.8) / 0.25) ** 2)
-    return float(size * (0.55 * s_palm + 0.45 * s_sol))
-
-
-def segment(rgb: np.ndarray) -> Segmentation:
+def segment(rgb: np.ndarray, binary: bool | None = None) -> Segmentation:
     """Segment the most hand-like region of ``rgb`` (uint8, working resolution).
+
+    ``binary`` says whether the image is a silhouette (decided with
+    :func:`is_binary` when not given).
 
     Raises
     ------
@@ -131,39 +118,25 @@ def segment(rgb: np.ndarray) -> Segmentation:
         When no candidate is hand-like; the message gives the best candidate's area.
     """
     h, w = rgb.shape[:2]
-    if is_binary(rgb):
+    if is_binary(rgb) if binary is None else binary:
         g = rgb[:, :, 0]
         mask = (g > 127).astype(np.uint8)
         border = np.concatenate([mask[0], mask[-1], mask[:, 0], mask[:, -1]])
         if border.mean() > 0.6:  # white background, dark hand
             mask = 1 - mask
+        best, blob, n_like, runner_up, best_area = best_candidate(mask, None)
         method = "binary"
     else:
         score = skin_score(rgb)
-        if float(np.percentile(score, 99) - np.percentile(score, 1)) < 0.05:
+        lo, hi = np.percentile(score[::2, ::2], [1, 99])
+        if float(hi - lo) < 0.05:
             raise NoHandFound("no hand-like region found: the image is uniform")
         s8 = np.clip(score * 255, 0, 255).astype(np.uint8)
         s8 = cv2.GaussianBlur(s8, (5, 5), 0)
         t, _ = cv2.threshold(s8, 0, 255, cv2.THRESH_BINARY + cv2.THRESH_OTSU)
-        mask = (s8 > t).astype(np.uint8)
+        best, blob, n_like, runner_up, best_area = best_candidate((s8 > t).astype(np.uint8), rgb)
         method = "colour"
-    k = max(3, (min(h, w) // 80) | 1)
-    kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (k, k))
-    mask = cv2.morphologyEx(mask, cv2.MORPH_OPEN, kernel)
-    mask = cv2.morphologyEx(mask, cv2.MORPH_CLOSE, kernel)
-    n, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
-    order = np.argsort(-stats[1:, cv2.CC_STAT_AREA])[:6] + 1
-    scored = []
-    for lab in order:
-        blob = (labels == lab).astype(np.uint8)
-        scored.append((hand_likeness(blob, h * w), lab))
-    scored.sort(reverse=True)
-    if not scored or scored[0][0] < 0.15:
-        best_area = int(stats[1:, cv2.CC_STAT_AREA].max()) if n > 1 else 0
+    if blob is None or best < MIN_SCORE:
         raise NoHandFound(f"no hand-like region found (best candidate {best_area} px, "
                           f"{100.0 * best_area / (h * w):.1f} % of the image)")
-    best, lab = scored[0]
-    blob = (labels == lab).astype(np.uint8)
-    blob = _fill_small_holes(blob, max_area=0.02 * np.count_nonzero(blob))
-    hand_like = [s for s, _ in scored if s >= 0.15]
-    return Segmentation(blob, method, best, len(hand_like), scored[1][0] if len(scored) > 1 else 0.0)
+    return Segmentation(blob, method, best, n_like, runner_up)

@@ -1,0 +1,176 @@
+"""Hand candidates: the connected regions of the score map, and how hand-like each is.
+
+In a cluttered room the skin/background score alone does not find the hand:
+wooden furniture, beige walls and the person's own face score as high. So
+every sizeable region is scored for **hand-likeness** and the best is kept:
+a palm disc of plausible size once the forearm is cut at the wrist,
+protruding fingers narrower than a finger (the same fingertip test the
+feature stage uses), a moderate solidity; penalised when rectangular
+(furniture, books, a shirt) or of two chromas (a hand merged with a table).
+
+Measured and dropped (``benchmarks/make_clutter.py``): thresholds above and
+below Otsu's and splitting two-coloured regions by k-means found the hand in
+no more scenes and cost 0.5 % on the plain photos.
+"""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+from . import features
+
+#: Largest regions scored.
+MAX_CANDIDATES = 6
+#: Holes under this fraction of a region's area are filled; larger ones (an OK sign's ring) kept.
+HOLE_FILL = 0.02
+#: Chroma distance (Lab) between a region's two colour clusters above which it is two things.
+ONE_COLOUR = 8.0
+#: Below this nothing is a hand.
+MIN_SCORE = 0.15
+
+
+def fill_small_holes(blob: np.ndarray, fraction: float = HOLE_FILL) -> np.ndarray:
+    """Fill the holes smaller than ``fraction`` of the blob's area (creases, highlights); keep real rings."""
+    cnts, hier = cv2.findContours(blob, cv2.RETR_CCOMP, cv2.CHAIN_APPROX_SIMPLE)
+    out = blob.copy()
+    if hier is None:
+        return out
+    max_area = fraction * np.count_nonzero(blob)
+    for c, hh in zip(cnts, hier.reshape(-1, 4)):
+        if hh[3] >= 0 and cv2.contourArea(c) < max_area:
+            cv2.drawContours(out, [c], -1, 1, -1)
+    return out
+
+
+def _crop(blob: np.ndarray) -> np.ndarray:
+    """The blob's bounding box, one pixel of margin on every side not on the image border.
+
+    A blob touching the image border still touches the crop's border there (the
+    arm's entry), and nowhere else.
+    """
+    ys, xs = np.nonzero(blob)
+    h, w = blob.shape
+    y0, y1, x0, x1 = ys.min(), ys.max() + 1, xs.min(), xs.max() + 1
+    crop = blob[y0:y1, x0:x1]
+    return np.pad(crop, ((int(y0 > 0), int(y1 < h)), (int(x0 > 0), int(x1 < w))))
+
+
+def colour_spread(blob: np.ndarray, lab: np.ndarray) -> float:
+    """Chroma distance (Lab a*b*) between the two colour clusters of a region's pixels.
+
+    One hand is one skin colour lit unevenly: its two clusters differ in
+    lightness, hardly in chroma (under 7 on 97 % of the Sign-Language-Digits
+    hands). A hand merged with a table or a wall has two chromas. A cluster
+    under 15 % of the pixels counts as none (returns 0).
+    """
+    px = lab[blob > 0]
+    if len(px) < 50:
+        return 0.0
+    sample = np.ascontiguousarray(px[:: max(1, len(px) // 1500)])
+    cv2.setRNGSeed(1)
+    crit = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_MAX_ITER, 10, 0.5)
+    _, labels, centres = cv2.kmeans(sample, 2, None, crit, 1, cv2.KMEANS_PP_CENTERS)
+    if np.bincount(labels.ravel(), minlength=2).min() < 0.15 * len(labels):
+        return 0.0
+    return float(np.hypot(*(centres[0, 1:] - centres[1, 1:])))
+
+
+def hand_likeness(blob: np.ndarray, image_area: int, lab: np.ndarray | None = None) -> float:
+    """Score 0..1 of how hand-like a binary blob is.
+
+    The forearm is cut at the wrist first (as the feature stage does); then
+    the score combines size, the palm disc's share of the hand (20-70 %),
+    solidity, and finger-like protrusions (the feature stage's fingertip
+    test, widths included). A rectangle (area near its rotated bounding
+    rectangle's: furniture, books, a shirt) is penalised, and so, given the
+    image in Lab (``lab``), is a region of two chromas (:func:`colour_spread`
+    over :data:`ONE_COLOUR`).
+
+    Examples
+    --------
+    >>> import cv2, numpy as np
+    >>> hand = np.zeros((120, 100), np.uint8)
+    >>> _ = cv2.circle(hand, (50, 75), 22, 1, -1)
+    >>> for x in (32, 44, 56, 68):
+    ...     _ = cv2.rectangle(hand, (x - 4, 15), (x + 4, 70), 1, -1)
+    >>> box = np.zeros((120, 100), np.uint8)
+    >>> _ = cv2.rectangle(box, (20, 30), (80, 100), 1, -1)
+    >>> disc = np.zeros((120, 100), np.uint8)
+    >>> _ = cv2.circle(disc, (50, 60), 30, 1, -1)
+    >>> h, b, d = (hand_likeness(m, m.size) for m in (hand, box, disc))
+    >>> bool(h > d > b)
+    True
+    """
+    area = float(np.count_nonzero(blob))
+    if area < 0.005 * image_area:
+        return 0.0
+    sides = int(blob[0].any()) + int(blob[-1].any()) + int(blob[:, 0].any()) + int(blob[:, -1].any())
+    if sides >= 3 and area > 0.6 * image_area:  # a wall, a table: the scene, not a hand in it
+        return 0.0
+    blob_full, blob = blob, _crop(blob)
+    outer = features.outer_contour(blob)
+    (_, (rw, rh), _) = cv2.minAreaRect(outer)
+    rectangularity = cv2.contourArea(outer) / max(rw * rh, 1.0)
+    p0 = features.palm(blob)
+    if p0.radius < 2:
+        return 0.0
+    hand = features.cut_wrist(blob, p0)
+    p = features.palm(hand)
+    p = features.Palm(p.center, p.radius, p0.arm)
+    contour = features.outer_contour(hand)
+    tips = features.fingertips(contour, p, mask=hand)
+    hand_area = float(np.count_nonzero(hand))
+    solidity = cv2.contourArea(contour) / max(cv2.contourArea(cv2.convexHull(contour)), 1.0)
+    size = min(1.0, area / (0.03 * image_area))
+    s_palm = np.exp(-((np.pi * p.radius ** 2 / hand_area - 0.45) / 0.3) ** 2)
+    s_sol = np.exp(-((solidity - 0.8) / 0.25) ** 2)
+    s_fingers = 1.0 if 1 <= len(tips) <= 5 else 0.5
+    p_rect = 1.0 if rectangularity < 0.85 else float(np.exp(-((rectangularity - 0.85) / 0.07) ** 2))
+    spread = colour_spread(blob_full, lab) if lab is not None else 0.0
+    p_colour = 1.0 if spread <= ONE_COLOUR else float(np.exp(-((spread - ONE_COLOUR) / 6.0) ** 2))
+    return float(size * (0.3 * s_palm + 0.25 * s_sol + 0.45 * s_fingers) * p_rect * p_colour)
+
+
+def _clean(mask: np.ndarray, kernel: np.ndarray) -> np.ndarray:
+    mask = cv2.morphologyEx(mask, cv2.MORPH_OPEN, kernel)
+    return cv2.morphologyEx(mask, cv2.MORPH_CLOSE, kernel)
+
+
+def components(mask: np.ndarray, keep: int, min_area: float) -> list[np.ndarray]:
+    """The ``keep`` largest 8-connected components of at least ``min_area`` pixels, small holes filled."""
+    n, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
+    out = []
+    for lab in np.argsort(-stats[1:, cv2.CC_STAT_AREA])[:keep] + 1:
+        if stats[lab, cv2.CC_STAT_AREA] < min_area:
+            break
+        out.append(fill_small_holes((labels == lab).astype(np.uint8)))
+    return out
+
+
+def best_candidate(mask: np.ndarray, rgb: np.ndarray | None) -> tuple[float, np.ndarray | None, int, float, int]:
+    """The most hand-like region of a 0/1 foreground ``mask``.
+
+    The mask is cleaned by morphology and its :data:`MAX_CANDIDATES` largest
+    regions are scored with :func:`hand_likeness` (with the colours of
+    ``rgb`` when given; silhouettes have none).
+
+    Returns ``(score, blob, candidates, runner_up, largest_area)``: the best
+    score and its 0/1 mask (``None`` when no region is large enough), how many
+    regions are hand-like, the runner-up's score, and the largest region's
+    area (for the "no hand" message).
+    """
+    h, w = mask.shape
+    k = max(3, (min(h, w) // 80) | 1)
+    kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (k, k))
+    mask = _clean(mask, kernel)
+    blobs = components(mask, MAX_CANDIDATES, 0.005 * h * w)
+    if not blobs:
+        n, _, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
+        return 0.0, None, 0, 0.0, int(stats[1:, cv2.CC_STAT_AREA].max()) if n > 1 else 0
+    lab = None if rgb is None else \
+        cv2.cvtColor(cv2.GaussianBlur(rgb, (5, 5), 0), cv2.COLOR_RGB2LAB).astype(np.float32)
+    scored = sorted(((hand_likeness(b, h * w, lab), i) for i, b in enumerate(blobs)), reverse=True)
+    n_like = sum(1 for sc, _ in scored if sc >= MIN_SCORE)
+    return (scored[0][0], blobs[scored[0][1]], n_like, scored[1][0] if len(scored) > 1 else 0.0,
+            int(np.count_nonzero(blobs[0])))

@@ -1,0 +1,80 @@
+"""The vision stage in scenes with distractors: a face of the same skin, skin-coloured furniture, small photos."""
+
+import importlib
+
+import cv2
+import numpy as np
+import pytest
+
+from hands import draw_face, skin_photo, synthetic_hand
+from pipeline.vision import perceive
+from pipeline.vision.candidates import ONE_COLOUR, colour_spread, hand_likeness
+
+perceive_module = importlib.import_module("pipeline.vision.perceive")
+
+
+def _scene(fingers: int, width: int = 420) -> tuple[np.ndarray, np.ndarray]:
+    """A 300 x ``width`` scene: the hand (arm to the bottom edge) on the right, room on the left."""
+    hand = np.zeros((300, width), np.uint8)
+    hand[60:300, width - 240:width] = synthetic_hand(fingers, size=240)
+    return hand, skin_photo(hand)
+
+
+def _is_the_hand(found: np.ndarray, hand: np.ndarray) -> bool:
+    """The found mask lies on the hand and covers most of it (the forearm is cut off at the wrist)."""
+    inside = np.count_nonzero((found > 0) & (hand > 0))
+    return inside >= 0.95 * np.count_nonzero(found) and inside >= 0.6 * np.count_nonzero(hand)
+
+
+@pytest.mark.parametrize("fingers", [1, 2, 5])
+def test_a_face_of_the_same_skin_is_not_taken_for_the_hand(fingers):
+    # (a fist beside a face is not tested: by shape alone a head on a neck is as hand-like)
+    hand, img = _scene(fingers)
+    draw_face(img, (90, 110), 55)  # bigger than the hand's palm, same skin colour
+    found = perceive(img)
+    assert found.finger_count == fingers
+    assert found.palm_center[0] > 200  # the hand's palm, not the face
+    assert _is_the_hand(found.mask, hand)
+
+
+def test_a_skin_coloured_table_beside_the_hand_is_not_the_hand():
+    hand, img = _scene(3)
+    cv2.rectangle(img, (10, 150), (160, 299), (200, 150, 100), -1)  # light wood, touching the bottom edge
+    found = perceive(img)
+    assert found.finger_count == 3 and _is_the_hand(found.mask, hand)
+
+
+def test_rectangles_score_below_hands():
+    hand = synthetic_hand(4, size=200) // 255
+    box = np.zeros_like(hand)
+    cv2.rectangle(box, (40, 60), (160, 199), 1, -1)  # same area class, touching the bottom edge like an arm
+    assert hand_likeness(hand, hand.size) > 0.8
+    assert hand_likeness(box, box.size) < 0.5 * hand_likeness(hand, hand.size)
+
+
+def test_colour_spread_separates_shading_from_a_second_colour():
+    mask = np.zeros((100, 100), np.uint8)
+    mask[10:90, 10:90] = 1
+    img = skin_photo(mask)
+    img[10:90, 10:50] = (img[10:90, 10:50] * 0.6).astype(np.uint8)  # half in shadow: lightness only
+    lab = cv2.cvtColor(img, cv2.COLOR_RGB2LAB).astype(np.float32)
+    assert colour_spread(mask, lab) < ONE_COLOUR
+    img[10:90, 10:50] = (120, 170, 90)  # half a green object: another chroma
+    lab = cv2.cvtColor(img, cv2.COLOR_RGB2LAB).astype(np.float32)
+    assert colour_spread(mask, lab) > 2 * ONE_COLOUR
+
+
+def test_a_small_photo_keeps_the_gaps_between_fingers(monkeypatch):
+    # 96 px photo, three round-tipped fingers one pixel apart: at the photo's own size thresholding
+    # and morphology close a gap; upsampled first (MIN_PHOTO_SIDE), both notches survive
+    mask = np.zeros((96, 96), np.uint8)
+    cv2.circle(mask, (48, 64), 17, 1, -1)
+    cv2.ellipse(mask, (48, 95), (13, 20), 0, 0, 360, 1, -1)
+    for x in (40, 48, 56):
+        cv2.line(mask, (x, 20), (x, 60), 1, 7)
+        cv2.circle(mask, (x, 20), 3, 1, -1)
+    img = skin_photo(mask)
+    found = perceive(img)
+    assert found.finger_count == 3 and found.mask.shape == (96, 96)
+    monkeypatch.setattr(perceive_module, "MIN_PHOTO_SIDE", 0)
+    assert perceive(img).finger_count == 2  # what the upsampling buys
