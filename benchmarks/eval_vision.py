@@ -93,11 +93,14 @@ def main() -> int:
         per[gesture].append(pred == truth)
         if gesture in GESTURE_TO_PRESHAPE:
             shape_ok.append(label == GESTURE_TO_PRESHAPE[gesture])
-        if r.get("mask") and hand is not None:
+        iou = float("nan")
+        if r.get("mask"):  # a hand we did not find scores 0
             m = load_image(a.dataset / r["mask"])[:, :, 0] > 127
-            ious.append(np.count_nonzero(m & (hand.mask > 0)) / max(1, np.count_nonzero(m | (hand.mask > 0))))
+            found = hand.mask > 0 if hand is not None else np.zeros_like(m)
+            iou = np.count_nonzero(m & found) / max(1, np.count_nonzero(m | found))
+            ious.append(iou)
         out_rows.append({"file": r["file"], "finger_count": truth, "predicted": pred, "preshape": label,
-                         "gesture": gesture, "error": err, "ms": round(1e3 * times[-1], 2)})
+                         "gesture": gesture, "error": err, "mask_iou": round(iou, 4), "ms": round(1e3 * times[-1], 2)})
     n = len(rows)
     exact = sum(v for (g, p), v in conf.items() if g == p) / n
     within = sum(v for (g, p), v in conf.items() if (g == p) or (g >= 0 and p >= 0 and abs(g - p) <= 1)) / n
@@ -107,7 +110,8 @@ def main() -> int:
     if shape_ok and a.method != "tutorial":
         print(f"preshape (where labels map) {100 * np.mean(shape_ok):6.1f} %  ({len(shape_ok)} images)")
     if ious:
-        print(f"mask IoU mean {np.mean(ious):.3f}")
+        print(f"mask IoU mean {np.mean(ious):.3f}, at least 0.8 on {100 * np.mean(np.array(ious) >= 0.8):.1f} % "
+              f"({len(ious)} masks; a hand not found counts 0)")
     print(f"no hand found           {sum(v for (g, p), v in conf.items() if p < 0)}")
     empty = sum(v for (g, p), v in conf.items() if g < 0)
     if empty:

@@ -78,3 +78,18 @@ def test_a_small_photo_keeps_the_gaps_between_fingers(monkeypatch):
     assert found.finger_count == 3 and found.mask.shape == (96, 96)
     monkeypatch.setattr(perceive_module, "MIN_PHOTO_SIDE", 0)
     assert perceive(img).finger_count == 2  # what the upsampling buys
+
+
+SKIN_TONES = {"very light": (240, 205, 185), "light": (225, 180, 150), "medium": (190, 140, 105),
+              "tan": (160, 110, 80), "brown": (120, 80, 55), "dark": (85, 55, 40), "very dark": (60, 40, 30)}
+
+
+@pytest.mark.parametrize("tone", list(SKIN_TONES))
+@pytest.mark.parametrize("background", [(235, 235, 235), (40, 40, 45), (215, 195, 170)], ids=["white", "black", "beige"])
+def test_every_skin_tone_on_light_and_dark_backgrounds(tone, background):
+    # the skin model is refitted per image, so no tone is "the" skin colour
+    for fingers in (0, 3):
+        hand, _ = _scene(fingers, width=300)
+        img = skin_photo(hand, skin=SKIN_TONES[tone], background=background)
+        found = perceive(img)
+        assert found.finger_count == fingers and _is_the_hand(found.mask, hand)

@@ -8,9 +8,11 @@ protruding fingers narrower than a finger (the same fingertip test the
 feature stage uses), a moderate solidity; penalised when rectangular
 (furniture, books, a shirt) or of two chromas (a hand merged with a table).
 
-Measured and dropped (``benchmarks/make_clutter.py``): thresholds above and
-below Otsu's and splitting two-coloured regions by k-means found the hand in
-no more scenes and cost 0.5 % on the plain photos.
+Measured and dropped (on ``benchmarks/make_clutter.py`` scenes and the plain
+Sign-Language-Digits photos): thresholds above and below Otsu's, splitting
+two-coloured regions by k-means, and re-segmenting with colour histograms
+learnt from the first choice each moved the cluttered scenes by under 2 %
+and cost 0.5 % on the plain photos.
 """
 
 from __future__ import annotations
@@ -112,12 +114,9 @@ def hand_likeness(blob: np.ndarray, image_area: int, lab: np.ndarray | None = No
     outer = features.outer_contour(blob)
     (_, (rw, rh), _) = cv2.minAreaRect(outer)
     rectangularity = cv2.contourArea(outer) / max(rw * rh, 1.0)
-    p0 = features.palm(blob)
-    if p0.radius < 2:
+    hand, p = features.hand_and_palm(blob)
+    if p.radius < 2:
         return 0.0
-    hand = features.cut_wrist(blob, p0)
-    p = features.palm(hand)
-    p = features.Palm(p.center, p.radius, p0.arm)
     contour = features.outer_contour(hand)
     tips = features.fingertips(contour, p, mask=hand)
     hand_area = float(np.count_nonzero(hand))

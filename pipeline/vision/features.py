@@ -106,6 +106,14 @@ def cut_wrist(mask: np.ndarray, p: Palm, reach: float = 1.35, half_width: float 
     return out
 
 
+def hand_and_palm(mask: np.ndarray) -> tuple[np.ndarray, Palm]:
+    """The hand without its forearm, and its palm (centre and radius of the hand, arm direction of the whole)."""
+    p0 = palm(mask)
+    hand = cut_wrist(mask, p0)
+    p = palm(hand)
+    return hand, Palm(p.center, p.radius, p0.arm)
+
+
 def outer_contour(mask: np.ndarray) -> np.ndarray:
     """The largest external contour as an ``(n, 2)`` int array (every boundary pixel)."""
     cnts, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)

@@ -67,10 +67,7 @@ def perceive(source: str | Path | np.ndarray, work_side: int = WORK_SIDE) -> Han
         work = rgb
     seg = segment(work, binary)
     t_seg = time.perf_counter()
-    p0 = features.palm(seg.mask)
-    hand = features.cut_wrist(seg.mask, p0)
-    p = features.palm(hand)
-    p = features.Palm(p.center, p.radius, p0.arm)
+    hand, p = features.hand_and_palm(seg.mask)
     contour = features.outer_contour(hand)
     hole_list = features.holes(hand)
     tips = features.fingertips(contour, p, mask=hand)
