@@ -30,6 +30,8 @@ PRESSED_SEPARATION = 0.45
 PRESSED_REACH = 0.6
 #: A finger is at most this wide (palm radii) half-way out; wider is a knuckle or a fist's corner.
 MAX_WIDTH = 1.1
+#: A finger sticks out beyond the palm disc at least this many times its own width.
+MIN_ASPECT = 1.3
 #: Split a peak twice a finger wide into two pressed fingers.
 SPLIT_PRESSED = True
 #: Typical finger width (palm radii) when no single finger shows it.
@@ -220,16 +222,19 @@ def fingertips(contour: np.ndarray, p: Palm, extended: float | None = None,
         keep = [(t, wd) for t, wd in zip(tips, widths) if not wd > MAX_WIDTH]  # unknown (nan) width: keep
         tips = [t for t, _ in keep]
         if SPLIT_PRESSED:
-            tips = split_pressed(keep, p)
+            keep = split_pressed(keep, p)
+        # a finger is elongated; a knuckle or a fist's corner is about as wide as it sticks out
+        tips = [t for t, wd in keep if not t.reach - 1.0 < MIN_ASPECT * wd]  # unknown (nan) width: keep
     return tips
 
 
-def split_pressed(tips_widths: list[tuple["Tip", float]], p: Palm) -> list["Tip"]:
+def split_pressed(tips_widths: list[tuple["Tip", float]], p: Palm) -> list[tuple["Tip", float]]:
     """Two fingers pressed together show one peak of twice a finger's width: split it in two.
 
     The typical width is the median of the clearly single fingers (else
     ``FINGER_WIDTH``); a tip at least ``1.7x`` as wide is two fingers, whose
-    tips are placed a quarter of the width to either side.
+    tips are placed a quarter of the width to either side. Returns the tips
+    with the width of each finger (half the peak's for a split one).
     """
     singles = [wd for _, wd in tips_widths if np.isfinite(wd) and wd < 0.7]
     typical = float(np.median(singles)) if singles else FINGER_WIDTH
@@ -240,11 +245,11 @@ def split_pressed(tips_widths: list[tuple["Tip", float]], p: Palm) -> list["Tip"
             d = (t.point - p.center) / max(np.hypot(*(t.point - p.center)), 1e-9)
             off = 0.25 * wd * p.radius * np.array([-d[1], d[0]])
             da = 0.25 * wd / max(t.reach, 1e-9)
-            out.append(Tip(t.point - off, t.reach, t.prominence, t.angle - da))
-            out.append(Tip(t.point + off, t.reach, t.prominence, t.angle + da))
+            out.append((Tip(t.point - off, t.reach, t.prominence, t.angle - da), wd / 2))
+            out.append((Tip(t.point + off, t.reach, t.prominence, t.angle + da), wd / 2))
         else:
-            out.append(t)
-    return sorted(out, key=lambda u: u.angle)
+            out.append((t, wd))
+    return sorted(out, key=lambda u: u[0].angle)
 
 
 def drop_short(tips: list[Tip], fraction: float | None = None) -> list[Tip]:
