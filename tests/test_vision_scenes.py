@@ -8,6 +8,7 @@ import pytest
 
 from hands import draw_face, skin_photo, synthetic_hand
 from pipeline.vision import perceive
+from pipeline.vision import features
 from pipeline.vision.candidates import ONE_COLOUR, colour_spread, hand_likeness
 
 perceive_module = importlib.import_module("pipeline.vision.perceive")
@@ -93,3 +94,19 @@ def test_every_skin_tone_on_light_and_dark_backgrounds(tone, background):
         img = skin_photo(hand, skin=SKIN_TONES[tone], background=background)
         found = perceive(img)
         assert found.finger_count == fingers and _is_the_hand(found.mask, hand)
+
+
+def test_a_knuckle_beside_a_finger_is_not_a_finger(monkeypatch):
+    # a pointing hand whose curled middle finger shows as a bump that passes the reach, prominence,
+    # width and relative-length tests but sticks out only about as far as it is wide
+    mask = np.zeros((240, 200), np.uint8)
+    cv2.circle(mask, (100, 150), 40, 1, -1)  # palm, radius 40
+    cv2.rectangle(mask, (70, 150), (130, 239), 1, -1)  # wrist to the bottom edge
+    cv2.line(mask, (88, 150), (88, 30), 1, 18)  # the index
+    cv2.circle(mask, (88, 30), 9, 1, -1)
+    cv2.ellipse(mask, (135, 107), (18, 24), 40, 0, 360, 1, -1)  # the knuckle: 2 radii out, 0.9 wide
+    found = perceive(mask * 255)
+    assert found.finger_count == 1 and found.preshape == "point"
+    assert abs(found.fingertips[0][0] - 88) < 6 and found.fingertips[0][1] < 40
+    monkeypatch.setattr(features, "MIN_ASPECT", 0.0)
+    assert perceive(mask * 255).finger_count == 3  # the knuckle, split as two pressed fingers

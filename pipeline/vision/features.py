@@ -220,21 +220,19 @@ def fingertips(contour: np.ndarray, p: Palm, extended: float | None = None,
     if mask is not None and tips:
         widths = finger_widths(mask, p, tips)
         keep = [(t, wd) for t, wd in zip(tips, widths) if not wd > MAX_WIDTH]  # unknown (nan) width: keep
-        tips = [t for t, _ in keep]
-        if SPLIT_PRESSED:
-            keep = split_pressed(keep, p)
         # a finger is elongated; a knuckle or a fist's corner is about as wide as it sticks out
-        tips = [t for t, wd in keep if not t.reach - 1.0 < MIN_ASPECT * wd]  # unknown (nan) width: keep
+        # (tested before splitting, so a wide knuckle is not rescued as two thin fingers)
+        keep = [(t, wd) for t, wd in keep if not t.reach - 1.0 < MIN_ASPECT * wd]
+        tips = split_pressed(keep, p) if SPLIT_PRESSED else [t for t, _ in keep]
     return tips
 
 
-def split_pressed(tips_widths: list[tuple["Tip", float]], p: Palm) -> list[tuple["Tip", float]]:
+def split_pressed(tips_widths: list[tuple["Tip", float]], p: Palm) -> list["Tip"]:
     """Two fingers pressed together show one peak of twice a finger's width: split it in two.
 
     The typical width is the median of the clearly single fingers (else
     ``FINGER_WIDTH``); a tip at least ``1.7x`` as wide is two fingers, whose
-    tips are placed a quarter of the width to either side. Returns the tips
-    with the width of each finger (half the peak's for a split one).
+    tips are placed a quarter of the width to either side.
     """
     singles = [wd for _, wd in tips_widths if np.isfinite(wd) and wd < 0.7]
     typical = float(np.median(singles)) if singles else FINGER_WIDTH
@@ -245,11 +243,11 @@ def split_pressed(tips_widths: list[tuple["Tip", float]], p: Palm) -> list[tuple
             d = (t.point - p.center) / max(np.hypot(*(t.point - p.center)), 1e-9)
             off = 0.25 * wd * p.radius * np.array([-d[1], d[0]])
             da = 0.25 * wd / max(t.reach, 1e-9)
-            out.append((Tip(t.point - off, t.reach, t.prominence, t.angle - da), wd / 2))
-            out.append((Tip(t.point + off, t.reach, t.prominence, t.angle + da), wd / 2))
+            out.append(Tip(t.point - off, t.reach, t.prominence, t.angle - da))
+            out.append(Tip(t.point + off, t.reach, t.prominence, t.angle + da))
         else:
-            out.append((t, wd))
-    return sorted(out, key=lambda u: u[0].angle)
+            out.append(t)
+    return sorted(out, key=lambda u: u.angle)
 
 
 def drop_short(tips: list[Tip], fraction: float | None = None) -> list[Tip]:
