@@ -130,7 +130,12 @@ def main() -> int:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--no-hand", type=float, default=0.1, help="extra scenes without a hand, as a fraction")
     a = ap.parse_args()
-    rows = list(csv.DictReader((a.source / "labels.csv").open()))
+    labels = a.source / "labels.csv"
+    if not labels.is_file() or a.limit < 1:
+        print(f"make_clutter: error: {labels} not found" if a.limit >= 1 else
+              "make_clutter: error: --limit must be at least 1", file=sys.stderr)
+        return 2
+    rows = list(csv.DictReader(labels.open()))
     rows = rows[:: max(1, len(rows) // a.limit)][: a.limit]
     rng = np.random.default_rng(a.seed)
     (a.out / "images").mkdir(parents=True, exist_ok=True)
@@ -158,6 +163,9 @@ def main() -> int:
         out_rows.append({"file": f"images/{name}", "finger_count": r["finger_count"],
                          "gesture": r.get("gesture", ""), "mask": f"masks/scene_{i:04d}.png",
                          "source": r["file"]})
+    if not out_rows:
+        print(f"make_clutter: error: no hand found in any photo of {a.source}", file=sys.stderr)
+        return 2
     for j in range(int(round(a.no_hand * len(out_rows)))):
         img = room(rng)
         skin = skins[rng.integers(len(skins))]
