@@ -28,6 +28,7 @@ import numpy as np  # noqa: E402
 
 from pipeline.errors import FluidhandError, SimulationDiverged  # noqa: E402
 from pipeline.imitation import imitate  # noqa: E402
+from tables import write_csv  # noqa: E402
 
 EXTS = {".jpg", ".jpeg", ".png", ".bmp", ".tif", ".tiff", ".webp"}
 
@@ -102,10 +103,7 @@ def main() -> int:
         table.append(line)
         print(f"{preset}: " + ", ".join(f"{k} {v:.3f}" if isinstance(v, float) else f"{k} {v}"
                                         for k, v in line.items() if k != "preset"), flush=True)
-    with (a.out / "imitation_eval.csv").open("w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=list(rows[0]))
-        w.writeheader()
-        w.writerows(rows)
+    write_csv(a.out / "imitation_eval.csv", rows)
     cols = ["preset", "images", "particles", "iou_mean", "iou_worst", "ceiling_ratio", "tip_recall",
             "tip_recall_ceiling", "rings_open", "rings_open_ceiling", "rerecognised", "rerecognised_ceiling",
             "diverged", "wall_s_median"]

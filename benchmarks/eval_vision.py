@@ -21,7 +21,6 @@ from collections import Counter, defaultdict
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import cv2  # noqa: E402
 import numpy as np  # noqa: E402
@@ -29,6 +28,7 @@ import numpy as np  # noqa: E402
 from pipeline.errors import FluidhandError  # noqa: E402
 from pipeline.vision import load_image, perceive  # noqa: E402
 from tutorial_counter import count_fingers  # noqa: E402
+from tables import write_csv  # noqa: E402
 
 # dataset gesture names -> our preshape labels (only those that are the same hand shape)
 GESTURE_TO_PRESHAPE = {"O_ring": "O_ring", "point": "point", "V": "V", "four": "four", "open_palm": "open_palm",
@@ -36,19 +36,20 @@ GESTURE_TO_PRESHAPE = {"O_ring": "O_ring", "point": "point", "V": "V", "four": "
 
 
 def confusion_png(conf: Counter, path: Path) -> None:
-    labels = ([-1] if any(g < 0 for g, _ in conf) else []) + list(range(6))
+    counts = list(range(6))
+    labels = ([-1] if any(g < 0 for g, _ in conf) else []) + counts  # rows; -1: no hand in view
     cell = 48
-    img = np.full(((len(labels) + 2) * cell, (7 + 2) * cell, 3), 255, np.uint8)
+    img = np.full(((len(labels) + 2) * cell, (len(counts) + 3) * cell, 3), 255, np.uint8)
     top = max(conf.values()) if conf else 1
     for i, g in enumerate(labels):
         cv2.putText(img, "none" if g < 0 else str(g), (4, (i + 2) * cell - cell // 3), cv2.FONT_HERSHEY_SIMPLEX, 0.6, 0, 1)
-        for j, p in enumerate([-1] + [g for g in labels if g >= 0]):
+        for j, p in enumerate([-1] + counts):
             v = conf.get((g, p), 0)
             shade = int(255 - 200 * v / top)
             x0, y0 = (j + 1) * cell + cell // 2, (i + 1) * cell
             cv2.rectangle(img, (x0, y0), (x0 + cell - 2, y0 + cell - 2), (shade, shade, 255), -1)
             cv2.putText(img, str(v), (x0 + 8, y0 + 30), cv2.FONT_HERSHEY_SIMPLEX, 0.5, 0, 1)
-    for j, p in enumerate(["none"] + [g for g in labels if g >= 0]):
+    for j, p in enumerate(["none"] + counts):
         cv2.putText(img, str(p), ((j + 1) * cell + cell // 2 + 8, cell - 12), cv2.FONT_HERSHEY_SIMPLEX, 0.5, 0, 1)
     cv2.putText(img, "rows: true count, columns: predicted", (8, img.shape[0] - 16), cv2.FONT_HERSHEY_SIMPLEX,
                 0.5, 0, 1)
@@ -125,10 +126,7 @@ def main() -> int:
     for g in range(-1 if empty else 0, 6):
         print(f"  {'none' if g < 0 else g:>4}: " + " ".join(f"{conf.get((g, p), 0):4d}" for p in range(-1, 6)))
     confusion_png(conf, a.out / "confusion.png")
-    with (a.out / "vision_eval.csv").open("w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=list(out_rows[0]))
-        w.writeheader()
-        w.writerows(out_rows)
+    write_csv(a.out / "vision_eval.csv", out_rows)
     print(f"\nwrote {a.out}/confusion.png and vision_eval.csv")
     return 0
 

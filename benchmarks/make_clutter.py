@@ -42,6 +42,7 @@ from pipeline.errors import FluidhandError  # noqa: E402
 from pipeline.vision import load_image, perceive  # noqa: E402
 from pipeline.vision.features import palm  # noqa: E402
 from pipeline.vision.segment import segment  # noqa: E402
+from tables import write_csv  # noqa: E402
 
 W, H = 320, 240
 WALLS = [(222, 200, 178), (235, 225, 210), (200, 170, 140), (180, 190, 200), (240, 215, 200), (150, 160, 150)]
@@ -175,10 +176,7 @@ def main() -> int:
                     [cv2.IMWRITE_JPEG_QUALITY, 88])
         out_rows.append({"file": f"images/{name}", "finger_count": "none", "gesture": "no_hand", "mask": "",
                          "source": ""})
-    with (a.out / "labels.csv").open("w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=list(out_rows[0]))
-        w.writeheader()
-        w.writerows(out_rows)
+    write_csv(a.out / "labels.csv", out_rows)
     print(f"wrote {len(out_rows)} scenes to {a.out} (labels.csv, images/, masks/)")
     return 0
 

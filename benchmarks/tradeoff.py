@@ -22,7 +22,6 @@ finite+converged, finite, or the named error it stopped with.
 from __future__ import annotations
 
 import argparse
-import csv
 import math
 import statistics
 import sys
@@ -38,6 +37,7 @@ import numpy as np  # noqa: E402
 from pipeline.errors import FluidhandError, NeighbourOverflow, SimulationDiverged  # noqa: E402
 from pipeline.imitation import imitate  # noqa: E402
 from pipeline.presets import PRESETS, SETTLE_TOL  # noqa: E402
+from tables import write_csv  # noqa: E402
 
 EXTS = {".jpg", ".jpeg", ".png", ".bmp", ".tif", ".tiff", ".webp"}
 
@@ -212,10 +212,7 @@ def main() -> int:
         rows.append(r)
         print(f"{name:<26} {r['time_s_median']:7.3f} s  IoU {r['iou_mean']:.4f}  rerec {r['rerecognised']:.2f}  "
               f"H95 {r['hausdorff95_mean']:.4f}  steps {r['steps_median']}  diverged {r['diverged']}", flush=True)
-    with (a.out / "tradeoff.csv").open("w", newline="") as f:
-        wr = csv.DictWriter(f, fieldnames=list(rows[0]))
-        wr.writeheader()
-        wr.writerows(rows)
+    write_csv(a.out / "tradeoff.csv", rows)
     front = pareto(rows)
     plot(rows, front, a.out / "pareto.png")
     md = ["| configuration | median s/image | mean IoU | re-recognised | Hausdorff95 | diverged |", "|---|---|---|---|---|---|"]
@@ -242,10 +239,7 @@ def main() -> int:
                 outcome, detail = "error", r["errors"] or "failed"
             srows.append({"config": name, "outcome": outcome, "detail": detail, **r})
             print(f"stability {name:<28} {outcome:<9} {detail}", flush=True)
-        with (a.out / "stability.csv").open("w", newline="") as f:
-            wr = csv.DictWriter(f, fieldnames=list(srows[0]))
-            wr.writeheader()
-            wr.writerows(srows)
+        write_csv(a.out / "stability.csv", srows)
         stability_plot(srows, a.out / "stability.png")
     print(f"\nwrote {a.out}/tradeoff.csv, pareto.png, tradeoff.md" + ("" if a.no_stability else ", stability.csv/png"))
     return 0

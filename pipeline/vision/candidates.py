@@ -64,7 +64,8 @@ def colour_spread(blob: np.ndarray, lab: np.ndarray) -> float:
     One hand is one skin colour lit unevenly: its two clusters differ in
     lightness, hardly in chroma (under 7 on 97 % of the Sign-Language-Digits
     hands). A hand merged with a table or a wall has two chromas. A cluster
-    under 15 % of the pixels counts as none (returns 0).
+    under 15 % of the pixels counts as none (returns 0). OpenCV's random
+    generator is seeded first, so the clusters (and the score) repeat.
     """
     px = lab[blob > 0]
     if len(px) < 50:

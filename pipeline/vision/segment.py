@@ -118,7 +118,9 @@ def segment(rgb: np.ndarray, binary: bool | None = None) -> Segmentation:
         When no candidate is hand-like; the message gives the best candidate's area.
     """
     h, w = rgb.shape[:2]
-    if is_binary(rgb) if binary is None else binary:
+    if binary is None:
+        binary = is_binary(rgb)
+    if binary:
         g = rgb[:, :, 0]
         mask = (g > 127).astype(np.uint8)
         border = np.concatenate([mask[0], mask[-1], mask[:, 0], mask[:, -1]])
