@@ -17,6 +17,8 @@ and cost 0.5 % on the plain photos.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import cv2
 import numpy as np
 
@@ -45,19 +47,6 @@ def fill_small_holes(blob: np.ndarray, fraction: float = HOLE_FILL) -> np.ndarra
     return out
 
 
-def _crop(blob: np.ndarray) -> np.ndarray:
-    """The blob's bounding box, one pixel of margin on every side not on the image border.
-
-    A blob touching the image border still touches the crop's border there (the
-    arm's entry), and nowhere else.
-    """
-    ys, xs = np.nonzero(blob)
-    h, w = blob.shape
-    y0, y1, x0, x1 = ys.min(), ys.max() + 1, xs.min(), xs.max() + 1
-    crop = blob[y0:y1, x0:x1]
-    return np.pad(crop, ((int(y0 > 0), int(y1 < h)), (int(x0 > 0), int(x1 < w))))
-
-
 def colour_spread(blob: np.ndarray, lab: np.ndarray) -> float:
     """Chroma distance (Lab a*b*) between the two colour clusters of a region's pixels.
 
@@ -80,7 +69,7 @@ def colour_spread(blob: np.ndarray, lab: np.ndarray) -> float:
 
 
 def hand_likeness(blob: np.ndarray, image_area: int, lab: np.ndarray | None = None) -> float:
-    """Score 0..1 of how hand-like a binary blob is.
+    """Score 0..1 of how hand-like a binary blob is (:func:`assess`'s score).
 
     The forearm is cut at the wrist first (as the feature stage does); then
     the score combines size, the palm disc's share of the hand (20-70 %),
@@ -105,19 +94,29 @@ def hand_likeness(blob: np.ndarray, image_area: int, lab: np.ndarray | None = No
     >>> bool(h > d > b)
     True
     """
+    return assess(blob, image_area, lab)[0]
+
+
+def assess(blob: np.ndarray, image_area: int, lab: np.ndarray | None = None
+           ) -> tuple[float, np.ndarray | None, features.Palm | None]:
+    """:func:`hand_likeness` with what it found on the way.
+
+    Returns ``(score, hand, palm)``: the hand is the blob without its forearm
+    (same size as ``blob``) and ``palm`` its palm, both ``None`` when the blob
+    was rejected before the wrist cut (too small, the whole scene).
+    """
     area = float(np.count_nonzero(blob))
     if area < 0.005 * image_area:
-        return 0.0
+        return 0.0, None, None
     sides = int(blob[0].any()) + int(blob[-1].any()) + int(blob[:, 0].any()) + int(blob[:, -1].any())
     if sides >= 3 and area > 0.6 * image_area:  # a wall, a table: the scene, not a hand in it
-        return 0.0
-    blob_full, blob = blob, _crop(blob)
-    outer = features.outer_contour(blob)
+        return 0.0, None, None
+    outer = features.outer_contour(features.crop_to_blob(blob)[0])
     (_, (rw, rh), _) = cv2.minAreaRect(outer)
     rectangularity = cv2.contourArea(outer) / max(rw * rh, 1.0)
     hand, p = features.hand_and_palm(blob)
     if p.radius < 2:
-        return 0.0
+        return 0.0, hand, p
     contour = features.outer_contour(hand)
     tips = features.fingertips(contour, p, mask=hand)
     hand_area = float(np.count_nonzero(hand))
@@ -127,9 +126,9 @@ def hand_likeness(blob: np.ndarray, image_area: int, lab: np.ndarray | None = No
     s_sol = np.exp(-((solidity - 0.8) / 0.25) ** 2)
     s_fingers = 1.0 if 1 <= len(tips) <= 5 else 0.5
     p_rect = 1.0 if rectangularity < 0.85 else float(np.exp(-((rectangularity - 0.85) / 0.07) ** 2))
-    spread = colour_spread(blob_full, lab) if lab is not None else 0.0
+    spread = colour_spread(blob, lab) if lab is not None else 0.0
     p_colour = 1.0 if spread <= ONE_COLOUR else float(np.exp(-((spread - ONE_COLOUR) / 6.0) ** 2))
-    return float(size * (0.3 * s_palm + 0.25 * s_sol + 0.45 * s_fingers) * p_rect * p_colour)
+    return float(size * (0.3 * s_palm + 0.25 * s_sol + 0.45 * s_fingers) * p_rect * p_colour), hand, p
 
 
 def _clean(mask: np.ndarray, kernel: np.ndarray) -> np.ndarray:
@@ -148,17 +147,25 @@ def components(mask: np.ndarray, keep: int, min_area: float) -> list[np.ndarray]
     return out
 
 
-def best_candidate(mask: np.ndarray, rgb: np.ndarray | None) -> tuple[float, np.ndarray | None, int, float, int]:
+@dataclass(frozen=True)
+class Choice:
+    """The most hand-like region of a foreground mask, and how contested the choice was."""
+
+    score: float  # its hand-likeness, 0..1 (0 when no region was large enough)
+    blob: np.ndarray | None  # the region, 0/1
+    hand: np.ndarray | None  # the region without its forearm, 0/1
+    palm: features.Palm | None  # the hand's palm
+    hand_like: int  # regions scoring at least MIN_SCORE
+    runner_up: float  # the second-best score, 0 if none
+    largest_area: int  # pixels of the largest region (for the "no hand" message)
+
+
+def best_candidate(mask: np.ndarray, rgb: np.ndarray | None) -> Choice:
     """The most hand-like region of a 0/1 foreground ``mask``.
 
     The mask is cleaned by morphology and its :data:`MAX_CANDIDATES` largest
-    regions are scored with :func:`hand_likeness` (with the colours of
-    ``rgb`` when given; silhouettes have none).
-
-    Returns ``(score, blob, candidates, runner_up, largest_area)``: the best
-    score and its 0/1 mask (``None`` when no region is large enough), how many
-    regions are hand-like, the runner-up's score, and the largest region's
-    area (for the "no hand" message).
+    regions are scored with :func:`assess` (with the colours of ``rgb`` when
+    given; silhouettes have none).
     """
     h, w = mask.shape
     k = max(3, (min(h, w) // 80) | 1)
@@ -167,10 +174,12 @@ def best_candidate(mask: np.ndarray, rgb: np.ndarray | None) -> tuple[float, np.
     blobs = components(mask, MAX_CANDIDATES, 0.005 * h * w)
     if not blobs:
         n, _, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
-        return 0.0, None, 0, 0.0, int(stats[1:, cv2.CC_STAT_AREA].max()) if n > 1 else 0
+        return Choice(0.0, None, None, None, 0, 0.0, int(stats[1:, cv2.CC_STAT_AREA].max()) if n > 1 else 0)
     lab = None if rgb is None else \
         cv2.cvtColor(cv2.GaussianBlur(rgb, (5, 5), 0), cv2.COLOR_RGB2LAB).astype(np.float32)
-    scored = sorted(((hand_likeness(b, h * w, lab), i) for i, b in enumerate(blobs)), reverse=True)
-    n_like = sum(1 for sc, _ in scored if sc >= MIN_SCORE)
-    return (scored[0][0], blobs[scored[0][1]], n_like, scored[1][0] if len(scored) > 1 else 0.0,
-            int(np.count_nonzero(blobs[0])))
+    found = [assess(b, h * w, lab) for b in blobs]
+    order = sorted(range(len(blobs)), key=lambda i: (found[i][0], i), reverse=True)
+    best = order[0]
+    return Choice(found[best][0], blobs[best], found[best][1], found[best][2],
+                  sum(1 for f in found if f[0] >= MIN_SCORE),
+                  found[order[1]][0] if len(order) > 1 else 0.0, int(np.count_nonzero(blobs[0])))

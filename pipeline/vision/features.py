@@ -108,12 +108,38 @@ def cut_wrist(mask: np.ndarray, p: Palm, reach: float = 1.35, half_width: float 
     return out
 
 
+def crop_to_blob(mask: np.ndarray) -> tuple[np.ndarray, tuple[int, int]]:
+    """The mask's bounding box with one pixel of margin on every side not on the image border.
+
+    Returns the crop and its ``(x, y)`` offset in ``mask``. A blob touching the
+    image border still touches the crop's border there (the arm's entry), and
+    nowhere else, so the palm, the arm entry and the wrist cut come out the same
+    on the crop, only faster. An empty mask is returned whole.
+    """
+    ys, xs = np.nonzero(mask)
+    if len(xs) == 0:
+        return mask, (0, 0)
+    h, w = mask.shape
+    y0, y1 = max(0, ys.min() - 1), min(h, ys.max() + 2)
+    x0, x1 = max(0, xs.min() - 1), min(w, xs.max() + 2)
+    return mask[y0:y1, x0:x1], (int(x0), int(y0))
+
+
 def hand_and_palm(mask: np.ndarray) -> tuple[np.ndarray, Palm]:
-    """The hand without its forearm, and its palm (centre and radius of the hand, arm direction of the whole)."""
-    p0 = palm(mask)
-    hand = cut_wrist(mask, p0)
+    """The hand without its forearm, and its palm (centre and radius of the hand, arm direction of the whole).
+
+    Computed on the blob's bounding box (:func:`crop_to_blob`); the hand comes
+    back at the size of ``mask``.
+    """
+    crop, (x0, y0) = crop_to_blob(mask)
+    p0 = palm(crop)
+    hand = cut_wrist(crop, p0)
     p = palm(hand)
-    return hand, Palm(p.center, p.radius, p0.arm)
+    if hand.shape != mask.shape:
+        full = np.zeros_like(mask)
+        full[y0:y0 + hand.shape[0], x0:x0 + hand.shape[1]] = hand
+        hand = full
+    return hand, Palm(p.center + (x0, y0), p.radius, p0.arm)
 
 
 def outer_contour(mask: np.ndarray) -> np.ndarray:

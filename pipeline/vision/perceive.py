@@ -67,7 +67,7 @@ def perceive(source: str | Path | np.ndarray, work_side: int = WORK_SIDE) -> Han
         work = rgb
     seg = segment(work, binary)
     t_seg = time.perf_counter()
-    hand, p = features.hand_and_palm(seg.mask)
+    hand, p = seg.hand, seg.palm
     contour = features.outer_contour(hand)
     hole_list = features.holes(hand)
     tips = features.fingertips(contour, p, mask=hand)

@@ -26,6 +26,7 @@ import numpy as np
 
 from ..errors import NoHandFound
 from .candidates import MIN_SCORE, best_candidate
+from .features import Palm
 
 # Generic skin chroma (YCrCb, 8-bit): centre and covariance from common skin-detection practice.
 _SKIN_MEAN = np.array([152.0, 110.0])
@@ -36,7 +37,9 @@ _SKIN_COV = np.array([[110.0, -60.0], [-60.0, 110.0]])
 class Segmentation:
     """The chosen hand mask (working resolution) and how it was found."""
 
-    mask: np.ndarray  # uint8 0/1
+    mask: np.ndarray  # uint8 0/1, the chosen region
+    hand: np.ndarray  # uint8 0/1, the region without its forearm (cut at the wrist)
+    palm: Palm  # the hand's palm disc and the arm's direction
     method: str  # 'binary' or 'colour'
     score: float  # hand-likeness of the chosen blob, 0..1
     candidates: int  # hand-like candidate blobs considered
@@ -46,39 +49,42 @@ class Segmentation:
 def is_binary(rgb: np.ndarray) -> bool:
     """Whether the image is a silhouette: grey, and nearly all pixels near black or white.
 
-    Decided on a regular sample of about 40 000 pixels.
+    Decided on a regular sample of about 20 000 pixels: a pixel is grey when no
+    channel is more than 24 from the pixel's mean.
     """
-    step = max(1, int(np.sqrt(rgb.shape[0] * rgb.shape[1] / 40_000)))
-    rgb = rgb[::step, ::step]
-    chroma = np.abs(rgb.astype(np.int16) - rgb.mean(axis=2, keepdims=True)).max()
-    if chroma > 24:
-        return False
-    g = rgb[:, :, 0]
+    step = max(1, int(np.sqrt(rgb.shape[0] * rgb.shape[1] / 20_000)))
+    s = np.ascontiguousarray(rgb[::step, ::step]).astype(np.int16)
+    total = s.sum(axis=2, dtype=np.int16)
+    for i in range(s.shape[2]):  # |c - mean| > 24  <=>  |3c - sum| > 72, in integers
+        if int(np.abs(3 * s[..., i] - total).max()) > 72:
+            return False
+    g = s[:, :, 0]
     extreme = np.count_nonzero((g < 40) | (g > 215))
     return extreme >= 0.97 * g.size
 
 
-def _quad(d: np.ndarray, inv: np.ndarray) -> np.ndarray:
-    """``d^T inv d`` per pixel for a symmetric ``inv`` (written out: einsum is several times slower)."""
-    k = d.shape[-1]
-    out = np.zeros(d.shape[:-1], np.float32)
-    for i in range(k):
-        out += np.float32(inv[i, i]) * d[..., i] * d[..., i]
-        for j in range(i + 1, k):
-            out += np.float32(2 * inv[i, j]) * d[..., i] * d[..., j]
-    return out
+def _mahalanobis_sq(x: np.ndarray, mean: np.ndarray, cov: np.ndarray) -> np.ndarray:
+    """``(x - mean)^T cov^-1 (x - mean)`` per pixel of a float32 ``(h, w, k)`` image.
+
+    Whitened with one affine :func:`cv2.transform` (``y = C^T (x - mean)``,
+    ``C C^T = cov^-1``), then squared and summed over channels: several times
+    faster than the same sum written in numpy.
+    """
+    k = x.shape[-1]
+    c = np.linalg.cholesky(np.linalg.inv(cov + 1e-6 * np.eye(k)))
+    affine = np.hstack([c.T, -(c.T @ mean)[:, None]]).astype(np.float32)
+    y = cv2.transform(x, affine)
+    return cv2.transform(cv2.multiply(y, y), np.ones((1, k), np.float32))
 
 
 def _gauss_loglik(x: np.ndarray, mean: np.ndarray, cov: np.ndarray) -> np.ndarray:
-    inv = np.linalg.inv(cov + 1e-6 * np.eye(2))
-    d = x - mean.astype(np.float32)
-    return -0.5 * _quad(d, inv) - np.float32(0.5 * np.log(np.linalg.det(cov) + 1e-12))
+    return -0.5 * _mahalanobis_sq(x, mean, cov) - np.float32(0.5 * np.log(np.linalg.det(cov) + 1e-12))
 
 
 def skin_score(rgb: np.ndarray) -> np.ndarray:
     """Per-pixel score (higher = more hand-like than background), float32."""
     ycc = cv2.cvtColor(rgb, cv2.COLOR_RGB2YCrCb).astype(np.float32)
-    crcb = ycc[:, :, 1:]
+    crcb = np.ascontiguousarray(ycc[:, :, 1:])
     lab = cv2.cvtColor(rgb, cv2.COLOR_RGB2LAB).astype(np.float32)
     # background: the border ring; the hand may enter through one side, so keep the
     # sides whose colour agrees with the majority of the border
@@ -90,8 +96,7 @@ def skin_score(rgb: np.ndarray) -> np.ndarray:
     bg = np.vstack(keep)
     bg_mean = bg.mean(axis=0)
     bg_cov = np.cov(bg.T) + np.diag([900.0, 4.0, 4.0])  # tolerant of brightness (vignetting, shade)
-    inv = np.linalg.inv(bg_cov)
-    bg_dist = np.sqrt(_quad(lab - bg_mean.astype(np.float32), inv))
+    bg_dist = np.sqrt(_mahalanobis_sq(lab, bg_mean, bg_cov))
     # skin: generic model, refitted to this image's most skin-like, non-background pixels
     ll = _gauss_loglik(crcb, _SKIN_MEAN, _SKIN_COV)
     step = max(1, int(np.sqrt(ll.size / 20_000)))  # quantiles from a regular sample
@@ -126,7 +131,7 @@ def segment(rgb: np.ndarray, binary: bool | None = None) -> Segmentation:
         border = np.concatenate([mask[0], mask[-1], mask[:, 0], mask[:, -1]])
         if border.mean() > 0.6:  # white background, dark hand
             mask = 1 - mask
-        best, blob, n_like, runner_up, best_area = best_candidate(mask, None)
+        choice = best_candidate(mask, None)
         method = "binary"
     else:
         score = skin_score(rgb)
@@ -136,9 +141,10 @@ def segment(rgb: np.ndarray, binary: bool | None = None) -> Segmentation:
         s8 = np.clip(score * 255, 0, 255).astype(np.uint8)
         s8 = cv2.GaussianBlur(s8, (5, 5), 0)
         t, _ = cv2.threshold(s8, 0, 255, cv2.THRESH_BINARY + cv2.THRESH_OTSU)
-        best, blob, n_like, runner_up, best_area = best_candidate((s8 > t).astype(np.uint8), rgb)
+        choice = best_candidate((s8 > t).astype(np.uint8), rgb)
         method = "colour"
-    if blob is None or best < MIN_SCORE:
-        raise NoHandFound(f"no hand-like region found (best candidate {best_area} px, "
-                          f"{100.0 * best_area / (h * w):.1f} % of the image)")
-    return Segmentation(blob, method, best, n_like, runner_up)
+    if choice.blob is None or choice.score < MIN_SCORE:
+        raise NoHandFound(f"no hand-like region found (best candidate {choice.largest_area} px, "
+                          f"{100.0 * choice.largest_area / (h * w):.1f} % of the image)")
+    return Segmentation(choice.blob, choice.hand, choice.palm, method, choice.score, choice.hand_like,
+                        choice.runner_up)

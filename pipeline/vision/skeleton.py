@@ -44,10 +44,15 @@ def finger_polylines(mask: np.ndarray, palm_center: np.ndarray, tips: list[np.nd
     """
     if not tips:
         return []
-    skel = skeletonize(mask > 0)
+    ys, xs = np.nonzero(mask)
+    if len(xs) == 0:
+        return [np.array([palm_center, t], float) for t in tips]
+    y0, x0 = max(0, ys.min() - 1), max(0, xs.min() - 1)  # thin only the hand's box (same skeleton)
+    skel = skeletonize(mask[y0:ys.max() + 2, x0:xs.max() + 2] > 0)
     if np.count_nonzero(skel) < 2:
         return [np.array([palm_center, t], float) for t in tips]
     g, pts = _graph(skel)
+    pts += (x0, y0)
     start = int(np.argmin(np.hypot(*(pts - palm_center).T)))
     dist, pred = dijkstra(g, directed=False, indices=start, return_predecessors=True)
     lines = []
