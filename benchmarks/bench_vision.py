@@ -2,18 +2,25 @@
 
 Usage::
 
-    python benchmarks/bench_vision.py [--repeats 20]
+    python benchmarks/bench_vision.py [--repeats 20] [--against REF]
 
 Uses the bundled photos of ``data/hands`` resized to 640x480 (arrays, so file
 decoding is excluded; the first line also reports it with decoding from JPEG).
+``--against REF`` (a git commit or branch) also times that commit's vision
+stage, alternating call by call in this one process, and prints the ratio:
+on a noisy machine the only comparison that holds.
 """
 
 from __future__ import annotations
 
 import argparse
+import importlib
 import io
 import statistics
+import subprocess
 import sys
+import tarfile
+import tempfile
 import time
 from pathlib import Path
 
@@ -25,13 +32,31 @@ from PIL import Image  # noqa: E402
 
 from pipeline.vision import load_image, perceive  # noqa: E402
 
-DATA = Path(__file__).resolve().parents[1] / "data" / "hands"
+ROOT = Path(__file__).resolve().parents[1]
+DATA = ROOT / "data" / "hands"
+
+
+def perceive_at(ref: str, into: Path):
+    """``perceive`` of the package as it was at git ``ref``, imported as ``pipeline_ref``."""
+    try:
+        blob = subprocess.run(["git", "-C", str(ROOT), "archive", ref, "pipeline"], check=True,
+                              capture_output=True).stdout
+    except subprocess.CalledProcessError as e:
+        raise SystemExit(f"bench_vision: cannot read {ref!r} from git: {e.stderr.decode().strip()}")
+    with tarfile.open(fileobj=io.BytesIO(blob)) as tar:
+        tar.extractall(into, filter="data")
+    (into / "pipeline").rename(into / "pipeline_ref")
+    sys.path.insert(0, str(into))
+    return importlib.import_module("pipeline_ref.vision").perceive
 
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--repeats", type=int, default=20)
+    ap.add_argument("--against", metavar="REF", help="also time this git commit's perceive, interleaved")
     a = ap.parse_args()
+    tmp = tempfile.TemporaryDirectory() if a.against else None
+    ref = perceive_at(a.against, Path(tmp.name)) if a.against else None  # a bad REF fails before timing
     cv2.setNumThreads(1)
     photos = [cv2.resize(load_image(p), (640, 480), interpolation=cv2.INTER_CUBIC) for p in sorted(DATA.glob("*.jpg"))]
     perceive(photos[0])  # warm-up
@@ -51,6 +76,19 @@ def main() -> int:
     print(f"640x480, {len(photos)} photos x {a.repeats}, OpenCV on 1 thread")
     print(f"  perceive(array)      median {1e3 * statistics.median(arr):6.2f} ms   p90 {1e3 * np.percentile(arr, 90):6.2f} ms")
     print(f"  perceive(JPEG file)  median {1e3 * statistics.median(jpg):6.2f} ms   p90 {1e3 * np.percentile(jpg, 90):6.2f} ms")
+    if ref is not None:
+        ref(photos[0])
+        now, then = [], []
+        for _ in range(a.repeats):
+            for img in photos:
+                for f, out in ((perceive, now), (ref, then)):
+                    t = time.perf_counter()
+                    f(img)
+                    out.append(time.perf_counter() - t)
+        tmp.cleanup()
+        m_now, m_then = statistics.median(now), statistics.median(then)
+        print(f"  interleaved: this tree {1e3 * m_now:6.2f} ms, {a.against} {1e3 * m_then:6.2f} ms, "
+              f"ratio {m_now / m_then:.3f}")
     return 0
 
 

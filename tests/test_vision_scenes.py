@@ -65,19 +65,25 @@ def test_colour_spread_separates_shading_from_a_second_colour():
     assert colour_spread(mask, lab) > 2 * ONE_COLOUR
 
 
-def test_a_small_photo_keeps_the_gaps_between_fingers(monkeypatch):
-    # 96 px photo, three round-tipped fingers one pixel apart: at the photo's own size thresholding
-    # and morphology close a gap; upsampled first (MIN_PHOTO_SIDE), both notches survive
+def _three_pressed_fingers(scale: int = 1) -> np.ndarray:
+    """A 96 px hand (times ``scale``) with three round-tipped fingers one pixel (times ``scale``) apart."""
     mask = np.zeros((96, 96), np.uint8)
     cv2.circle(mask, (48, 64), 17, 1, -1)
     cv2.ellipse(mask, (48, 95), (13, 20), 0, 0, 360, 1, -1)
     for x in (40, 48, 56):
         cv2.line(mask, (x, 20), (x, 60), 1, 7)
         cv2.circle(mask, (x, 20), 3, 1, -1)
-    img = skin_photo(mask)
+    return np.kron(mask, np.ones((scale, scale), np.uint8))
+
+
+def test_a_small_photo_keeps_the_gaps_between_fingers(monkeypatch):
+    # 96 px photo, three round-tipped fingers one pixel apart: at the photo's own size thresholding
+    # and morphology close a gap; upsampled first (MIN_PHOTO_SIDE), both notches survive
+    img = skin_photo(_three_pressed_fingers())
     found = perceive(img)
     assert found.finger_count == 3 and found.mask.shape == (96, 96)
     monkeypatch.setattr(perceive_module, "MIN_PHOTO_SIDE", 0)
+    monkeypatch.setattr(perceive_module, "DETAIL_SIDE", 0)  # the closer look would find the gaps too
     assert perceive(img).finger_count == 2  # what the upsampling buys
 
 
@@ -110,3 +116,20 @@ def test_a_knuckle_beside_a_finger_is_not_a_finger(monkeypatch):
     assert abs(found.fingertips[0][0] - 88) < 6 and found.fingertips[0][1] < 40
     monkeypatch.setattr(features, "MIN_ASPECT", 0.0)
     assert perceive(mask * 255).finger_count == 3  # the knuckle, split as two pressed fingers
+
+
+def test_a_hand_far_from_the_camera_is_looked_at_closer(monkeypatch):
+    # a 192 px hand at the bottom of a 1200 x 900 photo is 41 px at the working size, where the
+    # gaps between its fingers vanish; cropped from the input around the first find, they show
+    hand = np.zeros((900, 1200), np.uint8)
+    hand[708:900, 500:692] = _three_pressed_fingers(2)
+    img = skin_photo(hand)
+    found = perceive(img)
+    assert found.finger_count == 3 and found.mask.shape == (900, 1200)
+    # results are in input pixels: the mask is the hand, the tips are on its fingers
+    assert _is_the_hand(found.mask, hand)
+    tips = np.round(found.fingertips).astype(int)
+    assert all(hand[y, x] or hand[max(0, y - 3):y + 4, max(0, x - 3):x + 4].any() for x, y in tips)
+    assert np.all(tips[:, 1] < 708 + 2 * 40)  # near the finger ends, not the palm
+    monkeypatch.setattr(perceive_module, "DETAIL_SIDE", 0)
+    assert perceive(img).finger_count != 3  # what the closer look buys

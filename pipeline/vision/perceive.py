@@ -1,4 +1,11 @@
-"""``perceive``: image -> :class:`HandShape` (segment, cut the wrist, find fingers, classify)."""
+"""``perceive``: image -> :class:`HandShape` (segment, cut the wrist, find fingers, classify).
+
+A photo is segmented at a bounded working size; a hand found small there (far
+from the camera, or a small part of a large photo) is segmented once more from
+the input pixels around it, resampled so that the hand is about
+:data:`DETAIL_TARGET` pixels (:func:`_closer_look`). Every result is mapped
+back to input pixel coordinates.
+"""
 
 from __future__ import annotations
 
@@ -10,7 +17,8 @@ import numpy as np
 
 from . import classify, features
 from .io import load_image
-from .segment import is_binary, segment
+from ..errors import NoHandFound
+from .segment import Segmentation, is_binary, segment
 from .shape import Finger, HandShape
 from .skeleton import finger_polylines
 
@@ -20,6 +28,51 @@ WORK_SIDE = 256
 #: one-pixel gap between two fingers survives thresholding and morphology as a notch. Binary
 #: silhouettes are not: they carry no sub-pixel information.
 MIN_PHOTO_SIDE = 150
+#: A photo's hand whose box is under this many working pixels (a hand far from the camera, a
+#: small hand in a large photo) is looked at again: cropped from the input around the first
+#: find and resampled so that its box is :data:`DETAIL_TARGET` pixels.
+DETAIL_SIDE = 110
+DETAIL_TARGET = 150
+#: The closer look's crop extends this many hand sides beyond the hand's box on every side.
+DETAIL_MARGIN = 0.5
+#: ... and enlarges the input at most this many times.
+MAX_UPSAMPLE = 4.0
+
+
+def _resample(img: np.ndarray, scale: float) -> np.ndarray:
+    if scale == 1.0:
+        return img
+    h, w = img.shape[:2]
+    return cv2.resize(img, (max(1, round(w * scale)), max(1, round(h * scale))),
+                      interpolation=cv2.INTER_AREA if scale < 1 else cv2.INTER_CUBIC)
+
+
+def _closer_look(rgb: np.ndarray, seg: Segmentation, scale: float
+                 ) -> tuple[Segmentation, tuple[int, int, int, int], float] | None:
+    """Segment again around a small hand at a finer scale.
+
+    Returns ``(segmentation, (x0, y0, x1, y1), scale)`` of the crop (its box
+    in input pixels and its scale), or ``None`` when the hand is large enough,
+    there is no finer scale to gain, or the crop shows no hand where the first
+    look found one.
+    """
+    ys, xs = np.nonzero(seg.hand)
+    side = (max(np.ptp(xs), np.ptp(ys)) + 1) / scale  # input pixels
+    fine = min(DETAIL_TARGET / side, MAX_UPSAMPLE)
+    if side * scale >= DETAIL_SIDE or fine < 1.25 * scale:
+        return None
+    H, W = rgb.shape[:2]
+    m = DETAIL_MARGIN * side
+    x0, x1 = max(0, int(xs.min() / scale - m)), min(W, int(np.ceil((xs.max() + 1) / scale + m)))
+    y0, y1 = max(0, int(ys.min() / scale - m)), min(H, int(np.ceil((ys.max() + 1) / scale + m)))
+    try:
+        seg2 = segment(_resample(rgb[y0:y1, x0:x1], fine), False)
+    except NoHandFound:
+        return None
+    cx, cy = seg2.palm.center / fine + (x0, y0)  # the palm found must lie on the first hand
+    if not seg.hand[min(int(cy * scale), seg.hand.shape[0] - 1), min(int(cx * scale), seg.hand.shape[1] - 1)]:
+        return None
+    return seg2, (x0, y0, x1, y1), fine
 
 
 def perceive(source: str | Path | np.ndarray, work_side: int = WORK_SIDE) -> HandShape:
@@ -31,7 +84,8 @@ def perceive(source: str | Path | np.ndarray, work_side: int = WORK_SIDE) -> Han
         Any image Pillow/OpenCV reads, or an array (grey, RGB, RGBA, any depth);
         a binary silhouette is used as the mask directly.
     work_side : int
-        Longest side of the working resolution (speed/accuracy knob).
+        Longest side of the working resolution (speed/accuracy knob). A hand
+        under :data:`DETAIL_SIDE` pixels there is looked at again, closer.
 
     Returns
     -------
@@ -60,12 +114,11 @@ def perceive(source: str | Path | np.ndarray, work_side: int = WORK_SIDE) -> Han
     binary = is_binary(rgb)
     if max(H, W) < MIN_PHOTO_SIDE and not binary:
         scale = MIN_PHOTO_SIDE / max(H, W)
-    if scale != 1.0:
-        work = cv2.resize(rgb, (max(1, round(W * scale)), max(1, round(H * scale))),
-                          interpolation=cv2.INTER_AREA if scale < 1 else cv2.INTER_CUBIC)
-    else:
-        work = rgb
-    seg = segment(work, binary)
+    seg = segment(_resample(rgb, scale), binary)
+    box = (0, 0, W, H)  # what the working image shows, in input pixels
+    closer = None if binary else _closer_look(rgb, seg, scale)
+    if closer is not None:
+        seg, box, scale = closer
     t_seg = time.perf_counter()
     hand, p = seg.hand, seg.palm
     contour = features.outer_contour(hand)
@@ -78,12 +131,24 @@ def perceive(source: str | Path | np.ndarray, work_side: int = WORK_SIDE) -> Han
     t_feat = time.perf_counter()
 
     inv = 1.0 / scale
+    x0, y0, x1, y1 = box
+
+    def to_input(pts: np.ndarray) -> np.ndarray:
+        return pts * inv + (x0, y0)
+
+    # the hand mask at input pixels (a closer look's crop pasted back where it was cut)
+    cw, ch = x1 - x0, y1 - y0
     if scale < 1.0:
-        mask = cv2.resize(hand, (W, H), interpolation=cv2.INTER_NEAREST)
+        crop = cv2.resize(hand, (cw, ch), interpolation=cv2.INTER_NEAREST)
     elif scale > 1.0:  # majority vote of the working pixels under each input pixel
-        mask = (cv2.resize(hand.astype(np.float32), (W, H), interpolation=cv2.INTER_AREA) >= 0.5).astype(np.uint8)
+        crop = (cv2.resize(hand.astype(np.float32), (cw, ch), interpolation=cv2.INTER_AREA) >= 0.5).astype(np.uint8)
     else:
-        mask = hand
+        crop = hand
+    if closer is None:
+        mask = crop
+    else:
+        mask = np.zeros((H, W), np.uint8)
+        mask[y0:y1, x0:x1] = crop
     contour_in = features.outer_contour(mask)
     hull_idx = cv2.convexHull(contour_in.reshape(-1, 1, 2), returnPoints=False)
     try:
@@ -91,7 +156,7 @@ def perceive(source: str | Path | np.ndarray, work_side: int = WORK_SIDE) -> Han
     except cv2.error:  # self-intersecting contour (rare, tiny masks)
         defects = None
     defects = np.zeros((0, 4), int) if defects is None else np.asarray(defects).reshape(-1, 4)
-    fingers = tuple(Finger(t.point * inv, line * inv, t.reach, i == thumb) for i, (t, line) in
+    fingers = tuple(Finger(to_input(t.point), to_input(line), t.reach, i == thumb) for i, (t, line) in
                     enumerate(zip(tips, lines)))
     count = len(fingers)
     up = -p.arm
@@ -101,11 +166,11 @@ def perceive(source: str | Path | np.ndarray, work_side: int = WORK_SIDE) -> Han
         contour=contour_in,
         hull=contour_in[hull_idx.reshape(-1)],
         defects=defects,
-        palm_center=p.center * inv,
+        palm_center=to_input(p.center),
         palm_radius=p.radius * inv,
         orientation=orientation,
         fingers=fingers,
-        holes=tuple(h * inv for h in hole_list),
+        holes=tuple(to_input(h) for h in hole_list),
         finger_count=count,
         preshape=classify.preshape(count, ring=bool(hole_list)),
         confidence=classify.confidence(tips, seg.score),

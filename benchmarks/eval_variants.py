@@ -1,0 +1,127 @@
+"""Finger counts under camera and framing changes: how far the plain-photo accuracy carries.
+
+Usage::
+
+    python benchmarks/eval_variants.py DATASET_DIR [--limit K] [--out DIR] [--method tutorial]
+
+Each labelled photo of ``DATASET_DIR/labels.csv`` (as for ``eval_vision.py``)
+is changed the way another camera, room or framing would change it, and
+counted again: turned (90 and 180 degrees), mirrored (a left hand), under a
+tungsten or a fluorescent colour cast, under- and over-exposed (gamma 1.8 and
+0.6), with sensor noise (sigma 12), far from the camera (the photo's border
+replicated so that the hand's box is 1/2.5 and 1/4 of the frame; fingers that
+touch the photo's top edge get streaks there), and enlarged to 640 px. Prints
+one row per variant (exact, within +-1, "no hand" said, over- and
+under-counts, median ms) and writes ``DIR/variants.csv``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import statistics
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+import cv2  # noqa: E402
+import numpy as np  # noqa: E402
+
+from pipeline.errors import FluidhandError  # noqa: E402
+from pipeline.vision import load_image, perceive  # noqa: E402
+from tables import write_csv  # noqa: E402
+from tutorial_counter import count_fingers  # noqa: E402
+
+
+def _gains(img: np.ndarray, rgb: tuple[float, float, float]) -> np.ndarray:
+    return np.clip(img.astype(np.float32) * np.array(rgb, np.float32), 0, 255).astype(np.uint8)
+
+
+def _gamma(img: np.ndarray, g: float) -> np.ndarray:
+    return (255.0 * (img / 255.0) ** g).astype(np.uint8)
+
+
+def _far(img: np.ndarray, f: float) -> np.ndarray:
+    """The photo at the bottom centre of a frame ``f`` times larger (the arm still enters from below)."""
+    h, w = img.shape[:2]
+    side = int(w * (f - 1) / 2)
+    return cv2.copyMakeBorder(img, int(h * (f - 1)), 0, side, side, cv2.BORDER_REPLICATE)
+
+
+def _noise(img: np.ndarray, sigma: float, seed: int) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    return np.clip(img + rng.normal(0, sigma, img.shape), 0, 255).astype(np.uint8)
+
+
+VARIANTS = {
+    "plain": lambda im, s: im,
+    "turned 90": lambda im, s: np.ascontiguousarray(np.rot90(im)),
+    "turned 180": lambda im, s: np.ascontiguousarray(im[::-1, ::-1]),
+    "mirrored": lambda im, s: np.ascontiguousarray(im[:, ::-1]),
+    "tungsten cast": lambda im, s: _gains(im, (1.15, 1.0, 0.7)),
+    "fluorescent cast": lambda im, s: _gains(im, (0.9, 1.05, 1.0)),
+    "under-exposed": lambda im, s: _gamma(im, 1.8),
+    "over-exposed": lambda im, s: _gamma(im, 0.6),
+    "noise 12": lambda im, s: _noise(im, 12.0, s),
+    "far 1/2.5": lambda im, s: _far(im, 2.5),
+    "far 1/4": lambda im, s: _far(im, 4.0),
+    "enlarged 640": lambda im, s: cv2.resize(im, (640, 640), interpolation=cv2.INTER_CUBIC),
+}
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("dataset", type=Path)
+    ap.add_argument("--limit", type=int, default=120, help="every k-th photo, about K of them (default 120)")
+    ap.add_argument("--out", type=Path, default=Path("out/eval_variants"))
+    ap.add_argument("--method", choices=("fluidhand", "tutorial"), default="fluidhand")
+    a = ap.parse_args()
+    labels = a.dataset / "labels.csv"
+    if not labels.is_file():
+        print(f"eval_variants: error: {labels} not found", file=sys.stderr)
+        return 2
+    if a.limit < 1:
+        print("eval_variants: error: --limit must be at least 1", file=sys.stderr)
+        return 2
+    rows = [r for r in csv.DictReader(labels.open()) if r["finger_count"] != "none"]
+    rows = rows[:: max(1, len(rows) // a.limit)][: a.limit]
+    photos = [(load_image(a.dataset / r["file"]), int(r["finger_count"])) for r in rows]
+    count = (lambda im: perceive(im).finger_count) if a.method == "fluidhand" else count_fingers
+    table = []
+    print(f"{a.dataset}  {len(photos)} photos, {a.method}")
+    print(f"{'variant':18s} {'exact':>7s} {'+-1':>7s} {'no hand':>8s} {'over':>5s} {'under':>6s} {'ms':>7s}")
+    for name, change in VARIANTS.items():
+        exact = near = none = over = under = 0
+        times = []
+        for i, (img, truth) in enumerate(photos):
+            img = change(img, i)
+            t = time.perf_counter()
+            try:
+                got = count(img)
+            except FluidhandError:
+                got = None
+            times.append(time.perf_counter() - t)
+            if got is None:
+                none += 1
+                continue
+            exact += got == truth
+            near += abs(got - truth) <= 1
+            over += got > truth
+            under += got < truth
+        n = len(photos)
+        row = {"variant": name, "images": n, "exact_pct": round(100 * exact / n, 1),
+               "within1_pct": round(100 * near / n, 1), "no_hand": none, "over": over, "under": under,
+               "median_ms": round(1e3 * statistics.median(times), 2)}
+        table.append(row)
+        print(f"{name:18s} {row['exact_pct']:6.1f}% {row['within1_pct']:6.1f}% {none:8d} {over:5d} {under:6d} "
+              f"{row['median_ms']:7.2f}")
+    a.out.mkdir(parents=True, exist_ok=True)
+    write_csv(a.out / "variants.csv", table)
+    print(f"wrote {a.out / 'variants.csv'}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
