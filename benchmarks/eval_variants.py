@@ -7,8 +7,9 @@ Usage::
 Each labelled photo of ``DATASET_DIR/labels.csv`` (as for ``eval_vision.py``)
 is changed the way another camera, room or framing would change it, and
 counted again: turned (90 and 180 degrees), mirrored (a left hand), under a
-tungsten or a fluorescent colour cast, under- and over-exposed (gamma 1.8 and
-0.6), with sensor noise (sigma 12), far from the camera (the photo's border
+tungsten or a fluorescent colour cast, one and two stops under-exposed (x0.73,
+x0.53 in sRGB), through a dark and a bright tone curve (gamma 1.8 and 0.6:
+shadows crushed, highlights washed out), with sensor noise (sigma 12), far from the camera (the photo's border
 replicated so that the hand's box is 1/2.5 and 1/4 of the frame; fingers that
 touch the photo's top edge get streaks there), and enlarged to 640 px. Prints
 one row per variant (exact, within +-1, "no hand" said, over- and
@@ -62,8 +63,10 @@ VARIANTS = {
     "mirrored": lambda im, s: np.ascontiguousarray(im[:, ::-1]),
     "tungsten cast": lambda im, s: _gains(im, (1.15, 1.0, 0.7)),
     "fluorescent cast": lambda im, s: _gains(im, (0.9, 1.05, 1.0)),
-    "under-exposed": lambda im, s: _gamma(im, 1.8),
-    "over-exposed": lambda im, s: _gamma(im, 0.6),
+    "1 stop under": lambda im, s: (im * 0.73).astype(np.uint8),
+    "2 stops under": lambda im, s: (im * 0.53).astype(np.uint8),
+    "dark tone curve": lambda im, s: _gamma(im, 1.8),
+    "bright tone curve": lambda im, s: _gamma(im, 0.6),
     "noise 12": lambda im, s: _noise(im, 12.0, s),
     "far 1/2.5": lambda im, s: _far(im, 2.5),
     "far 1/4": lambda im, s: _far(im, 4.0),

@@ -69,8 +69,8 @@ def _closer_look(rgb: np.ndarray, seg: Segmentation, scale: float
         seg2 = segment(_resample(rgb[y0:y1, x0:x1], fine), False)
     except NoHandFound:
         return None
-    cx, cy = seg2.palm.center / fine + (x0, y0)  # the palm found must lie on the first hand
-    if not seg.hand[min(int(cy * scale), seg.hand.shape[0] - 1), min(int(cx * scale), seg.hand.shape[1] - 1)]:
+    cx, cy = seg2.palm.center / fine + (x0, y0)  # the palm found must lie on the first find (arm included)
+    if not seg.mask[min(int(cy * scale), seg.mask.shape[0] - 1), min(int(cx * scale), seg.mask.shape[1] - 1)]:
         return None
     return seg2, (x0, y0, x1, y1), fine
 
