@@ -9,9 +9,9 @@ is changed the way another camera, room or framing would change it, and
 counted again: turned (90 and 180 degrees), mirrored (a left hand), under a
 tungsten or a fluorescent colour cast, one and two stops under-exposed (x0.73,
 x0.53 in sRGB), through a dark and a bright tone curve (gamma 1.8 and 0.6:
-shadows crushed, highlights washed out), with sensor noise (sigma 12), far from the camera (the photo's border
-replicated so that the hand's box is 1/2.5 and 1/4 of the frame; fingers that
-touch the photo's top edge get streaks there), and enlarged to 640 px. Prints
+shadows crushed, highlights washed out), with sensor noise (sigma 12), far from the camera (the photo set into
+a frame 2.5 and 4 times its size made of its own background, the hand painted
+out; fingers cut by the photo's top edge fade out there), and enlarged to 640 px. Prints
 one row per variant (exact, within +-1, "no hand" said, over- and
 under-counts, median ms) and writes ``DIR/variants.csv``.
 """
@@ -45,10 +45,26 @@ def _gamma(img: np.ndarray, g: float) -> np.ndarray:
 
 
 def _far(img: np.ndarray, f: float) -> np.ndarray:
-    """The photo at the bottom centre of a frame ``f`` times larger (the arm still enters from below)."""
+    """The photo at the bottom centre of a frame ``f`` times larger (the arm still enters from below).
+
+    The frame is the photo's own background, the hand painted out
+    (:func:`cv2.inpaint` over its dilated mask), its border carried outwards
+    and blurred; the photo is blended in over a 6 px fade at its top and
+    sides, so no seam is left.
+    """
     h, w = img.shape[:2]
-    side = int(w * (f - 1) / 2)
-    return cv2.copyMakeBorder(img, int(h * (f - 1)), 0, side, side, cv2.BORDER_REPLICATE)
+    try:
+        hand = perceive(img).mask
+    except FluidhandError:
+        hand = np.zeros((h, w), np.uint8)
+    hand = cv2.dilate(hand, np.ones((9, 9), np.uint8))
+    bg = cv2.inpaint(img, hand, 5, cv2.INPAINT_TELEA)
+    y0, x0 = int(h * (f - 1)), int(w * (f - 1) / 2)
+    frame = cv2.copyMakeBorder(bg, y0, 0, x0, x0, cv2.BORDER_REPLICATE)
+    frame = cv2.GaussianBlur(frame, (0, 0), w / 8).astype(np.float32)
+    ramp = np.clip(np.minimum.outer(np.arange(h), np.minimum(np.arange(w), np.arange(w)[::-1])) / 6.0, 0, 1)
+    frame[y0:, x0:x0 + w] = ramp[..., None] * img + (1 - ramp[..., None]) * frame[y0:, x0:x0 + w]
+    return frame.astype(np.uint8)
 
 
 def _noise(img: np.ndarray, sigma: float, seed: int) -> np.ndarray:

@@ -7,11 +7,13 @@ import numpy as np
 import pytest
 
 from hands import draw_face, skin_photo, synthetic_hand
+from pipeline.errors import NoHandFound
 from pipeline.vision import perceive
 from pipeline.vision import features
 from pipeline.vision.candidates import ONE_COLOUR, colour_spread, hand_likeness
 
 perceive_module = importlib.import_module("pipeline.vision.perceive")
+segment_module = importlib.import_module("pipeline.vision.segment")
 
 
 def _scene(fingers: int, width: int = 420) -> tuple[np.ndarray, np.ndarray]:
@@ -133,3 +135,20 @@ def test_a_hand_far_from_the_camera_is_looked_at_closer(monkeypatch):
     assert np.all(tips[:, 1] < 708 + 2 * 40)  # near the finger ends, not the palm
     monkeypatch.setattr(perceive_module, "DETAIL_SIDE", 0)
     assert perceive(img).finger_count != 3  # what the closer look buys
+
+
+@pytest.mark.parametrize("fingers", [1, 3, 5])
+def test_a_hand_in_front_of_a_white_sheet_on_a_dark_wall(fingers, monkeypatch):
+    # the border says "dark wall", so sheet and hand both stand out and pass Otsu's threshold as
+    # one rectangle, which is no hand; a second threshold over what passed separates the hand
+    hand = np.zeros((300, 400), np.uint8)
+    hand[140:300, 120:280] = synthetic_hand(fingers, size=160)
+    img = skin_photo(hand, background=(95, 98, 105))
+    sheet = np.zeros(hand.shape, bool)
+    sheet[60:300, 90:310] = True
+    img[sheet & (hand == 0)] = (236, 236, 230)
+    found = perceive(img)
+    assert found.finger_count == fingers and _is_the_hand(found.mask, hand)
+    monkeypatch.setattr(segment_module, "RETRY_ACCEPT", 2.0)  # never keep the second threshold's find
+    with pytest.raises(NoHandFound):
+        perceive(img)

@@ -8,7 +8,9 @@ combined per image:
 2. **background** — a colour model of the image border (what is not hand),
    robust to the arm entering through one side;
 3. the two log-likelihoods are combined into one score, thresholded with
-   Otsu's method, cleaned by morphology;
+   Otsu's method, cleaned by morphology; when nothing there is hand-like (a
+   lit patch of wall around the hand passed the threshold with it), a second
+   Otsu threshold over the pixels above the first is tried;
 4. **candidates** — every sizeable region is scored for hand-likeness
    (:mod:`.candidates`: a palm disc once the forearm is cut, finger-like
    protrusions, solidity, not a rectangle, one chroma) instead of taking the
@@ -27,6 +29,10 @@ import numpy as np
 from ..errors import NoHandFound
 from .candidates import MIN_SCORE, best_candidate
 from .features import Palm
+
+#: When nothing passes Otsu's threshold as hand-like, a second Otsu threshold over the pixels
+#: above the first is tried; what it finds is kept only when at least this hand-like.
+RETRY_ACCEPT = 0.4
 
 # Generic skin chroma (YCrCb, 8-bit): centre and covariance from common skin-detection practice.
 _SKIN_MEAN = np.array([152.0, 110.0])
@@ -142,6 +148,13 @@ def segment(rgb: np.ndarray, binary: bool | None = None) -> Segmentation:
         s8 = cv2.GaussianBlur(s8, (5, 5), 0)
         t, _ = cv2.threshold(s8, 0, 255, cv2.THRESH_BINARY + cv2.THRESH_OTSU)
         choice = best_candidate((s8 > t).astype(np.uint8), rgb)
+        if choice.score < MIN_SCORE:  # a lit patch of wall around the hand passed with it: look higher
+            above = s8[s8 > t]
+            if above.size > 50:
+                t2, _ = cv2.threshold(above.reshape(1, -1), 0, 255, cv2.THRESH_BINARY + cv2.THRESH_OTSU)
+                second = best_candidate((s8 > t2).astype(np.uint8), rgb)
+                if second.score >= RETRY_ACCEPT:
+                    choice = second
         method = "colour"
     if choice.blob is None or choice.score < MIN_SCORE:
         raise NoHandFound(f"no hand-like region found (best candidate {choice.largest_area} px, "
