@@ -14,6 +14,7 @@ from pipeline.vision.candidates import ONE_COLOUR, colour_spread, hand_likeness
 
 perceive_module = importlib.import_module("pipeline.vision.perceive")
 segment_module = importlib.import_module("pipeline.vision.segment")
+candidates_module = importlib.import_module("pipeline.vision.candidates")
 
 
 def _scene(fingers: int, width: int = 420) -> tuple[np.ndarray, np.ndarray]:
@@ -152,3 +153,19 @@ def test_a_hand_in_front_of_a_white_sheet_on_a_dark_wall(fingers, monkeypatch):
     monkeypatch.setattr(segment_module, "RETRY_ACCEPT", 2.0)  # never keep the second threshold's find
     with pytest.raises(NoHandFound):
         perceive(img)
+
+
+@pytest.mark.parametrize("fingers", [3, 5])
+def test_a_thin_seam_to_furniture_of_skin_colour_is_cut(fingers, monkeypatch):
+    # a box of the hand's colour joined to the hand's side by a 4 px seam (a cable, a shadow's
+    # fringe): the cleaning opening (1/22 of the short side) cuts it, a 3 px one does not
+    hand = np.zeros((300, 400), np.uint8)
+    hand[100:300, 180:380] = synthetic_hand(fingers, size=200)
+    thing = np.zeros_like(hand)
+    cv2.rectangle(thing, (20, 150), (120, 299), 1, -1)
+    cv2.line(thing, (120, 200), (230, 200), 1, 4)
+    img = skin_photo(np.maximum(hand, thing), background=(150, 160, 175))
+    found = perceive(img)
+    assert found.finger_count == fingers and _is_the_hand(found.mask, hand)
+    monkeypatch.setattr(candidates_module, "OPEN_FRACTION", 0.0)  # the smallest opening, 3 px
+    assert not _is_the_hand(perceive(img).mask, hand)

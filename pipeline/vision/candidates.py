@@ -7,12 +7,16 @@ a palm disc of plausible size once the forearm is cut at the wrist,
 protruding fingers narrower than a finger (the same fingertip test the
 feature stage uses), a moderate solidity; penalised when rectangular
 (furniture, books, a shirt) or of two chromas (a hand merged with a table).
+Before the regions are taken, an opening of 1/22 of the image's short side
+(:func:`clean`) cuts thin seams and ragged fringes (cluttered scenes 22.7 ->
+25.9 % exact, noisy photos 85 -> 91 %, plain photos unchanged).
 
 Measured and dropped (on ``benchmarks/make_clutter.py`` scenes and the plain
 Sign-Language-Digits photos): thresholds above and below Otsu's, splitting
-two-coloured regions by k-means, and re-segmenting with colour histograms
-learnt from the first choice each moved the cluttered scenes by under 2 %
-and cost 0.5 % on the plain photos.
+two-coloured regions by k-means or by a marker watershed, an opening scaled
+to each region's palm instead of the image, and re-segmenting with colour
+histograms learnt from the first choice each moved the cluttered scenes by
+under 2 % or lost, and cost up to 3 % on the plain photos.
 """
 
 from __future__ import annotations
@@ -32,6 +36,10 @@ HOLE_FILL = 0.02
 ONE_COLOUR = 8.0
 #: Below this nothing is a hand.
 MIN_SCORE = 0.15
+#: The cleaning opening is this fraction of the image's short side ...
+OPEN_FRACTION = 1 / 22
+#: ... and at most this many pixels (the fingers of a hand small in the frame survive it).
+MAX_OPEN = 7
 
 
 def fill_small_holes(blob: np.ndarray, fraction: float = HOLE_FILL) -> np.ndarray:
@@ -131,9 +139,21 @@ def assess(blob: np.ndarray, image_area: int, lab: np.ndarray | None = None
     return float(size * (0.3 * s_palm + 0.25 * s_sol + 0.45 * s_fingers) * p_rect * p_colour), hand, p
 
 
-def _clean(mask: np.ndarray, kernel: np.ndarray) -> np.ndarray:
-    mask = cv2.morphologyEx(mask, cv2.MORPH_OPEN, kernel)
-    return cv2.morphologyEx(mask, cv2.MORPH_CLOSE, kernel)
+def _disc(size: int) -> np.ndarray:
+    return cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (size, size))
+
+
+def clean(mask: np.ndarray) -> np.ndarray:
+    """Open away threads and bumps thinner than :data:`OPEN_FRACTION` of the short side, then close specks.
+
+    The opening (at least 3, at most :data:`MAX_OPEN` pixels) cuts the ragged
+    fringe that noise or a shadow leaves along a hand and the thin seams that
+    join it to furniture; the closing is smaller (1/80 of the short side), so
+    the one-pixel gaps between pressed fingers stay open.
+    """
+    short = min(mask.shape)
+    mask = cv2.morphologyEx(mask, cv2.MORPH_OPEN, _disc(min(MAX_OPEN, max(3, int(short * OPEN_FRACTION) | 1))))
+    return cv2.morphologyEx(mask, cv2.MORPH_CLOSE, _disc(max(3, (short // 80) | 1)))
 
 
 def components(mask: np.ndarray, keep: int, min_area: float) -> list[np.ndarray]:
@@ -163,14 +183,12 @@ class Choice:
 def best_candidate(mask: np.ndarray, rgb: np.ndarray | None) -> Choice:
     """The most hand-like region of a 0/1 foreground ``mask``.
 
-    The mask is cleaned by morphology and its :data:`MAX_CANDIDATES` largest
+    The mask is cleaned by morphology (:func:`clean`) and its :data:`MAX_CANDIDATES` largest
     regions are scored with :func:`assess` (with the colours of ``rgb`` when
     given; silhouettes have none).
     """
     h, w = mask.shape
-    k = max(3, (min(h, w) // 80) | 1)
-    kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (k, k))
-    mask = _clean(mask, kernel)
+    mask = clean(mask)
     blobs = components(mask, MAX_CANDIDATES, 0.005 * h * w)
     if not blobs:
         n, _, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
