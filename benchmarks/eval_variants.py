@@ -6,7 +6,9 @@ Usage::
 
 Each labelled photo of ``DATASET_DIR/labels.csv`` (as for ``eval_vision.py``)
 is changed the way another camera, room or framing would change it, and
-counted again: turned (90 and 180 degrees), mirrored (a left hand), under a
+counted again: turned (90 and 180 degrees), mirrored (a left hand), the
+skin darkened (Lab lightness x0.6 and x0.35 inside the hand's own mask: a
+rough stand-in for darker skin, which the set lacks), under a
 tungsten or a fluorescent colour cast, one and two stops under-exposed (x0.73,
 x0.53 in sRGB), through a dark and a bright tone curve (gamma 1.8 and 0.6:
 shadows crushed, highlights washed out), with sensor noise (sigma 12), far from the camera (the photo set into
@@ -67,6 +69,19 @@ def _far(img: np.ndarray, f: float) -> np.ndarray:
     return frame.astype(np.uint8)
 
 
+def _skin(img: np.ndarray, lightness: float) -> np.ndarray:
+    """The hand's skin darkened: its Lab lightness times ``lightness`` (its own mask, feathered by 2 px)."""
+    try:
+        hand = perceive(img).mask.astype(np.float32)
+    except FluidhandError:
+        return img
+    alpha = cv2.GaussianBlur(hand, (5, 5), 0)[..., None]
+    lab = cv2.cvtColor(img, cv2.COLOR_RGB2LAB).astype(np.float32)
+    lab[..., 0] *= lightness
+    dark = cv2.cvtColor(np.clip(lab, 0, 255).astype(np.uint8), cv2.COLOR_LAB2RGB).astype(np.float32)
+    return (alpha * dark + (1 - alpha) * img).astype(np.uint8)
+
+
 def _noise(img: np.ndarray, sigma: float, seed: int) -> np.ndarray:
     rng = np.random.default_rng(seed)
     return np.clip(img + rng.normal(0, sigma, img.shape), 0, 255).astype(np.uint8)
@@ -77,6 +92,8 @@ VARIANTS = {
     "turned 90": lambda im, s: np.ascontiguousarray(np.rot90(im)),
     "turned 180": lambda im, s: np.ascontiguousarray(im[::-1, ::-1]),
     "mirrored": lambda im, s: np.ascontiguousarray(im[:, ::-1]),
+    "darker skin": lambda im, s: _skin(im, 0.6),
+    "much darker skin": lambda im, s: _skin(im, 0.35),
     "tungsten cast": lambda im, s: _gains(im, (1.15, 1.0, 0.7)),
     "fluorescent cast": lambda im, s: _gains(im, (0.9, 1.05, 1.0)),
     "1 stop under": lambda im, s: (im * 0.73).astype(np.uint8),
