@@ -1,5 +1,6 @@
 from pathlib import Path
 
+import cv2
 import numpy as np
 import pytest
 from PIL import Image
@@ -31,6 +32,19 @@ def test_fist_has_no_fingers():
 def test_ring_is_kept_open_and_labelled():
     hand = perceive(synthetic_hand(3, ring=True))
     assert len(hand.holes) == 1 and hand.preshape == "ok"
+
+
+def test_a_silhouette_is_used_as_given():
+    # a user's own mask is not opened like a photo's score map: a 6 px finger on a 300 px
+    # silhouette stays (a photo's cleaning opening, 1/22 of the short side, would take it)
+    m = np.zeros((300, 300), np.uint8)
+    cv2.circle(m, (150, 200), 40, 255, -1)
+    cv2.rectangle(m, (147, 60), (152, 190), 255, -1)
+    cv2.rectangle(m, (125, 230), (175, 299), 255, -1)
+    hand = perceive(m)
+    assert hand.segmentation == "binary" and hand.finger_count == 1
+    added = np.count_nonzero((hand.mask > 0) & (m == 0))
+    assert added <= 0.005 * np.count_nonzero(m)  # a closing's few corner pixels at most
 
 
 def test_large_images_are_mapped_back_to_input_pixels():

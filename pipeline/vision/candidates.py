@@ -143,17 +143,21 @@ def _disc(size: int) -> np.ndarray:
     return cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (size, size))
 
 
-def clean(mask: np.ndarray) -> np.ndarray:
+def clean(mask: np.ndarray, photo: bool = True) -> np.ndarray:
     """Open away threads and bumps thinner than :data:`OPEN_FRACTION` of the short side, then close specks.
 
     The opening (at least 3, at most :data:`MAX_OPEN` pixels) cuts the ragged
-    fringe that noise or a shadow leaves along a hand and the thin seams that
-    join it to furniture; the closing is smaller (1/80 of the short side), so
-    the one-pixel gaps between pressed fingers stay open.
+    fringe that noise or a shadow leaves along a hand in a photo and the thin
+    seams that join it to furniture; the closing is smaller (1/80 of the short
+    side), so the one-pixel gaps between pressed fingers stay open. A
+    silhouette (``photo=False``) is the user's own mask: it is opened and
+    closed by the small size only.
     """
     short = min(mask.shape)
-    mask = cv2.morphologyEx(mask, cv2.MORPH_OPEN, _disc(min(MAX_OPEN, max(3, int(short * OPEN_FRACTION) | 1))))
-    return cv2.morphologyEx(mask, cv2.MORPH_CLOSE, _disc(max(3, (short // 80) | 1)))
+    small = max(3, (short // 80) | 1)
+    opening = min(MAX_OPEN, max(3, int(short * OPEN_FRACTION) | 1)) if photo else small
+    mask = cv2.morphologyEx(mask, cv2.MORPH_OPEN, _disc(opening))
+    return cv2.morphologyEx(mask, cv2.MORPH_CLOSE, _disc(small))
 
 
 def components(mask: np.ndarray, keep: int, min_area: float) -> list[np.ndarray]:
@@ -188,7 +192,7 @@ def best_candidate(mask: np.ndarray, rgb: np.ndarray | None) -> Choice:
     given; silhouettes have none).
     """
     h, w = mask.shape
-    mask = clean(mask)
+    mask = clean(mask, photo=rgb is not None)
     blobs = components(mask, MAX_CANDIDATES, 0.005 * h * w)
     if not blobs:
         n, _, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
