@@ -43,8 +43,8 @@ def test_a_silhouette_is_used_as_given():
     cv2.rectangle(m, (125, 230), (175, 299), 255, -1)
     hand = perceive(m)
     assert hand.segmentation == "binary" and hand.finger_count == 1
-    added = np.count_nonzero((hand.mask > 0) & (m == 0))
-    assert added <= 0.005 * np.count_nonzero(m)  # a closing's few corner pixels at most
+    near = cv2.dilate(m, np.ones((3, 3), np.uint8))  # resampled to 256 px and back: edges move a pixel
+    assert not np.any((hand.mask > 0) & (near == 0))
 
 
 def test_large_images_are_mapped_back_to_input_pixels():
