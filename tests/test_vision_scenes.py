@@ -169,3 +169,23 @@ def test_a_thin_seam_to_furniture_of_skin_colour_is_cut(fingers, monkeypatch):
     assert found.finger_count == fingers and _is_the_hand(found.mask, hand)
     monkeypatch.setattr(candidates_module, "OPEN_FRACTION", 0.0)  # the smallest opening, 3 px
     assert not _is_the_hand(perceive(img).mask, hand)
+
+
+def test_nothing_found_at_the_working_size_is_looked_for_at_twice_the_size(monkeypatch):
+    # a hand lost at the 256 px working size (here: made to be lost) is looked for once more at
+    # 512 px, and the results still come back in input pixels
+    hand = np.zeros((960, 1280), np.uint8)
+    hand[600:960, 500:860] = synthetic_hand(3, size=360)
+    img = skin_photo(hand)
+    real, sizes = segment_module.segment, []
+
+    def lost_when_small(work, binary):
+        sizes.append(max(work.shape[:2]))
+        if max(work.shape[:2]) <= 256:
+            raise NoHandFound("no hand-like region found (made to fail)")
+        return real(work, binary)
+
+    monkeypatch.setattr(perceive_module, "segment", lost_when_small)
+    found = perceive(img)
+    assert sizes[:2] == [256, 512]  # the second look (a closer look may follow)
+    assert found.finger_count == 3 and _is_the_hand(found.mask, hand)

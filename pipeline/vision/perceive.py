@@ -1,6 +1,7 @@
 """``perceive``: image -> :class:`HandShape` (segment, cut the wrist, find fingers, classify).
 
-A photo is segmented at a bounded working size; a hand found small there (far
+A photo is segmented at a bounded working size (once more at twice that size
+when no hand is found there and the photo was shrunk); a hand found small (far
 from the camera, or a small part of a large photo) is segmented once more from
 the input pixels around it, resampled so that the hand is about
 :data:`DETAIL_TARGET` pixels (:func:`_closer_look`). Every result is mapped
@@ -114,7 +115,13 @@ def perceive(source: str | Path | np.ndarray, work_side: int = WORK_SIDE) -> Han
     binary = is_binary(rgb)
     if max(H, W) < MIN_PHOTO_SIDE and not binary:
         scale = MIN_PHOTO_SIDE / max(H, W)
-    seg = segment(_resample(rgb, scale), binary)
+    try:
+        seg = segment(_resample(rgb, scale), binary)
+    except NoHandFound:  # a hand too small to find at the working size: once more at twice the size
+        if binary or scale >= 1.0:
+            raise
+        scale = min(1.0, 2.0 * scale)
+        seg = segment(_resample(rgb, scale), binary)
     box = (0, 0, W, H)  # what the working image shows, in input pixels
     closer = None if binary else _closer_look(rgb, seg, scale)
     if closer is not None:
