@@ -105,6 +105,21 @@ def test_every_skin_tone_on_light_and_dark_backgrounds(tone, background):
         assert found.finger_count == fingers and _is_the_hand(found.mask, hand)
 
 
+WALLS = {"green": (70, 140, 80), "blue": (60, 90, 170), "orange": (220, 140, 60), "red": (170, 50, 50),
+         "teal": (40, 130, 130), "yellow": (220, 200, 90), "purple": (120, 70, 140)}
+
+
+@pytest.mark.parametrize("wall", list(WALLS))
+def test_every_skin_tone_on_coloured_walls(wall):
+    # a coloured wall is not a colour cast: nothing may "white-balance" it to grey (that shifts the
+    # skin to the wall's opposite hue; measured: 43 of these 147 scenes left)
+    for tone in SKIN_TONES.values():
+        for fingers in (0, 3, 5):
+            hand, _ = _scene(fingers, width=300)
+            found = perceive(skin_photo(hand, skin=tone, background=WALLS[wall]))
+            assert found.finger_count == fingers and _is_the_hand(found.mask, hand)
+
+
 def test_a_knuckle_beside_a_finger_is_not_a_finger(monkeypatch):
     # a pointing hand whose curled middle finger shows as a bump that passes the reach, prominence,
     # width and relative-length tests but sticks out only about as far as it is wide
