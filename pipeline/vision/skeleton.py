@@ -14,6 +14,8 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 from skimage.morphology import skeletonize
 
+from .features import crop_to_blob
+
 
 def _graph(skel: np.ndarray):
     ys, xs = np.nonzero(skel)
@@ -44,11 +46,8 @@ def finger_polylines(mask: np.ndarray, palm_center: np.ndarray, tips: list[np.nd
     """
     if not tips:
         return []
-    ys, xs = np.nonzero(mask)
-    if len(xs) == 0:
-        return [np.array([palm_center, t], float) for t in tips]
-    y0, x0 = max(0, ys.min() - 1), max(0, xs.min() - 1)  # thin only the hand's box (same skeleton)
-    skel = skeletonize(mask[y0:ys.max() + 2, x0:xs.max() + 2] > 0)
+    box, (x0, y0) = crop_to_blob(mask)  # thin only the hand's box: the same skeleton, faster
+    skel = skeletonize(box > 0)
     if np.count_nonzero(skel) < 2:
         return [np.array([palm_center, t], float) for t in tips]
     g, pts = _graph(skel)
