@@ -49,3 +49,7 @@ class NoHandFound(FluidhandError):
 
 class InvalidColony(FluidhandError, ValueError):
     """A saved colony file is missing, unreadable or malformed."""
+
+
+class SettingsError(FluidhandError, ValueError):
+    """A mapper setting is out of its range (named in the message)."""
