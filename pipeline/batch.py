@@ -1,40 +1,43 @@
 """``fluidhand batch``: imitate every image in a folder tree, unattended, resumable.
 
 * Images are found recursively (extensions case-insensitive); symlink loops and
-  unreadable entries are reported, never fatal.
+  unreadable entries are reported, never fatal. Links are followed (those that
+  leave the folder are counted in the summary) unless ``follow_links=False``.
+  The output folder is never searched, even when it lies inside the input.
 * ``DIR/<relative path without extension>/`` receives the files of
-  ``fluidhand imitate``. Workers compute; the client writes every file
-  atomically, ``run.json`` last, so a folder counts as done only when complete.
-  A failure writes ``error.json`` instead, with its one-line reason.
-* Runs resume by default: complete folders and recorded failures are skipped,
-  so an interrupted batch (Ctrl-C, SIGTERM, kill -9) rerun with the same
-  command ends with the same summary as an uninterrupted one.
+  ``fluidhand imitate``; names that clash (``a.png``/``a.jpg``/``A.PNG``, also on
+  case-insensitive file systems) get the extension and, if needed, a hash of
+  the exact name. Workers compute; the client swaps each result folder in
+  atomically (:func:`pipeline.outputs.write_files`). A failure writes
+  ``error.json`` instead, with its one-line reason.
+* Runs resume by default: a folder is skipped when its ``run.json`` (or
+  ``error.json``) names the same image and the same decisive settings (preset,
+  seed, control, particles, steps and the resolved settings); otherwise the image
+  is rerun and the final table says so.
+* A write that fails (full disk) stops the batch with one line; what finished
+  stays resumable. Stale temporary files of a killed run are swept first.
 * Each image's seed derives from its relative path and the base seed, so
   results depend neither on the number of workers nor on the executor.
-* Executors: a local process pool (default, no server), or an existing Dask
-  cluster with ``--scheduler tcp://HOST:PORT`` (tasks retried when a worker dies).
 """
 
 from __future__ import annotations
 
+import fcntl
+import json
 import os
 import signal
 import sys
 import time
 import zlib
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass
 from pathlib import Path
 
+from .batch_exec import BatchError, check_scheduler, run_dask, run_local
 from .errors import FluidhandError
-from .outputs import is_complete, write_files
-from .render import atomic_write_json
+from .outputs import is_complete, sweep_stale, write_files
+from .render import atomic_write_json, json_bytes
 
 EXTENSIONS = {".jpg", ".jpeg", ".png", ".bmp", ".tif", ".tiff", ".webp", ".gif"}
-
-
-class BatchError(FluidhandError):
-    """The batch cannot start (missing folder, bad scheduler address, ...)."""
 
 
 @dataclass(frozen=True)
@@ -43,51 +46,145 @@ class Job:
     rel: str  # path relative to the input folder (posix)
     out: str  # result folder
     seed: int
+    control: str | None = None
+    decisive: str = "{}"  # JSON of the settings that decide the result (see decisive())
 
 
-def find_images(folder: Path, pattern: str = "*") -> tuple[list[Path], list[str]]:
-    """Images under ``folder`` (recursive, following links once), and problems met on the way."""
+@dataclass
+class Scan:
+    found: list
+    problems: list
+    links_outside: int = 0
+    links_skipped: int = 0
+
+
+def _inside(path: str, root: str) -> bool:
+    return path == root or path.startswith(root.rstrip(os.sep) + os.sep)
+
+
+def scan(folder: Path, pattern: str = "*", follow_links: bool = True, exclude=()) -> Scan:
+    """Images under ``folder`` and what was met on the way; folders in ``exclude`` are not entered."""
     import fnmatch
 
-    found, problems, seen = [], [], set()
-    for root, dirs, files in os.walk(folder, followlinks=True, onerror=lambda e: problems.append(
+    s = Scan([], [])
+    seen, top = set(), os.path.realpath(folder)
+    skip = {os.path.realpath(p) for p in exclude}
+    outside: set[str] = set()
+    for root, dirs, files in os.walk(folder, followlinks=follow_links, onerror=lambda e: s.problems.append(
             f"{e.filename}: unreadable folder ({e.strerror})")):
         real = os.path.realpath(root)
         if real in seen:
-            problems.append(f"{root}: symlink loop, skipped")
+            s.problems.append(f"{root}: symlink loop, skipped")
             dirs[:] = []
             continue
         seen.add(real)
-        dirs.sort()
+        keep = []
+        for d in sorted(dirs):
+            p = os.path.join(root, d)
+            if os.path.realpath(p) in skip:
+                continue
+            if os.path.islink(p):
+                if not follow_links:
+                    s.links_skipped += 1
+                    continue
+                if not _inside(os.path.realpath(p), top):
+                    outside.add(p)
+            keep.append(d)
+        dirs[:] = keep
         for name in sorted(files):
             p = Path(root) / name
             if p.suffix.lower() not in EXTENSIONS or not fnmatch.fnmatch(name, pattern):
                 continue
+            if p.is_symlink():
+                if not follow_links:
+                    s.links_skipped += 1
+                    continue
+                if p.exists() and not _inside(os.path.realpath(p), top):
+                    outside.add(str(p))
             if not p.exists():
-                problems.append(f"{p}: broken link, skipped")
+                s.problems.append(f"{p}: broken link, skipped")
                 continue
-            found.append(p)
-    return found, problems
+            s.found.append(p)
+    s.links_outside = len(outside)
+    return s
 
 
-def result_dir(out: Path, rel: Path, taken: set[str]) -> Path:
-    """``out/<rel without extension>``, never outside ``out``; same stems get the extension appended."""
+def find_images(folder: Path, pattern: str = "*", follow_links: bool = True, exclude=()):
+    """Images under ``folder`` (recursive), and problems met on the way."""
+    s = scan(folder, pattern, follow_links, exclude)
+    return s.found, s.problems
+
+
+def _clean(rel: Path) -> list[str]:
     parts = [part for part in rel.with_suffix("").parts if part not in ("", ".", "..")]
-    safe = [part.replace(os.sep, "_").lstrip(".") or "_" for part in parts] or ["_"]
-    key = "/".join(safe)
-    if key.lower() in taken:
-        safe[-1] = f"{safe[-1]}_{rel.suffix.lstrip('.').lower()}"
-        key = "/".join(safe)
-    taken.add(key.lower())
-    target = out.joinpath(*safe).resolve()
+    return [part.replace(os.sep, "_").lstrip(".") or "_" for part in parts] or ["_"]
+
+
+def _candidates(rel: Path, plain: bool):
+    safe = _clean(rel)
+    ext = rel.suffix.lstrip(".").lower() or "noext"
+    if plain:
+        yield safe
+    yield [*safe[:-1], f"{safe[-1]}_{ext}"]
+    tag = f"{zlib.crc32(rel.as_posix().encode('utf-8', 'surrogateescape')):08x}"
+    for k in range(1000):
+        yield [*safe[:-1], f"{safe[-1]}_{ext}_{tag}" + (f"_{k}" if k else "")]
+
+
+def _place(out: Path, parts: list[str], rel: Path) -> Path:
+    target = out.joinpath(*parts).resolve()
     root = out.resolve()
-    if root != target and root not in target.parents:  # pragma: no cover - parts were cleaned above
+    if root != target and root not in target.parents:  # pragma: no cover - parts were cleaned
         raise BatchError(f"{rel}: result path would leave {out}")
     return target
 
 
+def result_dir(out: Path, rel: Path, taken: set[str], plain: bool = True) -> Path:
+    """``out/<rel without extension>``, never outside ``out``, never a name in ``taken`` (case-insensitive)."""
+    for parts in _candidates(Path(rel), plain):
+        key = "/".join(parts).lower()
+        if key not in taken:
+            taken.add(key)
+            return _place(out, parts, rel)
+    raise BatchError(f"{rel}: no free result folder name")  # pragma: no cover
+
+
+def result_dirs(out: Path, rels: list[Path]) -> dict[str, Path]:
+    """Result folders of all ``rels`` at once: unique (also case-insensitively) and independent of order.
+
+    A name shared (ignoring case) by several images goes to none of them: each gets
+    its extension, and a hash of its exact path where that still clashes.
+    """
+    groups: dict[str, list[Path]] = {}
+    for rel in rels:
+        groups.setdefault("/".join(_clean(rel)).lower(), []).append(rel)
+    taken: set[str] = set()
+    dirs = {}
+    for key, members in sorted(groups.items()):
+        if len(members) == 1:
+            dirs[members[0].as_posix()] = result_dir(out, members[0], taken)
+    for key, members in sorted(groups.items()):
+        if len(members) > 1:
+            for rel in sorted(members, key=lambda r: r.as_posix()):
+                dirs[rel.as_posix()] = result_dir(out, rel, taken, plain=False)
+    return dirs
+
+
 def seed_for(rel: str, base: int) -> int:
-    return (zlib.crc32(rel.encode("utf-8")) ^ (base * 2654435761)) & 0x7FFFFFFF
+    return (zlib.crc32(rel.encode("utf-8", "surrogateescape")) ^ (base * 2654435761)) & 0x7FFFFFFF
+
+
+def decisive(preset: str, seed: int, control: str | None) -> dict:
+    """The settings that decide an image's result, as ``run.json`` records them (JSON-normalised)."""
+    import inspect
+    from dataclasses import asdict
+
+    from .presets import settings_for
+
+    takes_control = len(inspect.signature(settings_for).parameters) >= 3
+    settings = settings_for(preset, None, control) if takes_control else settings_for(preset)
+    return json.loads(json_bytes({"preset": preset, "seed": seed, "control": control, "particles": None,
+                                  "steps": None, "settings": asdict(settings)}))
 
 
 def run_job(job: Job, preset: str) -> dict:
@@ -97,140 +194,169 @@ def run_job(job: Job, preset: str) -> dict:
     from .vision import load_image
 
     t = time.perf_counter()
+    ran = {**json.loads(job.decisive), "seed": job.seed}
     try:
         image = load_image(job.src)
-        result = imitate(image, preset=preset, seed=job.seed)
+        kw = {"control": job.control} if job.control is not None else {}
+        result = imitate(image, preset=preset, seed=job.seed, **kw)
         result.params["source"] = job.rel
+        result.params["decisive"] = {**ran, "settings": result.params["settings"]}
         files = render_files(result, image)
         return {"status": "ok", "error": "", "scores": result.scores, "files": files,
                 "wall_s": time.perf_counter() - t}
     except FluidhandError as e:
-        return {"status": "failed", "error": str(e), "scores": {}, "files": {}, "wall_s": time.perf_counter() - t}
+        error = str(e)
     except Exception as e:  # noqa: BLE001 - one bad image never stops the batch
-        return {"status": "failed", "error": f"internal error: {type(e).__name__}: {e}", "scores": {}, "files": {},
-                "wall_s": time.perf_counter() - t}
-
-
-def _worker_init(threads: int) -> None:
-    os.environ["NUMBA_NUM_THREADS"] = str(threads)
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C
+        error = f"internal error: {type(e).__name__}: {e}"
+    return {"status": "failed", "error": error.splitlines()[0] if error else "failed", "scores": {}, "files": {},
+            "wall_s": time.perf_counter() - t, "decisive": ran}
 
 
 def record(job: Job, res: dict) -> None:
-    """Write a finished job's files (client side); failures leave ``error.json``."""
+    """Write a finished job's files (client side); failures leave ``error.json`` beside any older result."""
     out = Path(job.out)
     if res["status"] == "ok":
-        (out / "error.json").unlink(missing_ok=True)
         write_files(out, res["files"])
     else:
         atomic_write_json(out / "error.json", {"file": job.rel, "status": "failed", "error": res["error"],
-                                               "wall_s": res["wall_s"]})
+                                               "wall_s": res["wall_s"], "decisive": res.get("decisive")})
 
 
-def previous(job: Job) -> dict | None:
-    """The recorded outcome of a job from an earlier run, or None if it must (re)run."""
-    import json
+def _differs(recorded, expected: dict) -> list[str]:
+    if not isinstance(recorded, dict):
+        return ["not recorded"]
+    return [k for k in expected if recorded.get(k) != expected[k]]
 
+
+def previous(job: Job) -> tuple[dict | None, str]:
+    """The recorded outcome of a job from an earlier run (or None if it must run) and why it reruns."""
     out = Path(job.out)
-    if is_complete(out):
-        scores = json.loads((out / "scores.json").read_text())
-        run = json.loads((out / "run.json").read_text())
-        return {"status": "ok", "error": "", "scores": scores, "wall_s": run["timings_s"]["total"]}
-    err = out / "error.json"
-    if err.is_file():
-        e = json.loads(err.read_text())
-        return {"status": "failed", "error": e["error"], "scores": {}, "wall_s": e.get("wall_s", 0.0)}
-    return None
-
-
-def _local(jobs: list[Job], preset: str, workers: int, done, threads: int | None = None):
-    threads = threads or max(1, (os.cpu_count() or 1) // workers)
-    import multiprocessing as mp
-
-    with ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn"), initializer=_worker_init,
-                             initargs=(threads,)) as pool:
-        pending = {pool.submit(run_job, j, preset): j for j in jobs}
-        try:
-            while pending:
-                finished, _ = wait(pending, return_when=FIRST_COMPLETED)
-                for f in finished:
-                    job = pending.pop(f)
-                    try:
-                        res = f.result()
-                    except Exception as e:  # noqa: BLE001 - a worker crashed (killed, out of memory)
-                        res = {"status": "failed", "error": f"worker crashed: {type(e).__name__}", "scores": {},
-                               "files": {}, "wall_s": 0.0}
-                    done(job, res)
-        except BaseException:
-            for f in pending:
-                f.cancel()
-            raise
-
-
-def _dask(jobs: list[Job], preset: str, address: str, done):
+    want = {**json.loads(job.decisive), "seed": job.seed}
+    why = ""
     try:
-        from distributed import Client, as_completed
-    except ImportError:  # pragma: no cover
-        raise BatchError("--scheduler needs dask[distributed]: pip install 'fluidhand[cluster]'") from None
+        err = out / "error.json"
+        if err.is_file():
+            e = json.loads(err.read_text())
+            diff = ["image"] if e.get("file") != job.rel else _differs(e.get("decisive"), want)
+            if not diff:
+                return {"status": "failed", "error": e["error"], "scores": {}, "wall_s": e.get("wall_s", 0.0)}, ""
+            why = ", ".join(diff)
+        elif is_complete(out):
+            run = json.loads((out / "run.json").read_text())
+            diff = ["image"] if run.get("source") != job.rel else _differs(run.get("decisive"), want)
+            if not diff:
+                scores = json.loads((out / "scores.json").read_text())
+                return {"status": "ok", "error": "", "scores": scores, "wall_s": run["timings_s"]["total"]}, ""
+            why = ", ".join(diff)
+    except (OSError, ValueError, KeyError, TypeError, AttributeError):
+        why = "unreadable record"
+    return None, why
+
+
+def _lock(out: Path):
+    fd = os.open(out / ".fluidhand-batch.lock", os.O_RDWR | os.O_CREAT, 0o666)
     try:
-        client = Client(address, timeout="10s")
-    except (OSError, TimeoutError, ValueError) as e:
-        raise BatchError(f"cannot reach the Dask scheduler at {address}: {e}") from None
-    try:
-        futures = {client.submit(run_job, j, preset, key=f"fluidhand-{i}-{zlib.crc32(j.rel.encode())}",
-                                 retries=3, pure=False): j for i, j in enumerate(jobs)}
-        for f in as_completed(futures):
-            job = futures[f]
-            try:
-                res = f.result()
-            except Exception as e:  # noqa: BLE001 - retries exhausted
-                res = {"status": "failed", "error": f"task failed on the cluster: {type(e).__name__}: {e}",
-                       "scores": {}, "files": {}, "wall_s": 0.0}
-            done(job, res)
-            f.release()
-    finally:
-        client.close()
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        os.close(fd)
+        raise BatchError(f"{out}: another fluidhand batch is writing there; wait for it or use another --out")
+    return fd
+
+
+def _check_folders(folder: Path, out: Path) -> None:
+    if not folder.is_dir():
+        raise BatchError(f"{folder}: not a folder")
+    f, o = folder.resolve(), Path(os.path.abspath(out)).resolve()
+    if f == o:
+        raise BatchError(f"--out {out}: is the input folder itself; name another folder")
+    if o in f.parents:
+        raise BatchError(f"{folder}: lies inside --out {out}; name another folder")
+
+
+class Rows(list):
+    """The summary rows, with ``.notes`` (links followed, reruns, swept files) for the console."""
+
+    notes: list
 
 
 def batch(folder: str | Path, out: str | Path | None = None, preset: str = "balanced", workers: int | None = None,
           scheduler: str | None = None, resume: bool = True, pattern: str = "*", seed: int = 0,
-          progress: bool = True, threads: int | None = None) -> list[dict]:
+          progress: bool = True, threads: int | None = None, control: str | None = None,
+          follow_links: bool = True, worker_wait_s: float | None = None) -> list[dict]:
     """Imitate every image under ``folder``; returns one summary row per image (see :mod:`pipeline.summary`).
 
     ``threads`` sets the numba threads of each local worker (default: cores / workers).
     """
+    from .limits import check_memory, check_workers
+    from .outputs import check_out
+    from .presets import settings_for
     from .summary import write_summaries
 
     folder = Path(folder)
-    if not folder.is_dir():
-        raise BatchError(f"{folder}: not a folder")
     out = Path(out) if out is not None else Path("out") / "batch" / folder.resolve().name
+    _check_folders(folder, out)
+    if scheduler:
+        check_scheduler(scheduler)
+    else:
+        workers = max(1, workers or os.cpu_count() or 1)
+        check_workers(workers)
+        check_memory(settings_for(preset).particles, "imitate", processes=workers, label=f"--preset {preset}")
+    check_out(out, inside=True)
+    want = json.dumps(decisive(preset, 0, control), sort_keys=True)
     out.mkdir(parents=True, exist_ok=True)
-    images, problems = find_images(folder, pattern)
-    taken: set[str] = set()
-    jobs = []
-    for p in images:
-        rel = p.relative_to(folder)
-        jobs.append(Job(str(p), rel.as_posix(), str(result_dir(out, rel, taken)), seed_for(rel.as_posix(), seed)))
+    lock = _lock(out)
+    try:
+        swept = sweep_stale(out)
+        found = scan(folder, pattern, follow_links, exclude=[out])
+        dirs = result_dirs(out, [p.relative_to(folder) for p in found.found])
+        jobs = [Job(str(p), p.relative_to(folder).as_posix(), str(dirs[p.relative_to(folder).as_posix()]),
+                    seed_for(p.relative_to(folder).as_posix(), seed), control, want) for p in found.found]
+        return _run(jobs, out, preset, workers, scheduler, resume, progress, threads, found, swept, folder,
+                    worker_wait_s, write_summaries)
+    finally:
+        os.close(lock)
+
+
+def _run(jobs, out, preset, workers, scheduler, resume, progress, threads, found, swept, folder, worker_wait_s,
+         write_summaries):
     outcomes: dict[str, dict] = {}
-    todo = []
+    todo, reruns = [], {}
     for j in jobs:
-        prev = previous(j) if resume else None
+        prev, why = previous(j) if resume else (None, "")
         if prev is None:
             todo.append(j)
+            if why:
+                reruns[j.rel] = why
         else:
             outcomes[j.rel] = {**prev, "skipped": True}
-    for msg in problems:
+    notes = [f"swept {len(swept)} stale temporary files of an interrupted run"] if swept else []
+    if found.links_outside:
+        notes.append(f"followed {found.links_outside} links outside {folder}")
+    if found.links_skipped:
+        notes.append(f"skipped {found.links_skipped} links (--no-follow-links)")
+    if reruns:
+        kinds = sorted({k for why in reruns.values() for k in why.split(", ")})
+        notes.append(f"reran {len(reruns)} images whose earlier result differs ({', '.join(kinds)})")
+    for msg in found.problems:
         print(f"warning: {msg}", file=sys.stderr)
     bar = None
     if progress:
         from tqdm import tqdm
 
         bar = tqdm(total=len(jobs), initial=len(jobs) - len(todo), unit="img", desc="batch", dynamic_ncols=True)
+    stop: list[str] = []
 
     def done(job: Job, res: dict) -> None:
-        record(job, res)
-        outcomes[job.rel] = {k: v for k, v in res.items() if k != "files"}
+        try:
+            record(job, res)
+        except OSError as e:
+            outcomes[job.rel] = {"status": "failed", "error": f"results not written: {e.strerror or e}",
+                                 "scores": {}, "wall_s": res.get("wall_s", 0.0)}
+            stop.append(f"cannot write the results of {job.rel} in {e.filename or job.out}: {e.strerror or e}")
+            raise
+        outcomes[job.rel] = {k: v for k, v in res.items() if k not in ("files", "decisive")}
+        if job.rel in reruns:
+            outcomes[job.rel]["rerun"] = reruns[job.rel]
         if bar is not None:
             bar.update(1)
 
@@ -241,15 +367,27 @@ def batch(folder: str | Path, out: str | Path | None = None, preset: str = "bala
     try:
         if todo:
             if scheduler:
-                _dask(todo, preset, scheduler, done)
+                run_dask(todo, run_job, (preset,), scheduler, done, worker_wait_s)
             else:
-                _local(todo, preset, max(1, workers or os.cpu_count() or 1), done, threads)
+                run_local(todo, run_job, (preset,), workers, done, threads)
+    except OSError as e:
+        if not stop:
+            stop.append(f"{e.filename or out}: {e.strerror or e}")
     finally:
         signal.signal(signal.SIGTERM, old)
         if bar is not None:
             bar.close()
-    rows = write_summaries(out, jobs, outcomes, problems)
+    try:
+        rows = Rows(write_summaries(out, jobs, outcomes, found.problems + notes))
+    except OSError as e:
+        stop.append(f"summary not written: {e.strerror or e}")
+        rows = None
+    if stop:
+        kept = sum(1 for o in outcomes.values() if o["status"] == "ok")
+        raise BatchError(f"stopped: {stop[0]}; {kept} finished results are kept, free space and rerun to resume")
+    rows.notes = notes
     return rows
 
 
-__all__ = ["BatchError", "Job", "batch", "find_images", "result_dir", "run_job", "seed_for"]
+__all__ = ["BatchError", "Job", "batch", "decisive", "find_images", "result_dir", "result_dirs", "run_job", "scan",
+           "seed_for"]

@@ -16,8 +16,10 @@ from .errors import FluidhandError
 
 
 def _bench(args: argparse.Namespace) -> int:
+    from .limits import check_memory
     from .sph.bench import ALL_TERMS, bench_sph
 
+    check_memory(args.particles, "bench")
     terms = tuple(args.terms.split(",")) if args.terms else ALL_TERMS
     r = bench_sph(particles=args.particles, steps=args.steps, threads=args.threads, terms=terms, kernel=args.kernel)
     if args.json:
@@ -59,6 +61,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         return int(args.func(args) or 0)
     except FluidhandError as e:
         print(f"fluidhand: error: {e}", file=sys.stderr)
+        return 2
+    except OSError as e:  # a full disk, a read-only file system, ... met while writing
+        where = f"{e.filename}: " if getattr(e, "filename", None) else ""
+        print(f"fluidhand: error: {where}{e.strerror or e}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("fluidhand: interrupted", file=sys.stderr)

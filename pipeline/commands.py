@@ -9,6 +9,8 @@ import argparse
 import json
 from pathlib import Path
 
+from .errors import FluidhandError
+
 SCORE_ROWS = ("iou", "iou_ceiling", "coverage", "precision", "chamfer", "hausdorff95", "hu_distance", "uniformity",
               "finger_count_target", "finger_count_colony", "preshape_target", "preshape_colony", "particles",
               "steps", "wall_s")
@@ -42,12 +44,35 @@ def _perceive(args: argparse.Namespace) -> int:
     return 0
 
 
-def _imitate(args: argparse.Namespace) -> int:
+def _control_kwargs(control: str | None) -> dict:
+    """``{'control': control}`` when asked for and :func:`~pipeline.imitation.imitate` takes it."""
+    if control is None:
+        return {}
+    import inspect
+
     from .imitation import imitate
 
-    out = args.out if args.out is not None else Path("out") / Path(args.image).stem
-    result = imitate(args.image, preset=args.preset, seed=args.seed, particles=args.particles, steps=args.steps,
-                     out=out, progress=not args.quiet)
+    if "control" not in inspect.signature(imitate).parameters:
+        raise FluidhandError(f"--control {control}: this version of the pipeline has no control choice")
+    return {"control": control}
+
+
+def _imitate(args: argparse.Namespace) -> int:
+    from .imitation import imitate
+    from .limits import check_memory
+    from .outputs import check_out, sweep_stale
+
+    out = check_out(args.out if args.out is not None else Path("out") / Path(args.image).stem)
+    if args.particles is not None:
+        check_memory(args.particles, "imitate")
+    sweep_stale(out.parent, only=out.name)
+    try:
+        result = imitate(args.image, preset=args.preset, seed=args.seed, particles=args.particles,
+                         steps=args.steps, out=out, progress=not args.quiet, **_control_kwargs(args.control))
+    except FluidhandError:
+        raise
+    except ValueError as e:  # a setting the mapper refuses (e.g. too few particles)
+        raise FluidhandError(str(e).splitlines()[0] if str(e) else type(e).__name__) from None
     for note in result.plan.notes:
         print(f"note: {note}")
     print(f"{Path(args.image).name}: {result.hand.preshape}, {result.hand.finger_count} fingers; "
@@ -58,11 +83,12 @@ def _imitate(args: argparse.Namespace) -> int:
 
 
 def _score(args: argparse.Namespace) -> int:
+    from .render import strict_json
     from .scoring import Colony, score
 
     colony = Colony.load(args.colony)
     scores = score(args.image, colony)
-    print(json.dumps(scores, default=float) if args.json else _table(scores))
+    print(strict_json(scores) if args.json else _table(scores))
     return 0
 
 
@@ -72,11 +98,15 @@ def _batch(args: argparse.Namespace) -> int:
 
     out = args.out if args.out is not None else Path("out") / "batch" / Path(args.folder).resolve().name
     rows = batch(args.folder, out=out, preset=args.preset, workers=args.workers, scheduler=args.scheduler,
-                 resume=args.resume, pattern=args.glob, seed=args.seed, progress=not args.quiet)
+                 resume=args.resume, pattern=args.glob, seed=args.seed, progress=not args.quiet,
+                 control=args.control, follow_links=args.follow_links)
     print(table(rows))
     for r in rows:
         if r["status"] != "ok":
             print(f"  failed: {r['file']}: {r['error']}")
+    notes = getattr(rows, "notes", [])
+    for note in notes:
+        print(f"  note: {note}")
     print(f"results in {out}/ (summary.csv, summary.json, index.html)")
     return 0
 
@@ -95,11 +125,24 @@ def positive_int(text: str) -> int:
     return v
 
 
+def seed_int(text: str) -> int:
+    """argparse type: a seed, 0 <= seed < 2**32."""
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a non-negative integer, got {text!r}") from None
+    if not 0 <= v < 2**32:
+        raise argparse.ArgumentTypeError(f"expected a seed from 0 to {2**32 - 1}, got {v}")
+    return v
+
+
 def _run_options(p: argparse.ArgumentParser, out_help: str, seed_help: str) -> None:
     """Options shared by ``imitate`` and ``batch``."""
     p.add_argument("--out", type=Path, default=None, help=out_help)
     p.add_argument("--preset", choices=PRESET_NAMES, default="balanced")
-    p.add_argument("--seed", type=int, default=0, help=seed_help)
+    p.add_argument("--seed", type=seed_int, default=0, help=seed_help)
+    p.add_argument("--control", choices=("field", "targets"), default=None,
+                   help="how the colony is steered (default: the preset's choice)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
@@ -127,6 +170,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     b.add_argument("--resume", action=argparse.BooleanOptionalAction, default=True,
                    help="skip images already done (default) or redo all")
     b.add_argument("--glob", default="*", help="only file names matching this pattern")
+    b.add_argument("--follow-links", action=argparse.BooleanOptionalAction, default=True,
+                   help="follow symbolic links (default; links leaving FOLDER are counted in the summary)")
     b.set_defaults(func=_batch)
 
     s = sub.add_parser("score", help="score a saved colony.npz against an image or mask")

@@ -1,19 +1,30 @@
 """The files of one imitation: target.png, colony.png, imitation.gif, scores.json, colony.npz, run.json.
 
-Every file is written atomically; ``run.json`` is written last, so its presence
-marks a complete result (the batch runner relies on that).
+A result folder is always wholly old or wholly new: the new set is written into
+a sibling temporary folder (``.NAME.new-*``, renamed ``.NAME.ready-*`` once
+complete) which is then swapped in with one ``renameat2(RENAME_EXCHANGE)``
+(or two renames where the file system lacks it). Entries of the old folder that
+are not result files (the user's files, nested result folders of a batch) are
+carried over. :func:`sweep_stale` finishes or undoes a swap a crash interrupted.
 """
 
 from __future__ import annotations
 
+import ctypes
+import errno
+import os
+import shutil
+import tempfile
 from pathlib import Path
 
 import cv2
 import numpy as np
 
-from .render import atomic_write_bytes, draw_colony
+from .errors import FluidhandError
+from .render import draw_colony
 
 OUTPUT_FILES = ("target.png", "colony.png", "imitation.gif", "scores.json", "colony.npz", "run.json")
+RESULT_NAMES = frozenset(OUTPUT_FILES + ("error.json",))  # what a swap replaces; anything else is carried over
 
 
 def _display(image: np.ndarray, max_side: int = 360) -> tuple[np.ndarray, float]:
@@ -75,12 +86,169 @@ def render_files(result, image: np.ndarray) -> dict[str, bytes]:
     }
 
 
+def _fsync_dir(path: Path) -> None:
+    try:
+        fd = os.open(path, os.O_RDONLY)
+    except OSError:  # pragma: no cover - not POSIX
+        return
+    try:
+        os.fsync(fd)
+    except OSError:  # pragma: no cover
+        pass
+    finally:
+        os.close(fd)
+
+
+def _exchange(a: Path, b: Path) -> bool:
+    """Swap two paths atomically (Linux ``renameat2``); False where unsupported."""
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        fn = libc.renameat2
+    except (OSError, AttributeError):  # pragma: no cover - not glibc
+        return False
+    fn.argtypes = [ctypes.c_int, ctypes.c_char_p, ctypes.c_int, ctypes.c_char_p, ctypes.c_uint]
+    at_fdcwd, rename_exchange = -100, 2
+    if fn(at_fdcwd, os.fsencode(a), at_fdcwd, os.fsencode(b), rename_exchange) == 0:
+        return True
+    err = ctypes.get_errno()
+    if err in (errno.EINVAL, errno.ENOSYS, errno.ENOTSUP, errno.EOPNOTSUPP):
+        return False
+    raise OSError(err, os.strerror(err), str(b))
+
+
+def _carry(src: Path, dst: Path) -> None:
+    """Move every entry of ``src`` that is not a result file into ``dst`` (same file system: renames)."""
+    for entry in sorted(os.listdir(src)):
+        if entry not in RESULT_NAMES and not (dst / entry).exists():
+            os.rename(src / entry, dst / entry)
+
+
 def write_files(out: Path, files: dict[str, bytes]) -> None:
-    """Write result files atomically, ``run.json`` last: its presence marks the folder complete."""
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "run.json").unlink(missing_ok=True)  # an old run.json would mark a half-rewritten folder complete
-    for name in sorted(files, key=lambda n: n == "run.json"):
-        atomic_write_bytes(out / name, files[name])
+    """Replace the result folder ``out`` by ``files`` atomically: afterwards it is wholly old or wholly new."""
+    out = Path(os.path.abspath(out))
+    if out.exists() and (out.is_symlink() or not out.is_dir()):
+        raise FluidhandError(f"{out}: exists and is not a folder")
+    out.parent.mkdir(parents=True, exist_ok=True)
+    new = Path(tempfile.mkdtemp(prefix=f".{out.name}.new-", dir=out.parent))
+    ready = None
+    try:
+        os.chmod(new, 0o777 & ~_umask())
+        for name in sorted(files):
+            with open(new / name, "wb") as f:
+                f.write(files[name])
+                f.flush()
+                os.fsync(f.fileno())
+        _fsync_dir(new)
+        ready = new.with_name(new.name.replace(".new-", ".ready-", 1))
+        os.rename(new, ready)
+        if not out.exists():
+            os.rename(ready, out)
+            ready = None
+        else:
+            _carry(out, ready)
+            if not _exchange(ready, out):  # two renames: a crash between them is undone by sweep_stale
+                old = ready.with_name(ready.name.replace(".ready-", ".old-", 1))
+                os.rename(out, old)
+                try:
+                    os.rename(ready, out)
+                except BaseException:
+                    os.rename(old, out)
+                    raise
+                ready = old
+            shutil.rmtree(ready, ignore_errors=True)  # the old result files
+            ready = None
+        _fsync_dir(out.parent)
+    except BaseException:
+        if ready is not None and ready.exists():
+            if out.is_dir():
+                _carry(ready, out)  # give back what was carried over
+            shutil.rmtree(ready, ignore_errors=True)
+        shutil.rmtree(new, ignore_errors=True)
+        raise
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+def _swap_parts(name: str) -> tuple[str, str] | None:
+    """``('.X.ready-abc', ...)`` -> ``('X', 'ready')`` for the temporary names of :func:`write_files`."""
+    if not name.startswith("."):
+        return None
+    for kind in ("new", "ready", "old"):
+        k = name.rfind(f".{kind}-")
+        if k > 0:
+            return name[1:k], kind
+    return None
+
+
+def sweep_stale(root: Path, only: str | None = None) -> list[str]:
+    """Finish or undo swaps and remove temporary files a killed run left under ``root``.
+
+    With ``only``, just the temporaries of the folder named ``only`` directly in ``root``.
+    Returns what was done, one line each. Call it only when no other run writes there.
+    """
+    root = Path(root)
+    done: list[str] = []
+    if not root.is_dir():
+        return done
+    walker = [(str(root), [], sorted(os.listdir(root)))] if only else os.walk(root)
+    for base, dirs, names in walker:
+        entries = sorted(set(names) | set(dirs))
+        for kind_wanted in ("new", "ready", "old"):  # a complete new set wins over the old one
+            for name in entries:
+                parts = _swap_parts(name)
+                if parts is None or parts[1] != kind_wanted or (only and parts[0] != only):
+                    continue
+                tmp, target = Path(base) / name, Path(base) / parts[0]
+                if not tmp.exists():
+                    continue
+                if kind_wanted != "new" and not target.exists():
+                    os.rename(tmp, target)
+                    done.append(f"{target}: restored from an interrupted swap")
+                    continue
+                if kind_wanted == "ready" and target.is_dir():
+                    _carry(tmp, target)
+                shutil.rmtree(tmp, ignore_errors=True)
+                done.append(f"{tmp}: stale temporary folder removed")
+        for name in entries:
+            if name.startswith(".") and name.endswith(".tmp") and (only is None or name.startswith(f".{only}")):
+                p = Path(base) / name
+                if p.is_file() and not p.is_symlink():
+                    p.unlink(missing_ok=True)
+                    done.append(f"{p}: stale temporary file removed")
+        if dirs:
+            dirs[:] = [d for d in dirs if _swap_parts(d) is None and (Path(base) / d).is_dir()]
+    return done
+
+
+def check_out(out: Path, inside: bool = False) -> Path:
+    """Check, before any work, that results can be written to ``out`` (one-line error otherwise).
+
+    ``inside``: results go into ``out`` (a batch); else ``out`` itself is swapped,
+    so its parent must be writable and it must not hold the current folder.
+    """
+    out = Path(os.path.abspath(out))
+    if out.exists() or out.is_symlink():
+        if not out.is_dir():
+            raise FluidhandError(f"--out {out}: exists and is not a folder")
+    if not inside:
+        cwd = Path.cwd().resolve()
+        real = out.resolve()
+        if real == cwd or real in cwd.parents:
+            raise FluidhandError(f"--out {out}: is the current folder or one above it; name a folder for the results")
+    probe_in = out if inside and out.is_dir() else out.parent
+    while not probe_in.exists():
+        probe_in = probe_in.parent
+    if not probe_in.is_dir():
+        raise FluidhandError(f"--out {out}: {probe_in} is not a folder")
+    try:
+        os.rmdir(tempfile.mkdtemp(prefix=".fluidhand-probe-", dir=probe_in))
+    except OSError as e:
+        raise FluidhandError(f"--out {out}: cannot write in {probe_in} ({e.strerror})") from None
+    return out
 
 
 def is_complete(out: Path) -> bool:

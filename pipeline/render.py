@@ -44,8 +44,15 @@ def json_bytes(obj) -> bytes:
     return (json.dumps(_nan_to_none(obj), indent=2, sort_keys=True, default=_jsonable) + "\n").encode()
 
 
+def strict_json(obj) -> str:
+    """One line of standard JSON: NaN and infinities written as null (``json.dumps`` would write ``NaN``)."""
+    return json.dumps(_nan_to_none(obj), default=_jsonable, allow_nan=False)
+
+
 def _nan_to_none(o):
-    if isinstance(o, float) and o != o:
+    if isinstance(o, (np.generic, np.ndarray)):
+        o = o.tolist()
+    if isinstance(o, float) and not np.isfinite(o):
         return None
     if isinstance(o, dict):
         return {k: _nan_to_none(v) for k, v in o.items()}

@@ -1,14 +1,23 @@
-"""A batch's summaries: ``summary.csv``, ``summary.json`` and the static gallery ``index.html``."""
+"""A batch's summaries: ``summary.csv``, ``summary.json`` and the static gallery ``index.html``.
+
+File names are hostile: the gallery percent-encodes every link behind ``./``
+and forbids all script but its own (a Content-Security-Policy with the hash
+of its one script); CSV cells that a spreadsheet would run as a formula get a
+leading ``'``.
+"""
 
 from __future__ import annotations
 
+import base64
 import csv
+import hashlib
 import html
 import io
 import math
 import os
 from pathlib import Path
 from statistics import median
+from urllib.parse import quote
 
 from .render import atomic_write_bytes, json_bytes
 
@@ -19,6 +28,23 @@ SCORE_KEYS = ("iou", "iou_ceiling", "coverage", "precision", "chamfer", "hausdor
 
 def _num(v) -> float | None:
     return float(v) if isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) else None
+
+
+FORMULA_START = ("=", "+", "-", "@", "\t", "\r")
+
+
+def csv_cell(v):
+    """A CSV cell a spreadsheet shows as text: strings starting like a formula get a leading ``'``."""
+    if v is None:
+        return ""
+    if isinstance(v, str) and v.startswith(FORMULA_START):
+        return "'" + v
+    return v
+
+
+def href(*parts: str) -> str:
+    """A relative link that stays a relative path: ``./`` then each part percent-encoded."""
+    return "./" + "/".join(quote(p, safe="") for p in parts)
 
 
 def _aggregate(rows: list[dict]) -> dict:
@@ -40,13 +66,14 @@ def write_summaries(out: Path, jobs, outcomes: dict, problems: list[str]) -> lis
         s = {k: (None if isinstance(v, float) and v != v else v) for k, v in o.get("scores", {}).items()}
         rows.append({"file": j.rel, "status": o["status"], "error": o.get("error", ""),
                      **{k: s.get(k) for k in SCORE_KEYS}, "wall_s": round(float(o.get("wall_s", 0.0)), 3),
-                     "_dir": os.path.relpath(j.out, out), "_skipped": o.get("skipped", False)})
+                     "_dir": os.path.relpath(j.out, out), "_skipped": o.get("skipped", False),
+                     "_rerun": o.get("rerun", "")})
     buf = io.StringIO()
     fields = ["file", "status", "error", *SCORE_KEYS, "wall_s"]
     w = csv.DictWriter(buf, fieldnames=fields, extrasaction="ignore", lineterminator="\n")
     w.writeheader()
     for r in rows:
-        w.writerow({k: ("" if r.get(k) is None else r.get(k)) for k in fields})
+        w.writerow({k: csv_cell(r.get(k)) for k in fields})
     atomic_write_bytes(out / "summary.csv", buf.getvalue().encode("utf-8"))
     labels = sorted({r["preshape_target"] for r in rows if r.get("preshape_target")})
     summary = {"overall": _aggregate(rows),
@@ -58,20 +85,35 @@ def write_summaries(out: Path, jobs, outcomes: dict, problems: list[str]) -> lis
     return rows
 
 
+SCRIPT = """
+function sortCards(dir){const g=document.getElementById('grid');
+[...g.children].sort((a,b)=>dir*(parseFloat(b.dataset.iou)-parseFloat(a.dataset.iou))).forEach(c=>g.appendChild(c));}
+document.querySelectorAll('button[data-sort]').forEach(b=>b.addEventListener('click',()=>sortCards(+b.dataset.sort)));
+"""
+
+
+def csp() -> str:
+    """The page's Content-Security-Policy: no script but :data:`SCRIPT`, no plugins, forms or base URL."""
+    digest = base64.b64encode(hashlib.sha256(SCRIPT.encode("utf-8")).digest()).decode()
+    return (f"default-src 'none'; img-src 'self' file:; style-src 'unsafe-inline'; script-src 'sha256-{digest}'; "
+            f"object-src 'none'; base-uri 'none'; form-action 'none'")
+
+
 def gallery(rows: list[dict], summary: dict) -> str:
     """A static HTML gallery (relative links only: it opens from disk, no server)."""
     cards = []
     for r in rows:
         name = html.escape(r["file"])
         if r["status"] == "ok":
-            d = "/".join(html.escape(p) for p in Path(r["_dir"]).parts)
+            parts = [p for p in Path(r["_dir"]).parts if p not in ("", ".")]
+            gif, png = html.escape(href(*parts, "imitation.gif")), html.escape(href(*parts, "colony.png"))
             iou = r.get("iou") or 0.0
             cards.append(
                 f'<div class="card" data-iou="{iou:.5f}"><div class="name">{name}</div>'
-                f'<a href="{d}/imitation.gif"><img src="{d}/colony.png" alt="colony" loading="lazy"></a>'
+                f'<a href="{gif}"><img src="{png}" alt="colony" loading="lazy"></a>'
                 f'<div>IoU <b>{iou:.3f}</b> (ceiling {r.get("iou_ceiling") or 0:.3f}) &middot; '
-                f'{html.escape(str(r.get("preshape_target")))}, {r.get("finger_count_target")} fingers &rarr; '
-                f'{r.get("finger_count_colony")}</div></div>')
+                f'{html.escape(str(r.get("preshape_target")))}, {html.escape(str(r.get("finger_count_target")))} '
+                f'fingers &rarr; {html.escape(str(r.get("finger_count_colony")))}</div></div>')
         else:
             cards.append(f'<div class="card failed" data-iou="-1"><div class="name">{name}</div>'
                          f'<div class="err">failed: {html.escape(r["error"])}</div></div>')
@@ -79,21 +121,20 @@ def gallery(rows: list[dict], summary: dict) -> str:
     head = (f"{o['images']} images, {o['ok']} imitated, {o['failed']} failed; mean IoU "
             f"{o['iou_mean'] if o['iou_mean'] is None else round(o['iou_mean'], 3)}")
     return f"""<!doctype html>
-<html><head><meta charset="utf-8"><title>fluidhand batch</title>
+<html><head><meta charset="utf-8">
+<meta http-equiv="Content-Security-Policy" content="{csp()}">
+<title>fluidhand batch</title>
 <style>
 body{{font-family:sans-serif;margin:1em;background:#fafafa}} .grid{{display:flex;flex-wrap:wrap;gap:10px}}
 .card{{background:#fff;border:1px solid #ddd;padding:6px;width:380px;font-size:13px}} .card img{{width:100%}}
 .name{{font-weight:bold;word-break:break-all}} .failed{{background:#fff0f0}} .err{{color:#a00}}
 </style></head><body>
 <h1>fluidhand batch</h1><p>{html.escape(head)}</p>
-<p>Sort by IoU: <button onclick="sortCards(1)">best first</button> <button onclick="sortCards(-1)">worst first</button></p>
+<p>Sort by IoU: <button data-sort="1">best first</button> <button data-sort="-1">worst first</button></p>
 <div class="grid" id="grid">
 {chr(10).join(cards)}
 </div>
-<script>
-function sortCards(dir){{const g=document.getElementById('grid');
-[...g.children].sort((a,b)=>dir*(parseFloat(b.dataset.iou)-parseFloat(a.dataset.iou))).forEach(c=>g.appendChild(c));}}
-</script></body></html>
+<script>{SCRIPT}</script></body></html>
 """
 
 
@@ -101,8 +142,11 @@ def table(rows: list[dict]) -> str:
     """The final console table: processed, skipped, failed, mean/median IoU."""
     agg = _aggregate(rows)
     skipped = sum(1 for r in rows if r["_skipped"])
+    reran = [r["_rerun"] for r in rows if r.get("_rerun")]
     lines = [f"  images     {agg['images']}", f"  processed  {agg['images'] - skipped}", f"  skipped    {skipped}",
              f"  failed     {agg['failed']}"]
+    if reran:
+        lines.append(f"  rerun      {len(reran)} (settings changed: {', '.join(sorted(set(', '.join(reran).split(', '))))})")
     if agg["iou_mean"] is not None:
         lines += [f"  IoU mean   {agg['iou_mean']:.4f}", f"  IoU median {agg['iou_median']:.4f}",
                   f"  IoU worst  {agg['iou_worst']:.4f}"]

@@ -98,8 +98,9 @@ def test_outputs_mirror_the_tree_and_summaries_exist(corpus_run):
     s = json.loads((out / "summary.json").read_text())
     assert s["overall"]["images"] == len(EXPECTED) and s["overall"]["failed"] == 6
     page = (out / "index.html").read_text()
-    assert 'src="sub dir/ñandú mano/colony.png"' in page and "sortCards" in page and "no hand" in page
-    assert "http" not in page  # opens from disk, nothing fetched
+    assert 'src="./sub%20dir/%C3%B1and%C3%BA%20mano/colony.png"' in page and "sortCards" in page
+    assert "no hand" in page
+    assert "http://" not in page and "https://" not in page  # opens from disk, nothing fetched
 
 
 def test_paths_never_escape_the_output(tmp_path):

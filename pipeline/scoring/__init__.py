@@ -34,6 +34,9 @@ def score(target: str | Path | np.ndarray | HandShape, colony: Colony, ceiling: 
         ``ceiling``, ``iou_ceiling, coverage_ceiling, fingertip_recall_ceiling,
         holes_open_ceiling, finger_count_ceiling``.
     """
+    if not isinstance(colony, Colony):
+        raise TypeError(f"colony must be a Colony, not {type(colony).__name__}")
+    colony.validate()
     hand = target if isinstance(target, HandShape) else perceive(target)
     mask = hand.mask
     foot = footprint(colony.positions, colony.volumes, colony.h, mask.shape, colony.dx, colony.kernel)
