@@ -4,7 +4,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test bench demos clean
+.PHONY: demo test bench demos clean browser
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -16,8 +16,16 @@ $(STAMP): pyproject.toml
 demo: $(STAMP)
 	$(PY) -m pipeline imitate data/hands/asl_9_ok.jpg --out out/asl_9_ok
 
-## test: the whole test suite (unit, physics validation, CLI, doctests)
-test: $(STAMP)
+## browser: Debian's chromium for the gallery test, installed when missing (as root, with apt-get);
+## where it cannot be installed the browser test skips and says why
+browser:
+	@command -v chromium >/dev/null 2>&1 || command -v chromium-browser >/dev/null 2>&1 || \
+	  { [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1 && \
+	    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null; } || \
+	  echo "note: chromium could not be installed; tests/test_gallery_browser.py will skip"
+
+## test: the whole test suite (unit, physics validation, CLI, batch, reliability, browser, doctests)
+test: $(STAMP) browser
 	$(PY) -m pytest tests pipeline
 
 ## demos: the paper's experiments (Figs. 4, 5-7, 8)

@@ -32,11 +32,19 @@ def _bench(args: argparse.Namespace) -> int:
     return 0
 
 
+class Parser(argparse.ArgumentParser):
+    """argparse with the project's one-line errors: ``fluidhand: error: ...``, exit status 2."""
+
+    def error(self, message: str):
+        self.exit(2, f"fluidhand: error: {self.prog.split(' ', 1)[-1] + ': ' if ' ' in self.prog else ''}"
+                     f"{message.splitlines()[0] if message else 'bad arguments'} (see {self.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
     from . import commands
     from .commands import positive_int as _positive_int
 
-    p = argparse.ArgumentParser(prog="fluidhand", description="A fluid colony that imitates a human hand.")
+    p = Parser(prog="fluidhand", description="A fluid colony that imitates a human hand.")
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     b = sub.add_parser("bench", help="measure throughput")

@@ -94,9 +94,10 @@ class Colony:
             raise InvalidColony(f"{p}: no such colony file")
         try:
             _check_headers(p)
-            with np.load(p, allow_pickle=False) as z:
-                if not hasattr(z, "files"):
-                    raise InvalidColony(f"{p.name}: a single array (.npy), not a colony file (.npz)")
+            z = np.load(p, allow_pickle=False)
+            if not hasattr(z, "files"):
+                raise InvalidColony(f"{p.name}: a single array (.npy), not a colony file (.npz)")
+            with z:
                 need = ("positions", "velocities", "densities", "masses", "h", "dx")
                 missing = [k for k in need if k not in z.files]
                 if missing:
@@ -107,7 +108,8 @@ class Colony:
         except InvalidColony:
             raise
         except (OSError, ValueError, TypeError, zipfile.BadZipFile, EOFError, KeyError, RuntimeError) as e:
-            raise InvalidColony(f"{p.name}: unreadable colony file ({str(e).splitlines()[0][:200] if str(e) else type(e).__name__})") from None
+            why = str(e).splitlines()[0][:200] if str(e) else type(e).__name__
+            raise InvalidColony(f"{p.name}: unreadable colony file ({why})") from None
         return c.validate(p.name)
 
 
@@ -123,7 +125,10 @@ def _check_headers(p: Path) -> None:
     from ..limits import max_particles
 
     if not zipfile.is_zipfile(p):
-        return  # np.load decides: a plain .npy, or not a numpy file at all
+        with open(p, "rb") as f:
+            if f.read(6) == b"\x93NUMPY":
+                raise InvalidColony(f"{p.name}: a single array (.npy), not a colony file (.npz)")
+        return  # np.load decides: not a numpy file at all
     cap = max_particles("score")
     total = 0
     with zipfile.ZipFile(p) as zf:

@@ -2,7 +2,10 @@
 
 JPEG, PNG, BMP, TIFF, WebP, GIF (first frame); grey, RGB, RGBA, 16-bit,
 CMYK; EXIF orientation honoured. Pillow reads the header first, so an absurd
-size is refused before any pixel is decoded.
+size is refused before any pixel is decoded. A photo larger than
+:data:`LOAD_MAX_SIDE` on its long side is shrunk while it is read (a JPEG is
+decoded at 1/2 to 1/8 scale straight away), so an 80-megapixel photo costs
+what a 3-megapixel one does.
 """
 
 from __future__ import annotations
@@ -18,6 +21,8 @@ from ..errors import InvalidImage
 #: Largest image accepted, in pixels (a 50-megapixel photo passes; a decompression bomb does not).
 MAX_PIXELS = 80_000_000
 MIN_SIDE = 16
+#: Long side, in pixels, to which a larger photo file is shrunk while it is read (arrays are used as given).
+LOAD_MAX_SIDE = 2048
 
 
 def _check_size(w: int, h: int, what: str) -> None:
@@ -95,9 +100,18 @@ def load_image(source: str | Path | np.ndarray) -> np.ndarray:
                 with Image.open(path) as im:
                     _check_size(im.width, im.height, name)
                     im.seek(0)
+                    scale = LOAD_MAX_SIDE / max(im.width, im.height)
+                    if scale < 1:  # JPEG: decode at the smallest 1/2^k scale still above the target
+                        im.draft("RGB", (max(1, int(im.width * scale)), max(1, int(im.height * scale))))
                     im = ImageOps.exif_transpose(im)
                     im.load()
-                    return _pil_to_rgb8(im, name)
+                    k = max(im.width, im.height) // LOAD_MAX_SIDE
+                    if k >= 2:  # other formats: an integer box reduction before any conversion
+                        try:
+                            im = im.reduce(k)
+                        except (ValueError, NotImplementedError):  # pragma: no cover - exotic modes
+                            pass
+                    return _shrink(_pil_to_rgb8(im, name))
             finally:
                 Image.MAX_IMAGE_PIXELS = old
     except InvalidImage:
@@ -110,6 +124,18 @@ def load_image(source: str | Path | np.ndarray) -> np.ndarray:
         raise InvalidImage(f"{name}: permission denied") from None
     except (OSError, SyntaxError, ValueError) as e:
         raise InvalidImage(f"{name}: unreadable or truncated image ({e})") from None
+
+
+def _shrink(rgb: np.ndarray) -> np.ndarray:
+    """Shrink an image whose long side exceeds :data:`LOAD_MAX_SIDE` (area averaging)."""
+    h, w = rgb.shape[:2]
+    scale = LOAD_MAX_SIDE / max(h, w)
+    if scale >= 1:
+        return rgb
+    import cv2
+
+    size = (max(MIN_SIDE, round(w * scale)), max(MIN_SIDE, round(h * scale)))
+    return np.ascontiguousarray(cv2.resize(rgb, size, interpolation=cv2.INTER_AREA))
 
 
 def _pil_to_rgb8(im: Image.Image, name: str) -> np.ndarray:
