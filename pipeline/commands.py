@@ -97,6 +97,7 @@ def _batch(args: argparse.Namespace) -> int:
     from .summary import table
 
     out = args.out if args.out is not None else Path("out") / "batch" / Path(args.folder).resolve().name
+    _control_kwargs(args.control)  # refused up front where the pipeline has no control choice
     rows = batch(args.folder, out=out, preset=args.preset, workers=args.workers, scheduler=args.scheduler,
                  resume=args.resume, pattern=args.glob, seed=args.seed, progress=not args.quiet,
                  control=args.control, follow_links=args.follow_links)

@@ -126,7 +126,9 @@ def _carry(src: Path, dst: Path) -> None:
 def write_files(out: Path, files: dict[str, bytes]) -> None:
     """Replace the result folder ``out`` by ``files`` atomically: afterwards it is wholly old or wholly new."""
     out = Path(os.path.abspath(out))
-    if out.exists() and (out.is_symlink() or not out.is_dir()):
+    if out.is_symlink() and out.is_dir():
+        out = Path(os.path.realpath(out))  # a link to a folder: the folder it names is swapped, the link stays
+    if out.exists() and not out.is_dir():
         raise FluidhandError(f"{out}: exists and is not a folder")
     out.parent.mkdir(parents=True, exist_ok=True)
     new = Path(tempfile.mkdtemp(prefix=f".{out.name}.new-", dir=out.parent))
@@ -231,6 +233,8 @@ def check_out(out: Path, inside: bool = False) -> Path:
     so its parent must be writable and it must not hold the current folder.
     """
     out = Path(os.path.abspath(out))
+    if out.is_symlink() and out.is_dir():
+        out = Path(os.path.realpath(out))
     if out.exists() or out.is_symlink():
         if not out.is_dir():
             raise FluidhandError(f"--out {out}: exists and is not a folder")
