@@ -2,10 +2,12 @@
 
 Usage::
 
-    python benchmarks/bench_vision.py [--repeats 20] [--against REF]
+    python benchmarks/bench_vision.py [--repeats 20] [--against REF] [--segmenter auto|learned|classical]
 
-Uses the bundled photos of ``data/hands`` resized to 640x480 (arrays, so file
-decoding is excluded; the first line also reports it with decoding from JPEG).
+Uses the bundled plain photos of ``data/hands`` (``asl_*.jpg``) resized to
+640x480 (arrays, so file decoding is excluded; the first line also reports it
+with decoding from JPEG), then the bundled indoor photos (``indoor_*.jpg``,
+640x480) and the detector's own share (resize, network, decoding).
 ``--against REF`` (a git commit or branch) also times that commit's vision
 stage, alternating call by call in this one process, and prints the ratio:
 on a noisy machine the only comparison that holds.
@@ -31,6 +33,7 @@ import numpy as np  # noqa: E402
 from PIL import Image  # noqa: E402
 
 from pipeline.vision import load_image, perceive  # noqa: E402
+from pipeline.vision.detector import default_detector  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 DATA = ROOT / "data" / "hands"
@@ -54,12 +57,15 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--repeats", type=int, default=20)
     ap.add_argument("--against", metavar="REF", help="also time this git commit's perceive, interleaved")
+    ap.add_argument("--segmenter", choices=("auto", "learned", "classical"), default="auto")
     a = ap.parse_args()
     tmp = tempfile.TemporaryDirectory() if a.against else None
     ref = perceive_at(a.against, Path(tmp.name)) if a.against else None  # a bad REF fails before timing
     cv2.setNumThreads(1)
-    photos = [cv2.resize(load_image(p), (640, 480), interpolation=cv2.INTER_CUBIC) for p in sorted(DATA.glob("*.jpg"))]
-    perceive(photos[0])  # warm-up
+    photos = [cv2.resize(load_image(p), (640, 480), interpolation=cv2.INTER_CUBIC) for p in sorted(DATA.glob("asl_*.jpg"))]
+    indoor = [load_image(p) for p in sorted(DATA.glob("indoor_*.jpg"))]
+    seg = a.segmenter
+    perceive(photos[0], segmenter=seg)  # warm-up
     arr, jpg = [], []
     for img in photos:
         buf = io.BytesIO()
@@ -68,20 +74,36 @@ def main() -> int:
         path.write_bytes(buf.getvalue())
         for _ in range(a.repeats):
             t = time.perf_counter()
-            perceive(img)
+            perceive(img, segmenter=seg)
             arr.append(time.perf_counter() - t)
             t = time.perf_counter()
-            perceive(path)
+            perceive(path, segmenter=seg)
             jpg.append(time.perf_counter() - t)
-    print(f"640x480, {len(photos)} photos x {a.repeats}, OpenCV on 1 thread")
+    room, det = [], []
+    detector = default_detector()
+    for img in indoor:
+        for _ in range(a.repeats):
+            t = time.perf_counter()
+            perceive(img, segmenter=seg)
+            room.append(time.perf_counter() - t)
+            if detector.available:
+                t = time.perf_counter()
+                detector.detect(img)
+                det.append(time.perf_counter() - t)
+    print(f"640x480, {len(photos)} plain photos x {a.repeats}, OpenCV on 1 thread, segmenter {seg}")
     print(f"  perceive(array)      median {1e3 * statistics.median(arr):6.2f} ms   p90 {1e3 * np.percentile(arr, 90):6.2f} ms")
     print(f"  perceive(JPEG file)  median {1e3 * statistics.median(jpg):6.2f} ms   p90 {1e3 * np.percentile(jpg, 90):6.2f} ms")
+    if room:
+        print(f"  indoor photos ({len(indoor)}): perceive median {1e3 * statistics.median(room):6.2f} ms   "
+              f"p90 {1e3 * np.percentile(room, 90):6.2f} ms")
+    if det:
+        print(f"  the detector alone (resize, network, decoding) median {1e3 * statistics.median(det):6.2f} ms")
     if ref is not None:
         ref(photos[0])
         now, then = [], []
         for _ in range(a.repeats):
             for img in photos:
-                for f, out in ((perceive, now), (ref, then)):
+                for f, out in ((lambda x: perceive(x, segmenter=seg), now), (ref, then)):
                     t = time.perf_counter()
                     f(img)
                     out.append(time.perf_counter() - t)

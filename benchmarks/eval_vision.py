@@ -3,12 +3,24 @@
 Usage::
 
     python benchmarks/eval_vision.py DATASET_DIR [--limit K] [--out DIR] [--work-side N] [--method tutorial]
+        [--segmenter auto|learned|classical] [--sessions S1,S2] [--paint-out]
 
-``DATASET_DIR/labels.csv`` has columns ``file`` and ``finger_count``, optionally
-``gesture`` (preshape ground truth where it maps to ours) and ``mask`` (a mask
-file for mask IoU). Prints finger-count accuracy (exact and within +-1),
-preshape accuracy, per-gesture accuracy, mask IoU, a confusion matrix (also
-saved as PNG) and the median time per image; writes ``DIR/vision_eval.csv``.
+``DATASET_DIR/labels.csv`` has columns ``file`` and ``finger_count`` (``none``:
+no hand in view; empty: not labelled, the photo then counts only for its
+boxes), optionally ``gesture`` (preshape ground truth where it maps to ours),
+``mask`` (a mask file for mask IoU), hand boxes ``xmin, ymin, xmax, ymax`` and
+``session``. Several rows of one file are several hands of one photo: its
+finger count is scored only when it shows one hand. Prints finger-count
+accuracy (exact and within +-1, per count and per session), preshape
+accuracy, per-gesture accuracy, mask IoU, where boxes exist the palm centre
+inside a true box and the IoU of the found hand's box (and the detector's)
+with the best-matching true box, the "no hand" rate on empty scenes and the
+false "no hand" rate on hand photos, a confusion matrix (also saved as PNG)
+and the median time per image; writes ``DIR/vision_eval.csv``.
+
+``--sessions`` keeps only those sessions (the held-out ones of the detector's
+training: ``55,996``); ``--paint-out`` paints every labelled box out of its
+photo (:func:`cv2.inpaint`, the hands-free rooms that measure "no hand").
 """
 
 from __future__ import annotations
@@ -29,6 +41,9 @@ from pipeline.errors import FluidhandError  # noqa: E402
 from pipeline.vision import load_image, perceive  # noqa: E402
 from tutorial_counter import count_fingers  # noqa: E402
 from tables import write_csv  # noqa: E402
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "training"))
+from detector_data import inpaint_boxes  # noqa: E402
 
 # dataset gesture names -> our preshape labels (only those that are the same hand shape)
 GESTURE_TO_PRESHAPE = {"O_ring": "O_ring", "point": "point", "V": "V", "four": "four", "open_palm": "open_palm",
@@ -56,6 +71,36 @@ def confusion_png(conf: Counter, path: Path) -> None:
     cv2.imwrite(str(path), img)
 
 
+def read_rows(labels: Path, sessions: set[str] | None) -> list[dict]:
+    """One entry per file: its first row's fields, ``boxes`` (k, 4) and ``hands`` (rows of the file)."""
+    by_file: dict[str, dict] = {}
+    for r in csv.DictReader(labels.open()):
+        if sessions and r.get("session") not in sessions:
+            continue
+        e = by_file.setdefault(r["file"], dict(r, boxes=[], hands=0))
+        e["hands"] += 1
+        if all(r.get(k) not in (None, "") for k in ("xmin", "ymin", "xmax", "ymax")):
+            e["boxes"].append([float(r[k]) for k in ("xmin", "ymin", "xmax", "ymax")])
+    return list(by_file.values())
+
+
+def box_iou(a, b) -> float:
+    ix = max(0.0, min(a[2], b[2]) - max(a[0], b[0]))
+    iy = max(0.0, min(a[3], b[3]) - max(a[1], b[1]))
+    inter = ix * iy
+    return inter / max(1e-9, (a[2] - a[0]) * (a[3] - a[1]) + (b[2] - b[0]) * (b[3] - b[1]) - inter)
+
+
+def truth_of(r: dict, painted: bool) -> int | None:
+    """-1: no hand in view; 0-5: the count of a one-hand photo; None: not scored for the count."""
+    fc = (r.get("finger_count") or "").strip()
+    if painted or fc == "none":
+        return -1
+    if fc == "" or r["hands"] != 1:
+        return None
+    return int(fc)
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description="evaluate the vision stage on a labelled folder")
     ap.add_argument("dataset", type=Path)
@@ -64,35 +109,53 @@ def main() -> int:
     ap.add_argument("--work-side", type=int, default=None)
     ap.add_argument("--method", choices=("fluidhand", "tutorial"), default="fluidhand",
                     help="tutorial: the fixed-threshold baseline of benchmarks/tutorial_counter.py")
+    ap.add_argument("--segmenter", choices=("auto", "learned", "classical"), default="auto")
+    ap.add_argument("--sessions", default=None, help="comma-separated sessions to keep")
+    ap.add_argument("--paint-out", action="store_true", help="paint the labelled boxes out: empty rooms")
     a = ap.parse_args()
     labels = a.dataset / "labels.csv"
     if not labels.is_file():
         print(f"eval_vision: error: {labels} not found", file=sys.stderr)
         return 2
-    rows = list(csv.DictReader(labels.open()))
+    rows = read_rows(labels, set(a.sessions.split(",")) if a.sessions else None)
+    if a.paint_out:
+        rows = [r for r in rows if r["boxes"]]
     if a.limit and len(rows) > a.limit:
         rows = rows[:: max(1, len(rows) // a.limit)][: a.limit]
+    if not rows:
+        print(f"eval_vision: error: no rows to evaluate in {labels}", file=sys.stderr)
+        return 2
     a.out.mkdir(parents=True, exist_ok=True)
     conf, per, times, ious, shape_ok, out_rows = Counter(), defaultdict(list), [], [], [], []
+    per_session, in_box, box_ious, det_ious, paths, missed = defaultdict(list), [], [], [], Counter(), []
     kw = {"work_side": a.work_side} if a.work_side else {}
+    if a.method == "fluidhand":
+        kw["segmenter"] = a.segmenter
     for r in rows:
         path = a.dataset / r["file"]
-        truth = -1 if r["finger_count"] == "none" else int(r["finger_count"])  # none: no hand in view
+        truth = truth_of(r, a.paint_out)
+        boxes = [] if a.paint_out else r["boxes"]
+        src = inpaint_boxes(load_image(path), np.array(r["boxes"], np.float32)) if a.paint_out else path
         t = time.perf_counter()
         try:
             if a.method == "tutorial":
-                c = count_fingers(load_image(path))
+                c = count_fingers(load_image(src))
                 hand, pred, label, err = None, -1 if c is None else c, "", ""
             else:
-                hand = perceive(path, **kw)
+                hand = perceive(src, **kw)
                 pred, label, err = hand.finger_count, hand.preshape, ""
         except FluidhandError as e:
             hand, pred, label, err = None, -1, "none", str(e)
         times.append(time.perf_counter() - t)
-        conf[(truth, pred)] += 1
+        if hand is not None:
+            paths[hand.path] += 1
+        if truth is not None:
+            conf[(truth, pred)] += 1
+            per_session[r.get("session", "")].append(pred == truth)
         gesture = r.get("gesture") or r.get("label") or ""
-        per[gesture].append(pred == truth)
-        if gesture in GESTURE_TO_PRESHAPE:
+        if truth is not None:
+            per[gesture].append(pred == truth)
+        if gesture in GESTURE_TO_PRESHAPE and truth is not None:
             shape_ok.append(label == GESTURE_TO_PRESHAPE[gesture])
         iou = float("nan")
         if r.get("mask"):  # a hand we did not find scores 0
@@ -100,24 +163,72 @@ def main() -> int:
             found = hand.mask > 0 if hand is not None else np.zeros_like(m)
             iou = np.count_nonzero(m & found) / max(1, np.count_nonzero(m | found))
             ious.append(iou)
-        out_rows.append({"file": r["file"], "finger_count": truth, "predicted": pred, "preshape": label,
-                         "gesture": gesture, "error": err, "mask_iou": round(iou, 4), "ms": round(1e3 * times[-1], 2)})
-    n = len(rows)
-    exact = sum(v for (g, p), v in conf.items() if g == p) / n
-    within = sum(v for (g, p), v in conf.items() if (g == p) or (g >= 0 and p >= 0 and abs(g - p) <= 1)) / n
-    print(f"dataset {a.dataset}  images {n}")
-    print(f"finger count exact      {100 * exact:6.1f} %")
-    print(f"finger count within +-1 {100 * within:6.1f} %")
+        inside, biou = "", float("nan")
+        if boxes:
+            missed.append(hand is None)
+            if hand is not None:
+                cx, cy = hand.palm_center
+                inside = any(b[0] <= cx <= b[2] and b[1] <= cy <= b[3] for b in boxes)
+                ys, xs = np.nonzero(hand.mask)
+                hb = (xs.min(), ys.min(), xs.max() + 1, ys.max() + 1)
+                biou = max(box_iou(hb, b) for b in boxes)
+                box_ious.append(biou)
+                if hand.detection_box is not None:
+                    det_ious.append(max(box_iou(hand.detection_box, b) for b in boxes))
+            in_box.append((bool(inside), truth, r.get("session", "")))
+        out_rows.append({"file": r["file"], "finger_count": "" if truth is None else truth, "predicted": pred,
+                         "preshape": label, "gesture": gesture, "error": err, "mask_iou": round(iou, 4),
+                         "palm_in_box": inside, "box_iou": round(biou, 4),
+                         "path": "" if hand is None else hand.path,
+                         "detection": "" if hand is None or hand.detection is None else round(hand.detection, 3),
+                         "ms": round(1e3 * times[-1], 2)})
+    n = sum(conf.values())
+    print(f"dataset {a.dataset}  images {len(rows)}  (finger count scored on {n})"
+          + (f"  segmenter {a.segmenter}, paths {dict(paths)}" if a.method == "fluidhand" else ""))
+    if n:
+        exact = sum(v for (g, p), v in conf.items() if g == p) / n
+        within = sum(v for (g, p), v in conf.items() if (g == p) or (g >= 0 and p >= 0 and abs(g - p) <= 1)) / n
+        print(f"finger count exact      {100 * exact:6.1f} %")
+        print(f"finger count within +-1 {100 * within:6.1f} %")
     if shape_ok and a.method != "tutorial":
         print(f"preshape (where labels map) {100 * np.mean(shape_ok):6.1f} %  ({len(shape_ok)} images)")
     if ious:
         print(f"mask IoU mean {np.mean(ious):.3f}, at least 0.8 on {100 * np.mean(np.array(ious) >= 0.8):.1f} % "
               f"({len(ious)} masks; a hand not found counts 0)")
+    if in_box:
+        print(f"palm centre inside a true box {100 * np.mean([x[0] for x in in_box]):6.1f} %  ({len(in_box)} photos "
+              f"with boxes; 'no hand' counts as outside)")
+        print(f"false 'no hand' on photos with boxes {100 * np.mean(missed):.1f} %")
+        if box_ious:
+            print(f"found hand's box IoU mean {np.mean(box_ious):.3f}, >= 0.5 on "
+                  f"{100 * np.mean(np.array(box_ious) >= 0.5):.1f} % (of the hands found)")
+        if det_ious:
+            print(f"detector's box IoU mean {np.mean(det_ious):.3f}, >= 0.5 on {100 * np.mean(np.array(det_ious) >= 0.5):.1f} %")
+        print("  | count | photos | palm in box | finger count exact |\n  |---|---|---|---|")
+        for c in sorted({x[1] for x in in_box if x[1] is not None}) + [None]:
+            v = [x[0] for x in in_box if x[1] == c]
+            ok = [conf.get((c, c), 0), sum(conf.get((c, p), 0) for p in range(-1, 6))] if c is not None else [0, 0]
+            acc = f"{100 * ok[0] / ok[1]:.1f} %" if ok[1] else "-"
+            if v:
+                print(f"  | {'two hands / unlabelled' if c is None else c} | {len(v)} | {100 * np.mean(v):.1f} % | {acc} |")
+        sess = sorted({x[2] for x in in_box})
+        if len(sess) > 1:
+            print("  | session | photos | palm in box | finger count exact |\n  |---|---|---|---|")
+            for s_ in sess:
+                v = [x[0] for x in in_box if x[2] == s_]
+                f = per_session.get(s_, [])
+                print(f"  | {s_} | {len(v)} | {100 * np.mean(v):.1f} % | "
+                      f"{f'{100 * np.mean(f):.1f} % ({len(f)})' if f else '-'} |")
     print(f"no hand found           {sum(v for (g, p), v in conf.items() if p < 0)}")
     empty = sum(v for (g, p), v in conf.items() if g < 0)
     if empty:
         print(f"  of {empty} scenes without a hand, said 'no hand' on "
               f"{conf.get((-1, -1), 0)} ({100 * conf.get((-1, -1), 0) / empty:.1f} %)")
+    hands = sum(v for (g, p), v in conf.items() if g >= 0)
+    if hands:
+        print(f"  of {hands} hand photos (scored for the count), said 'no hand' on "
+              f"{sum(v for (g, p), v in conf.items() if g >= 0 > p)} "
+              f"({100 * sum(v for (g, p), v in conf.items() if g >= 0 > p) / hands:.1f} %)")
     print(f"median time per image   {1e3 * np.median(times):.1f} ms")
     print("\nper gesture")
     for g, v in sorted(per.items()):

@@ -12,7 +12,7 @@ from pipeline.vision import perceive
 from pipeline.vision import features
 from pipeline.vision.candidates import ONE_COLOUR, colour_spread, hand_likeness
 
-perceive_module = importlib.import_module("pipeline.vision.perceive")
+perceive_module = importlib.import_module("pipeline.vision.segmenters")  # where the classical path lives
 segment_module = importlib.import_module("pipeline.vision.segment")
 candidates_module = importlib.import_module("pipeline.vision.candidates")
 
@@ -167,7 +167,11 @@ def test_a_hand_in_front_of_a_white_sheet_on_a_dark_wall(fingers, monkeypatch):
     assert found.finger_count == fingers and _is_the_hand(found.mask, hand)
     monkeypatch.setattr(segment_module, "RETRY_ACCEPT", 2.0)  # never keep the second threshold's find
     with pytest.raises(NoHandFound):
-        perceive(img)
+        perceive(img, segmenter="classical")
+    # where the classical path alone finds nothing, the detector still sees the hand and the crop
+    # around its box leaves the sheet out
+    rescued = perceive(img)
+    assert rescued.path == "learned" and _is_the_hand(rescued.mask, hand)
 
 
 @pytest.mark.parametrize("fingers", [3, 5])

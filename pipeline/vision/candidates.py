@@ -184,12 +184,17 @@ class Choice:
     largest_area: int  # pixels of the largest region (for the "no hand" message)
 
 
-def best_candidate(mask: np.ndarray, rgb: np.ndarray | None) -> Choice:
+#: A region whose palm lies outside the detector's box ranks with its score times this.
+OUTSIDE_PRIOR = 0.25
+
+
+def best_candidate(mask: np.ndarray, rgb: np.ndarray | None, prior: np.ndarray | None = None) -> Choice:
     """The most hand-like region of a 0/1 foreground ``mask``.
 
     The mask is cleaned by morphology (:func:`clean`) and its :data:`MAX_CANDIDATES` largest
     regions are scored with :func:`assess` (with the colours of ``rgb`` when
-    given; silhouettes have none).
+    given; silhouettes have none). With ``prior`` (0/1, where a detector says the
+    hand is) a region whose palm centre lies outside it ranks :data:`OUTSIDE_PRIOR` times lower.
     """
     h, w = mask.shape
     mask = clean(mask, photo=rgb is not None)
@@ -200,7 +205,15 @@ def best_candidate(mask: np.ndarray, rgb: np.ndarray | None) -> Choice:
     lab = None if rgb is None else \
         cv2.cvtColor(cv2.GaussianBlur(rgb, (5, 5), 0), cv2.COLOR_RGB2LAB).astype(np.float32)
     found = [assess(b, h * w, lab) for b in blobs]
-    order = sorted(range(len(blobs)), key=lambda i: (found[i][0], i), reverse=True)
+
+    def rank(i: int) -> float:
+        p = found[i][2]
+        if prior is None or p is None:
+            return found[i][0]
+        x, y = int(min(max(p.center[0], 0), w - 1)), int(min(max(p.center[1], 0), h - 1))
+        return found[i][0] * (1.0 if prior[y, x] else OUTSIDE_PRIOR)
+
+    order = sorted(range(len(blobs)), key=lambda i: (rank(i), i), reverse=True)
     best = order[0]
     return Choice(found[best][0], blobs[best], found[best][1], found[best][2],
                   sum(1 for f in found if f[0] >= MIN_SCORE),

@@ -1,11 +1,11 @@
 """``perceive``: image -> :class:`HandShape` (segment, cut the wrist, find fingers, classify).
 
-A photo is segmented at a bounded working size (once more at twice that size
-when no hand is found there and the photo was shrunk); a hand found small (far
-from the camera, or a small part of a large photo) is segmented once more from
-the input pixels around it, resampled so that the hand is about
-:data:`DETAIL_TARGET` pixels (:func:`_closer_look`). Every result is mapped
-back to input pixel coordinates.
+Where the hand is cut out is decided at one point, :func:`.segmenters.choose`:
+the learned path (the ONNX detector finds the hand, the colour/shape stage
+cuts it out of a crop around it) for photos, the classical path (the
+colour/shape stage over the whole photo at a bounded working size, with a
+closer look at a small hand) for binary silhouettes and as the fallback.
+Every result is mapped back to input pixel coordinates.
 """
 
 from __future__ import annotations
@@ -18,65 +18,17 @@ import numpy as np
 
 from . import classify, features
 from .io import load_image
-from ..errors import NoHandFound
-from .segment import Segmentation, is_binary, segment
+from .segment import is_binary
+from .segmenters import Segmenter, choose
 from .shape import Finger, HandShape
 from .skeleton import finger_polylines
 
 #: Longest side of the working image; results are mapped back to input pixels.
 WORK_SIDE = 256
-#: Smaller photos are upsampled (bicubic) to this longest side before segmentation, so that a
-#: one-pixel gap between two fingers survives thresholding and morphology as a notch. Binary
-#: silhouettes are not: they carry no sub-pixel information.
-MIN_PHOTO_SIDE = 150
-#: A photo's hand whose box is under this many working pixels (a hand far from the camera, a
-#: small hand in a large photo) is looked at again: cropped from the input around the first
-#: find and resampled so that its box is :data:`DETAIL_TARGET` pixels.
-DETAIL_SIDE = 110
-DETAIL_TARGET = 150
-#: The closer look's crop extends this many hand sides beyond the hand's box on every side.
-DETAIL_MARGIN = 0.5
-#: ... and enlarges the input at most this many times.
-MAX_UPSAMPLE = 4.0
 
 
-def _resample(img: np.ndarray, scale: float) -> np.ndarray:
-    if scale == 1.0:
-        return img
-    h, w = img.shape[:2]
-    return cv2.resize(img, (max(1, round(w * scale)), max(1, round(h * scale))),
-                      interpolation=cv2.INTER_AREA if scale < 1 else cv2.INTER_CUBIC)
-
-
-def _closer_look(rgb: np.ndarray, seg: Segmentation, scale: float
-                 ) -> tuple[Segmentation, tuple[int, int, int, int], float] | None:
-    """Segment again around a small hand at a finer scale.
-
-    Returns ``(segmentation, (x0, y0, x1, y1), scale)`` of the crop (its box
-    in input pixels and its scale), or ``None`` when the hand is large enough,
-    there is no finer scale to gain, or the crop shows no hand where the first
-    look found one.
-    """
-    ys, xs = np.nonzero(seg.hand)
-    side = (max(np.ptp(xs), np.ptp(ys)) + 1) / scale  # input pixels
-    fine = min(DETAIL_TARGET / side, MAX_UPSAMPLE)
-    if side * scale >= DETAIL_SIDE or fine < 1.25 * scale:
-        return None
-    H, W = rgb.shape[:2]
-    m = DETAIL_MARGIN * side
-    x0, x1 = max(0, int(xs.min() / scale - m)), min(W, int(np.ceil((xs.max() + 1) / scale + m)))
-    y0, y1 = max(0, int(ys.min() / scale - m)), min(H, int(np.ceil((ys.max() + 1) / scale + m)))
-    try:
-        seg2 = segment(_resample(rgb[y0:y1, x0:x1], fine), False)
-    except NoHandFound:
-        return None
-    cx, cy = seg2.palm.center / fine + (x0, y0)  # the palm found must lie on the first find (arm included)
-    if not seg.mask[min(int(cy * scale), seg.mask.shape[0] - 1), min(int(cx * scale), seg.mask.shape[1] - 1)]:
-        return None
-    return seg2, (x0, y0, x1, y1), fine
-
-
-def perceive(source: str | Path | np.ndarray, work_side: int = WORK_SIDE) -> HandShape:
+def perceive(source: str | Path | np.ndarray, work_side: int = WORK_SIDE,
+             segmenter: str | Segmenter = "auto") -> HandShape:
     """Perceive the hand in an image file or array.
 
     Parameters
@@ -86,7 +38,10 @@ def perceive(source: str | Path | np.ndarray, work_side: int = WORK_SIDE) -> Han
         a binary silhouette is used as the mask directly.
     work_side : int
         Longest side of the working resolution (speed/accuracy knob). A hand
-        under :data:`DETAIL_SIDE` pixels there is looked at again, closer.
+        under ``segmenters.DETAIL_SIDE`` pixels there is looked at again, closer.
+    segmenter : str or Segmenter
+        ``'auto'`` (learned for photos when the model is there, classical for silhouettes),
+        ``'learned'``, ``'classical'``, or any object with the :class:`.segmenters.Segmenter` interface.
 
     Returns
     -------
@@ -111,21 +66,10 @@ def perceive(source: str | Path | np.ndarray, work_side: int = WORK_SIDE) -> Han
     rgb = load_image(source)
     t_load = time.perf_counter()
     H, W = rgb.shape[:2]
-    scale = min(1.0, work_side / max(H, W))
     binary = is_binary(rgb)
-    if max(H, W) < MIN_PHOTO_SIDE and not binary:
-        scale = MIN_PHOTO_SIDE / max(H, W)
-    try:
-        seg = segment(_resample(rgb, scale), binary)
-    except NoHandFound:  # a hand too small to find at the working size: once more at twice the size
-        if binary or scale >= 1.0:
-            raise
-        scale = min(1.0, 2.0 * scale)
-        seg = segment(_resample(rgb, scale), binary)
-    box = (0, 0, W, H)  # what the working image shows, in input pixels
-    closer = None if binary else _closer_look(rgb, seg, scale)
-    if closer is not None:
-        seg, box, scale = closer
+    chosen = choose(binary, segmenter) if isinstance(segmenter, str) else segmenter
+    found = chosen.find(rgb, binary, work_side)
+    seg, box, scale = found.seg, found.box, found.scale
     t_seg = time.perf_counter()
     hand, p = seg.hand, seg.palm
     contour = features.outer_contour(hand)
@@ -151,7 +95,7 @@ def perceive(source: str | Path | np.ndarray, work_side: int = WORK_SIDE) -> Han
         crop = (cv2.resize(hand.astype(np.float32), (cw, ch), interpolation=cv2.INTER_AREA) >= 0.5).astype(np.uint8)
     else:
         crop = hand
-    if closer is None:
+    if (x0, y0, x1, y1) == (0, 0, W, H):
         mask = crop
     else:
         mask = np.zeros((H, W), np.uint8)
@@ -183,6 +127,9 @@ def perceive(source: str | Path | np.ndarray, work_side: int = WORK_SIDE) -> Han
         confidence=classify.confidence(tips, seg.score),
         image_size=(W, H),
         segmentation=seg.method,
+        path=found.path,
+        detection=None if found.detection is None else found.detection.score,
+        detection_box=None if found.detection is None else tuple(round(v, 1) for v in found.detection.box),
         timings={"load": t_load - t0, "segment": t_seg - t_load, "features": t_feat - t_seg,
                  "total": time.perf_counter() - t0},
     )

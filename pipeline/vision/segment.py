@@ -117,11 +117,30 @@ def skin_score(rgb: np.ndarray) -> np.ndarray:
     return (0.5 * skin + 0.5 * bgs).astype(np.float32)
 
 
-def segment(rgb: np.ndarray, binary: bool | None = None) -> Segmentation:
+def _grabcut(rgb: np.ndarray, passed: np.ndarray, roi: np.ndarray, iterations: int) -> np.ndarray:
+    """GrabCut from a first mask: probable hand where it passed, probable background elsewhere in the ROI."""
+    gc = np.where(roi > 0, np.where(passed > 0, cv2.GC_PR_FGD, cv2.GC_PR_BGD), cv2.GC_BGD).astype(np.uint8)
+    if np.count_nonzero(passed) < 20 or np.count_nonzero(gc == cv2.GC_PR_BGD) < 20:
+        return passed
+    bgd, fgd = np.zeros((1, 65), np.float64), np.zeros((1, 65), np.float64)
+    try:
+        cv2.grabCut(cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR), gc, None, bgd, fgd, iterations, cv2.GC_INIT_WITH_MASK)
+    except cv2.error:
+        return passed
+    return ((gc == cv2.GC_FGD) | (gc == cv2.GC_PR_FGD)).astype(np.uint8)
+
+
+def segment(rgb: np.ndarray, binary: bool | None = None, roi: np.ndarray | None = None,
+            grabcut: int = 0, prior: np.ndarray | None = None) -> Segmentation:
     """Segment the most hand-like region of ``rgb`` (uint8, working resolution).
 
     ``binary`` says whether the image is a silhouette (decided with
-    :func:`is_binary` when not given).
+    :func:`is_binary` when not given). ``roi`` (uint8 0/1, photos only) is
+    where a detector says the hand is: the threshold is taken over it and
+    nothing outside it is hand; with ``grabcut`` > 0 that many GrabCut
+    iterations, started from the thresholded score (outside the ROI sure
+    background), refine the mask before the candidates are scored. ``prior``
+    (0/1, the detector's box) ranks down a region whose palm lies outside it.
 
     Raises
     ------
@@ -146,13 +165,20 @@ def segment(rgb: np.ndarray, binary: bool | None = None) -> Segmentation:
             raise NoHandFound("no hand-like region found: the image is uniform")
         s8 = np.clip(score * 255, 0, 255).astype(np.uint8)
         s8 = cv2.GaussianBlur(s8, (5, 5), 0)
-        t, _ = cv2.threshold(s8, 0, 255, cv2.THRESH_BINARY + cv2.THRESH_OTSU)
-        choice = best_candidate((s8 > t).astype(np.uint8), rgb)
+        where = prior if roi is None else roi  # Otsu's threshold over where the hand is said to be
+        t, _ = cv2.threshold(s8 if where is None else s8[where > 0].reshape(1, -1), 0, 255,
+                             cv2.THRESH_BINARY + cv2.THRESH_OTSU)
+        passed = (s8 > t).astype(np.uint8)
+        if roi is not None:
+            passed &= roi
+            if grabcut:
+                passed = _grabcut(rgb, passed, roi, grabcut)
+        choice = best_candidate(passed, rgb, prior)
         if choice.score < MIN_SCORE:  # a lit patch of wall around the hand passed with it: look higher
             above = s8[s8 > t]
             if above.size > 50:
                 t2, _ = cv2.threshold(above.reshape(1, -1), 0, 255, cv2.THRESH_BINARY + cv2.THRESH_OTSU)
-                second = best_candidate((s8 > t2).astype(np.uint8), rgb)
+                second = best_candidate((s8 > t2).astype(np.uint8) & (1 if roi is None else roi), rgb, prior)
                 if second.score >= RETRY_ACCEPT:
                     choice = second
         method = "colour"

@@ -39,6 +39,9 @@ class HandShape:
         Real holes (the ring of an OK / O sign).
     finger_count, preshape, confidence
         0-5 extended fingers, a label from :data:`PRESHAPES`, and a 0..1 confidence.
+    path, detection, detection_box
+        Which segmenter ran (``'learned'`` or ``'classical'``), the detector's confidence
+        (0..1) and box, ``None`` when the detector did not run.
     """
 
     mask: np.ndarray
@@ -55,6 +58,9 @@ class HandShape:
     confidence: float
     image_size: tuple[int, int]  # (width, height)
     segmentation: str = "colour"
+    path: str = "classical"  # which segmenter ran: 'learned' (detector + crop) or 'classical'
+    detection: float | None = None  # the detector's confidence (heat-map peak, 0..1); None: it did not run
+    detection_box: tuple[float, float, float, float] | None = None  # its box (x0, y0, x1, y1), input pixels
     timings: dict = field(default_factory=dict)
 
     @property
@@ -95,5 +101,8 @@ class HandShape:
             "area_px": self.area,
             "image_size": list(self.image_size),
             "segmentation": self.segmentation,
+            "path": self.path,
+            "detection": None if self.detection is None else round(self.detection, 3),
+            "detection_box": None if self.detection_box is None else list(self.detection_box),
             "timings_ms": {k: round(v * 1e3, 2) for k, v in self.timings.items()},
         }

@@ -1,0 +1,100 @@
+"""The learned hand detector, run by OpenCV's DNN module (no deep-learning framework at run time).
+
+A small CenterNet-style network (``training/train_detector.py``) looks at the
+photo squeezed to :data:`INPUT_W` x :data:`INPUT_H` and gives, on a stride-8
+grid, a hand-centre heat map (0..1) and per cell the box's log size and the
+centre's sub-cell offset. :func:`decode` takes the strongest peak: its value
+is the detection confidence, low when the photo shows no hand. The network is
+``data/models/hand_detector.onnx``; ``data/models/MODEL_CARD.md`` says how it
+was trained and what it scores.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+#: The exported network.
+MODEL_PATH = Path(__file__).resolve().parents[2] / "data" / "models" / "hand_detector.onnx"
+#: Network input (width, height) and output stride.
+INPUT_W, INPUT_H, STRIDE = 192, 144, 8
+#: Below this peak the photo is taken to show no hand (chosen on held-out sessions, see the model card).
+NO_HAND_BELOW = 0.4
+
+
+@dataclass(frozen=True)
+class Detection:
+    """The strongest hand the detector sees, in input-image pixels."""
+
+    score: float  # peak of the centre heat map, 0..1
+    box: tuple[float, float, float, float]  # x0, y0, x1, y1
+    centre: tuple[float, float]
+
+
+def preprocess(rgb: np.ndarray) -> np.ndarray:
+    """``(1, 3, INPUT_H, INPUT_W)`` float32 blob, RGB in 0..1, of an RGB uint8 image of any size."""
+    h, w = rgb.shape[:2]
+    interp = cv2.INTER_AREA if w > INPUT_W or h > INPUT_H else cv2.INTER_LINEAR
+    small = cv2.resize(rgb, (INPUT_W, INPUT_H), interpolation=interp)
+    return np.ascontiguousarray(small.transpose(2, 0, 1)[None], dtype=np.float32) / np.float32(255.0)
+
+
+def decode(heat: np.ndarray, reg: np.ndarray, width: int, height: int) -> Detection:
+    """The strongest peak of ``heat`` (``(gh, gw)``) with its box from ``reg`` (``(4, gh, gw)``).
+
+    ``width`` and ``height`` are the input image's size; the box is clipped to it.
+    """
+    iy, ix = np.unravel_index(int(np.argmax(heat)), heat.shape)
+    lw, lh, ox, oy = (float(v) for v in reg[:, iy, ix])
+    sx, sy = width / INPUT_W, height / INPUT_H
+    cx, cy = (ix + ox) * STRIDE * sx, (iy + oy) * STRIDE * sy
+    bw, bh = np.exp(np.clip(lw, -3, 4)) * STRIDE * sx, np.exp(np.clip(lh, -3, 4)) * STRIDE * sy
+    box = (max(0.0, cx - bw / 2), max(0.0, cy - bh / 2), min(float(width), cx + bw / 2),
+           min(float(height), cy + bh / 2))
+    return Detection(float(heat[iy, ix]), box, (cx, cy))
+
+
+class Detector:
+    """The ONNX hand detector through :mod:`cv2.dnn`, loaded on first use.
+
+    Parameters
+    ----------
+    path : path
+        The ONNX file (default :data:`MODEL_PATH`).
+    """
+
+    def __init__(self, path: str | Path = MODEL_PATH):
+        self.path = Path(path)
+        self._net = None
+
+    @property
+    def available(self) -> bool:
+        """Whether the model file exists."""
+        return self.path.is_file()
+
+    def forward(self, blob: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Raw outputs ``(heat (1, 1, gh, gw), reg (1, 4, gh, gw))`` for a preprocessed blob."""
+        if self._net is None:
+            self._net = cv2.dnn.readNetFromONNX(str(self.path))
+        self._net.setInput(blob)
+        heat, reg = self._net.forward(["heatmap", "regress"])
+        return heat, reg
+
+    def detect(self, rgb: np.ndarray) -> Detection:
+        """The strongest hand in an RGB uint8 image."""
+        heat, reg = self.forward(preprocess(rgb))
+        return decode(heat[0, 0], reg[0], rgb.shape[1], rgb.shape[0])
+
+
+_DEFAULT: Detector | None = None
+
+
+def default_detector() -> Detector:
+    """The process-wide detector of :data:`MODEL_PATH`."""
+    global _DEFAULT
+    if _DEFAULT is None:
+        _DEFAULT = Detector()
+    return _DEFAULT

@@ -1,0 +1,235 @@
+"""Where the hand is cut out: the one seam at which ``perceive`` chooses a segmenter.
+
+Two implementations of one small interface (:class:`Segmenter`: ``find(rgb,
+binary, work_side) -> Found``):
+
+- :class:`Classical` — the colour/shape stage of :mod:`.segment` over the whole
+  photo at the working size (once more at twice that size when nothing is
+  found in a shrunk photo, and a closer look at a small hand); the only path
+  for binary silhouettes, and the fallback;
+- :class:`Learned` — the ONNX detector (:mod:`.detector`) decides where the
+  hand is; the photo is cropped around its box and the same stage, whose skin
+  and background models are fitted to the pixels it is given, cuts the mask
+  there (wrist cut as everywhere). A confident "no hand" raises
+  :class:`~pipeline.errors.NoHandFound`.
+
+:func:`choose` is the one point where the segmenter is picked.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol
+
+import cv2
+import numpy as np
+
+from ..errors import NoHandFound
+from .detector import NO_HAND_BELOW, Detection, Detector, default_detector
+from .segment import Segmentation, segment
+
+#: Smaller photos are upsampled to this longest side before segmentation (see ``perceive``).
+MIN_PHOTO_SIDE = 150
+#: A hand under this many working pixels is looked at again, resampled so that its box is DETAIL_TARGET.
+DETAIL_SIDE = 110
+DETAIL_TARGET = 150
+#: The closer look's crop extends this many hand sides beyond the hand's box on every side.
+DETAIL_MARGIN = 0.5
+#: ... and enlarges the input at most this many times.
+MAX_UPSAMPLE = 4.0
+#: The learned path's crop: the detected box grown by this fraction of its side on every side ...
+CROP_MARGIN = 0.2
+#: ... resampled so that the box's longer side is this many pixels (at most MAX_UPSAMPLE times).
+CROP_TARGET = 150
+#: Inside the crop the hand is looked for only within the box grown by this fraction of its side
+#: (None: anywhere in the crop) ...
+ROI_GROW: float | None = 0.05
+#: ... and a region whose palm lies outside the box grown by this fraction ranks lower.
+PRIOR_GROW = 0.1
+#: ... refined by this many GrabCut iterations (0: the score's threshold alone).
+GRABCUT_ITERATIONS = 0
+#: A detected box covering at least this fraction of the photo leaves the choice to the classical
+#: path (a hand filling a plain photo: cropping would change nothing the detector knows better).
+FILLS_FRAME = 0.45
+#: Gate, decided by measurement: a photo whose top, left and right borders vary less than this
+#: (Lab, root of the summed variances; plain digit photos 21 median, 29 at most; indoor photos 37
+#: at least, 66 median) is a plain photo, where the classical path was right 95 % of the time and
+#: the learned crop lost 8 % ...
+PLAIN_BORDER = 32.0
+#: ... so there the classical find is kept when at least this hand-like.
+PLAIN_ACCEPT = 0.15
+
+
+@dataclass(frozen=True)
+class Found:
+    """A segmentation and where it lies in the input image.
+
+    ``box`` is the input-pixel rectangle ``(x0, y0, x1, y1)`` the segmented image shows and
+    ``scale`` its working pixels per input pixel; ``path`` is ``'classical'`` or ``'learned'``;
+    ``detection`` the detector's find (``None`` when the detector did not run).
+    """
+
+    seg: Segmentation
+    box: tuple[int, int, int, int]
+    scale: float
+    path: str
+    detection: Detection | None = None
+
+
+class Segmenter(Protocol):
+    """Finds the hand in an RGB uint8 input image."""
+
+    name: str
+
+    def find(self, rgb: np.ndarray, binary: bool, work_side: int) -> Found: ...
+
+
+def border_spread(rgb: np.ndarray) -> float:
+    """Colour spread of the top, left and right borders (Lab, root of the summed variances, at 128x96).
+
+    Low on a plain wall; the bottom border is left out, where the arm usually enters.
+    """
+    lab = cv2.cvtColor(cv2.resize(rgb, (128, 96), interpolation=cv2.INTER_AREA), cv2.COLOR_RGB2LAB).astype(np.float32)
+    b = 6
+    ring = np.vstack([lab[:b].reshape(-1, 3), lab[:, :b].reshape(-1, 3), lab[:, -b:].reshape(-1, 3)])
+    return float(np.sqrt(ring.var(axis=0).sum()))
+
+
+def resample(img: np.ndarray, scale: float) -> np.ndarray:
+    """``img`` scaled by ``scale`` (area when shrinking, bicubic when enlarging)."""
+    if scale == 1.0:
+        return img
+    h, w = img.shape[:2]
+    return cv2.resize(img, (max(1, round(w * scale)), max(1, round(h * scale))),
+                      interpolation=cv2.INTER_AREA if scale < 1 else cv2.INTER_CUBIC)
+
+
+def closer_look(rgb: np.ndarray, seg: Segmentation, scale: float
+                ) -> tuple[Segmentation, tuple[int, int, int, int], float] | None:
+    """Segment again around a small hand at a finer scale.
+
+    Returns ``(segmentation, (x0, y0, x1, y1), scale)`` of the crop (its box
+    in input pixels and its scale), or ``None`` when the hand is large enough,
+    there is no finer scale to gain, or the crop shows no hand where the first
+    look found one.
+    """
+    ys, xs = np.nonzero(seg.hand)
+    side = (max(np.ptp(xs), np.ptp(ys)) + 1) / scale  # input pixels
+    fine = min(DETAIL_TARGET / side, MAX_UPSAMPLE)
+    if side * scale >= DETAIL_SIDE or fine < 1.25 * scale:
+        return None
+    H, W = rgb.shape[:2]
+    m = DETAIL_MARGIN * side
+    x0, x1 = max(0, int(xs.min() / scale - m)), min(W, int(np.ceil((xs.max() + 1) / scale + m)))
+    y0, y1 = max(0, int(ys.min() / scale - m)), min(H, int(np.ceil((ys.max() + 1) / scale + m)))
+    try:
+        seg2 = segment(resample(rgb[y0:y1, x0:x1], fine), False)
+    except NoHandFound:
+        return None
+    cx, cy = seg2.palm.center / fine + (x0, y0)  # the palm found must lie on the first find (arm included)
+    if not seg.mask[min(int(cy * scale), seg.mask.shape[0] - 1), min(int(cx * scale), seg.mask.shape[1] - 1)]:
+        return None
+    return seg2, (x0, y0, x1, y1), fine
+
+
+class Classical:
+    """The colour/shape stage over the whole image (silhouettes, plain photos, the fallback)."""
+
+    name = "classical"
+
+    def find(self, rgb: np.ndarray, binary: bool, work_side: int) -> Found:
+        H, W = rgb.shape[:2]
+        scale = min(1.0, work_side / max(H, W))
+        if max(H, W) < MIN_PHOTO_SIDE and not binary:
+            scale = MIN_PHOTO_SIDE / max(H, W)
+        try:
+            seg = segment(resample(rgb, scale), binary)
+        except NoHandFound:  # a hand too small to find at the working size: once more at twice the size
+            if binary or scale >= 1.0:
+                raise
+            scale = min(1.0, 2.0 * scale)
+            seg = segment(resample(rgb, scale), binary)
+        box = (0, 0, W, H)
+        closer = None if binary else closer_look(rgb, seg, scale)
+        if closer is not None:
+            seg, box, scale = closer
+        return Found(seg, box, scale, self.name)
+
+
+class Learned:
+    """The detector finds the hand; the colour/shape stage cuts it out of a crop around the box.
+
+    Parameters
+    ----------
+    detector : Detector
+        The ONNX detector (default: the bundled model).
+    fallback : Segmenter
+        Used when the detector's box fills the frame, or when nothing hand-like is cut
+        out of the crop although the detector is confident.
+    """
+
+    name = "learned"
+
+    def __init__(self, detector: Detector | None = None, fallback: Segmenter | None = None):
+        self.detector = detector or default_detector()
+        self.fallback = fallback or Classical()
+
+    def find(self, rgb: np.ndarray, binary: bool, work_side: int) -> Found:
+        H, W = rgb.shape[:2]
+        det = self.detector.detect(rgb)
+        plain_miss = None
+        if border_spread(rgb) < PLAIN_BORDER:
+            try:
+                f = self.fallback.find(rgb, binary, work_side)
+                if f.seg.score >= PLAIN_ACCEPT:
+                    return Found(f.seg, f.box, f.scale, f.path, det)
+            except NoHandFound as e:
+                plain_miss = e
+        if det.score < NO_HAND_BELOW:
+            if plain_miss is not None:  # both paths agree: say it as the classical path did
+                raise plain_miss
+            raise NoHandFound(f"no hand found: the detector's peak is {det.score:.2f} "
+                              f"(below {NO_HAND_BELOW})")
+        x0, y0, x1, y1 = det.box
+        bw, bh = x1 - x0, y1 - y0
+        if bw * bh >= FILLS_FRAME * W * H:
+            return self._fallback(rgb, binary, work_side, det)
+        m = CROP_MARGIN * max(bw, bh)
+        cx0, cy0 = max(0, int(x0 - m)), max(0, int(y0 - m))
+        cx1, cy1 = min(W, int(np.ceil(x1 + m))), min(H, int(np.ceil(y1 + m)))
+        scale = min(CROP_TARGET / max(bw, bh, 1.0), MAX_UPSAMPLE)
+        work = resample(rgb[cy0:cy1, cx0:cx1], scale)
+
+        def grown(frac: float) -> np.ndarray:
+            out = np.zeros(work.shape[:2], np.uint8)
+            g = frac * max(bw, bh)
+            rx0, ry0 = int((x0 - g - cx0) * scale), int((y0 - g - cy0) * scale)
+            rx1, ry1 = int(np.ceil((x1 + g - cx0) * scale)), int(np.ceil((y1 + g - cy0) * scale))
+            out[max(0, ry0):max(0, ry1), max(0, rx0):max(0, rx1)] = 1
+            return out
+
+        roi = None if ROI_GROW is None else grown(ROI_GROW)
+        try:
+            seg = segment(work, False, roi=roi, grabcut=GRABCUT_ITERATIONS, prior=grown(PRIOR_GROW))
+        except NoHandFound:
+            return self._fallback(rgb, binary, work_side, det)
+        return Found(seg, (cx0, cy0, cx1, cy1), scale, self.name, det)
+
+    def _fallback(self, rgb, binary, work_side, det) -> Found:
+        f = self.fallback.find(rgb, binary, work_side)
+        return Found(f.seg, f.box, f.scale, f.path, det)
+
+
+def choose(binary: bool, method: str = "auto") -> Segmenter:
+    """The segmenter for an image: the one point where the learned or classical path is picked.
+
+    ``method`` is ``'auto'`` (learned for photos when the model file exists, classical for
+    silhouettes), ``'learned'`` or ``'classical'``.
+    """
+    if method not in ("auto", "learned", "classical"):
+        raise ValueError(f"unknown segmenter {method!r}: expected auto, learned or classical")
+    if method == "classical" or binary:
+        return Classical()
+    if method == "auto" and not default_detector().available:
+        return Classical()
+    return Learned()

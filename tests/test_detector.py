@@ -1,0 +1,123 @@
+"""The learned hand detector (ONNX through cv2.dnn) and the seam where ``perceive`` picks a segmenter."""
+
+import importlib
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+
+from pipeline.errors import NoHandFound
+from pipeline.vision import load_image, perceive
+from pipeline.vision.detector import (INPUT_H, INPUT_W, MODEL_PATH, NO_HAND_BELOW, Detector, decode,
+                                      default_detector, preprocess)
+from pipeline.vision.segmenters import Classical, Found, Learned, choose
+
+segmenters = importlib.import_module("pipeline.vision.segmenters")
+ROOT = Path(__file__).resolve().parents[1]
+DATA = ROOT / "data" / "hands"
+REFERENCE = ROOT / "data" / "models" / "hand_detector_reference.npz"
+#: The labelled hand boxes of the two bundled indoor photos (data/hands/SOURCE.md).
+INDOOR = {"indoor_3_brick_wall.jpg": (3, (72, 148, 194, 454)), "indoor_4_tshirt.jpg": (4, (38, 75, 173, 341))}
+
+
+def _inpaint(img: np.ndarray, box) -> np.ndarray:
+    x0, y0, x1, y1 = box
+    gx, gy = int(0.15 * (x1 - x0)), int(0.15 * (y1 - y0))
+    m = np.zeros(img.shape[:2], np.uint8)
+    m[max(0, y0 - gy):y1 + gy, max(0, x0 - gx):x1 + gx] = 1
+    return cv2.inpaint(img, m, 5, cv2.INPAINT_TELEA)
+
+
+def test_the_committed_model_is_small_and_loads_with_cv2_dnn():
+    assert MODEL_PATH.is_file() and MODEL_PATH.stat().st_size < 3_000_000
+    net = cv2.dnn.readNetFromONNX(str(MODEL_PATH))
+    assert not net.empty()
+
+
+def test_cv2_dnn_gives_the_outputs_torch_gave_at_training_time():
+    ref = np.load(REFERENCE)
+    assert ref["image"].shape == (INPUT_H, INPUT_W, 3)
+    heat, reg = Detector().forward(preprocess(ref["image"]))
+    assert heat.shape == ref["heatmap"].shape and reg.shape == ref["regress"].shape
+    np.testing.assert_allclose(heat, ref["heatmap"], atol=1e-4)
+    np.testing.assert_allclose(reg, ref["regress"], atol=1e-3)
+
+
+def test_preprocess_is_an_rgb_blob_in_0_1_at_the_input_size():
+    img = np.zeros((480, 640, 3), np.uint8)
+    img[..., 0] = 255
+    blob = preprocess(img)
+    assert blob.shape == (1, 3, INPUT_H, INPUT_W) and blob.dtype == np.float32
+    assert blob[0, 0].min() == 1.0 and blob[0, 1:].max() == 0.0
+
+
+def test_decode_takes_the_strongest_peak_and_scales_its_box_to_the_image():
+    gh, gw = INPUT_H // 8, INPUT_W // 8
+    heat = np.zeros((gh, gw), np.float32)
+    heat[5, 10], heat[2, 3] = 0.9, 0.5
+    reg = np.zeros((4, gh, gw), np.float32)
+    reg[:, 5, 10] = (np.log(4.0), np.log(6.0), 0.5, 0.25)  # 4 x 6 cells, centre at (10.5, 5.25) cells
+    d = decode(heat, reg, 2 * INPUT_W, 2 * INPUT_H)  # an image twice the input size
+    assert d.score == pytest.approx(0.9)
+    assert d.centre == pytest.approx((2 * 8 * 10.5, 2 * 8 * 5.25))
+    x0, y0, x1, y1 = d.box
+    assert (x1 - x0, y1 - y0) == pytest.approx((2 * 8 * 4, 2 * 8 * 6))
+
+
+@pytest.mark.parametrize("name", sorted(INDOOR))
+def test_an_indoor_photo_the_detector_never_saw_is_found_and_counted(name):
+    count, (bx0, by0, bx1, by1) = INDOOR[name]
+    d = default_detector().detect(load_image(DATA / name))
+    assert d.score > 0.5 and bx0 <= d.centre[0] <= bx1 and by0 <= d.centre[1] <= by1
+    hand = perceive(DATA / name)
+    assert hand.path == "learned" and hand.detection == pytest.approx(d.score, abs=1e-6)
+    cx, cy = hand.palm_center
+    assert bx0 <= cx <= bx1 and by0 <= cy <= by1  # the palm lies in the labelled box, not on the face
+    assert hand.finger_count == count
+    assert hand.to_json()["path"] == "learned"
+
+
+@pytest.mark.parametrize("name", sorted(INDOOR))
+def test_the_same_room_with_the_hand_painted_out_has_no_hand(name):
+    img = _inpaint(load_image(DATA / name), INDOOR[name][1])
+    assert default_detector().detect(img).score < NO_HAND_BELOW
+    with pytest.raises(NoHandFound, match="detector"):
+        perceive(img)
+
+
+def test_a_plain_photo_still_counts_as_before():
+    hand = perceive(DATA / "asl_5_open_palm.jpg")
+    classical = perceive(DATA / "asl_5_open_palm.jpg", segmenter="classical")
+    assert hand.finger_count == classical.finger_count == 5
+    assert hand.detection is not None and hand.detection > NO_HAND_BELOW
+    assert classical.path == "classical" and classical.detection is None
+
+
+def test_a_silhouette_takes_the_classical_path_without_the_detector():
+    hand = perceive(DATA / "silhouette_five.png")
+    assert hand.path == "classical" and hand.detection is None and hand.detection_box is None
+
+
+def test_one_point_picks_the_segmenter(monkeypatch):
+    assert isinstance(choose(True), Classical) and isinstance(choose(False, "classical"), Classical)
+    assert isinstance(choose(False), Learned)
+    monkeypatch.setattr(segmenters.default_detector(), "path", Path("/nonexistent/model.onnx"))
+    assert isinstance(choose(False), Classical)  # no model file: the classical path
+    with pytest.raises(ValueError, match="unknown segmenter"):
+        choose(False, "magic")
+
+
+def test_any_object_with_the_interface_is_a_segmenter():
+    calls = []
+
+    class Spy:
+        name = "spy"
+
+        def find(self, rgb, binary, work_side):
+            calls.append(rgb.shape)
+            f = Classical().find(rgb, binary, work_side)
+            return Found(f.seg, f.box, f.scale, self.name)
+
+    hand = perceive(DATA / "asl_2_v.jpg", segmenter=Spy())
+    assert calls and hand.path == "spy" and hand.finger_count == 2

@@ -1,0 +1,244 @@
+"""Train the hand detector and export it for ``cv2.dnn``.
+
+Usage (from the repository root, with the training extra installed)::
+
+    python3 -m venv .venv-train && .venv-train/bin/pip install torch==2.13.0 -e '.[train]'
+    nice -n 10 .venv-train/bin/python training/train_detector.py [--steps 5000] [--seed 0]
+
+Reads ``../shared/data/hands/hands-indoor`` (photos with hand boxes) and
+``../shared/data/hands/sign-language-digits`` (plain photos, every second one
+cut out and pasted into rooms, see :mod:`detector_data`). The sessions in
+``--val-sessions`` are held out: never drawn for training, not even as
+backgrounds. Writes ``data/models/hand_detector.onnx`` (legacy exporter,
+opset 13), ``data/models/hand_detector_reference.npz`` (a bundled photo at the
+network's input and the outputs torch gave for it, which the tests compare
+``cv2.dnn``'s against) and prints the validation table on the held-out sessions.
+Seeded: the same seed, steps and thread count give the same weights.
+"""
+
+from __future__ import annotations
+
+import argparse
+import multiprocessing
+import sys
+import time
+from collections import defaultdict
+from pathlib import Path
+
+import cv2
+import numpy as np
+import torch
+import torch.nn as nn
+import torch.nn.functional as F
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from detector_data import H, W, Sampler, inpaint_boxes, read_indoor, targets  # noqa: E402
+from pipeline.vision.detector import decode, preprocess  # noqa: E402
+
+REFERENCE_PHOTO = ROOT / "data" / "hands" / "asl_5_open_palm.jpg"
+
+
+def dws(cin: int, cout: int, stride: int = 1, dilation: int = 1) -> nn.Sequential:
+    """Depthwise-separable block: 3x3 depthwise, 1x1 pointwise, each with batch norm and ReLU."""
+    return nn.Sequential(
+        nn.Conv2d(cin, cin, 3, stride, dilation, dilation=dilation, groups=cin, bias=False), nn.BatchNorm2d(cin),
+        nn.ReLU(inplace=True), nn.Conv2d(cin, cout, 1, bias=False), nn.BatchNorm2d(cout), nn.ReLU(inplace=True))
+
+
+class HandNet(nn.Module):
+    """CenterNet-style detector: stride-8 and stride-16 features, heat map and box regression at stride 8."""
+
+    def __init__(self):
+        super().__init__()
+        self.stem = nn.Sequential(nn.Conv2d(3, 16, 3, 2, 1, bias=False), nn.BatchNorm2d(16), nn.ReLU(inplace=True))
+        self.s4 = nn.Sequential(dws(16, 32, 2), dws(32, 32))
+        self.s8 = nn.Sequential(dws(32, 64, 2), dws(64, 64), dws(64, 64))
+        self.s16 = nn.Sequential(dws(64, 128, 2), dws(128, 128), dws(128, 128, dilation=2), dws(128, 128, dilation=3))
+        self.lat = nn.Sequential(nn.Conv2d(128, 64, 1, bias=False), nn.BatchNorm2d(64))
+        self.fuse = nn.Sequential(dws(64, 64), dws(64, 64, dilation=2))
+        self.heat = nn.Sequential(dws(64, 32), nn.Conv2d(32, 1, 1))
+        self.reg = nn.Sequential(dws(64, 32), nn.Conv2d(32, 4, 1))
+        nn.init.constant_(self.heat[-1].bias, -2.2)
+
+    def forward(self, x):
+        f8 = self.s8(self.s4(self.stem(x)))
+        f16 = self.s16(f8)
+        f = self.fuse(F.relu(f8 + F.interpolate(self.lat(f16), scale_factor=2.0, mode="nearest")))
+        return torch.sigmoid(self.heat(f)), self.reg(f)
+
+
+def focal_loss(pred: torch.Tensor, gt: torch.Tensor) -> torch.Tensor:
+    """CenterNet's penalty-reduced focal loss, normalised by the number of centres (at least 1)."""
+    p = pred.clamp(1e-4, 1 - 1e-4)
+    pos = gt.eq(1).float()
+    pos_l = torch.log(p) * (1 - p) ** 2 * pos
+    neg_l = torch.log(1 - p) * p ** 2 * (1 - gt) ** 4 * (1 - pos)
+    return -(pos_l.sum() + neg_l.sum()) / pos.sum().clamp(min=1)
+
+
+_SAMPLER: Sampler | None = None
+
+
+def _batch_job(args):
+    return batch(_SAMPLER, *args)
+
+
+def batch(sampler: Sampler, seed: int, step: int, size: int):
+    """Batch ``step``: its own generator seeded by ``(seed, step)``, so batches do not depend on the worker."""
+    rng = np.random.default_rng([seed, step])
+    imgs, heats, regs, masks = [], [], [], []
+    for _ in range(size):
+        img, boxes = sampler.sample(rng)
+        h, r, m = targets(boxes)
+        imgs.append(img.transpose(2, 0, 1))
+        heats.append(h), regs.append(r), masks.append(m)
+    x = torch.from_numpy(np.stack(imgs).astype(np.float32) / 255.0)
+    return x, torch.from_numpy(np.stack(heats)), torch.from_numpy(np.stack(regs)), torch.from_numpy(np.stack(masks))
+
+
+def box_iou(a, b) -> float:
+    ix = max(0.0, min(a[2], b[2]) - max(a[0], b[0]))
+    iy = max(0.0, min(a[3], b[3]) - max(a[1], b[1]))
+    inter = ix * iy
+    return inter / max(1e-9, (a[2] - a[0]) * (a[3] - a[1]) + (b[2] - b[0]) * (b[3] - b[1]) - inter)
+
+
+@torch.no_grad()
+def validate(model: nn.Module, root: Path, recs: list[dict]) -> None:
+    """Print the held-out table: centre in a true box, box IoU, per count and session; 'no hand' rates."""
+    model.eval()
+    rows, empty_scores = [], []
+    for r in recs:
+        img = cv2.cvtColor(cv2.imread(str(root / r["file"])), cv2.COLOR_BGR2RGB)
+        hh, ww = img.shape[:2]
+        for kind, im in (("hand", img), ("empty", inpaint_boxes(img, r["boxes"]))):
+            heat, reg = model(torch.from_numpy(preprocess(im)))
+            d = decode(heat[0, 0].numpy(), reg[0].numpy(), ww, hh)
+            if kind == "empty":
+                empty_scores.append(d.score)
+                continue
+            inside = any(b[0] <= d.centre[0] <= b[2] and b[1] <= d.centre[1] <= b[3] for b in r["boxes"])
+            iou = max(box_iou(d.box, b) for b in r["boxes"])
+            rows.append((r["session"], r["counts"][0] if len(r["counts"]) == 1 else -1, inside, iou, d.score))
+    inside = np.array([x[2] for x in rows])
+    iou = np.array([x[3] for x in rows])
+    score = np.array([x[4] for x in rows])
+    empty_scores = np.array(empty_scores)
+    print(f"\nheld-out sessions: {len(rows)} photos")
+    print(f"  centre inside a true box  {100 * inside.mean():6.1f} %")
+    print(f"  box IoU mean {iou.mean():.3f}, >= 0.5 on {100 * (iou >= 0.5).mean():.1f} %")
+    groups = defaultdict(list)
+    for s, c, ins, io, _ in rows:
+        groups[f"session {s}"].append((ins, io))
+        groups[f"count {c}" if c >= 0 else "two hands"].append((ins, io))
+    print("  | group | photos | centre in box | mean IoU |\n  |---|---|---|---|")
+    for g in sorted(groups):
+        v = np.array(groups[g], float)
+        print(f"  | {g} | {len(v)} | {100 * v[:, 0].mean():.1f} % | {v[:, 1].mean():.3f} |")
+    print("  'no hand' threshold on the peak: | t | false 'no hand' on hand photos | 'no hand' on painted-out rooms |")
+    for t in (0.1, 0.15, 0.2, 0.25, 0.3, 0.4, 0.5):
+        print(f"    | {t:.2f} | {100 * (score < t).mean():.1f} % | {100 * (empty_scores < t).mean():.1f} % |")
+    model.train()
+
+
+def export(model: nn.Module, out: Path) -> None:
+    """Write the ONNX file and the reference input/output; check ``cv2.dnn`` against torch."""
+    model.eval()
+    onnx_path = out / "hand_detector.onnx"
+    dummy = torch.zeros(1, 3, H, W)
+    torch.onnx.export(model, (dummy,), str(onnx_path), dynamo=False, opset_version=13,
+                      input_names=["image"], output_names=["heatmap", "regress"], do_constant_folding=True)
+    rgb = cv2.cvtColor(cv2.imread(str(REFERENCE_PHOTO)), cv2.COLOR_BGR2RGB)
+    small = cv2.resize(rgb, (W, H), interpolation=cv2.INTER_AREA)
+    blob = preprocess(small)
+    with torch.no_grad():
+        heat, reg = (t.numpy() for t in model(torch.from_numpy(blob)))
+    net = cv2.dnn.readNetFromONNX(str(onnx_path))
+    net.setInput(blob)
+    cv_heat, cv_reg = net.forward(["heatmap", "regress"])
+    err = max(np.abs(cv_heat - heat).max(), np.abs(cv_reg - reg).max())
+    np.savez_compressed(out / "hand_detector_reference.npz", image=small, heatmap=heat, regress=reg)
+    print(f"\nwrote {onnx_path} ({onnx_path.stat().st_size / 1024:.0f} KB); cv2.dnn vs torch max |diff| {err:.2e}")
+
+
+def dump_samples(sampler: Sampler, seed: int, path: Path, n: int = 16) -> None:
+    """A grid of training samples with their boxes (to look at, not used)."""
+    rng = np.random.default_rng([seed, 10**6])
+    tiles = []
+    for _ in range(n):
+        img, boxes = sampler.sample(rng)
+        img = img.copy()
+        for b in boxes.astype(int):
+            cv2.rectangle(img, (b[0], b[1]), (b[2], b[3]), (0, 255, 0), 1)
+        tiles.append(img)
+    grid = np.vstack([np.hstack(tiles[i:i + 4]) for i in range(0, n, 4)])
+    cv2.imwrite(str(path), cv2.cvtColor(grid, cv2.COLOR_RGB2BGR))
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--data", type=Path, default=ROOT.parent / "shared" / "data" / "hands")
+    ap.add_argument("--out", type=Path, default=ROOT / "data" / "models")
+    ap.add_argument("--steps", type=int, default=5000)
+    ap.add_argument("--batch", type=int, default=32)
+    ap.add_argument("--lr", type=float, default=3e-3)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--threads", type=int, default=1,
+                    help="torch threads (1: on a shared 2-core machine two OpenMP threads ran 10x slower)")
+    ap.add_argument("--val-sessions", default="55,996")
+    a = ap.parse_args()
+    indoor, digits = a.data / "hands-indoor", a.data / "sign-language-digits"
+    if not (indoor / "labels.csv").is_file() or not (digits / "labels.csv").is_file():
+        print(f"train_detector: error: {indoor} or {digits} has no labels.csv", file=sys.stderr)
+        return 2
+    torch.manual_seed(a.seed)
+    torch.set_num_threads(a.threads)
+    cv2.setNumThreads(1)
+    val_sessions = set(a.val_sessions.split(","))
+    recs = read_indoor(indoor)
+    train = [r for r in recs if r["session"] not in val_sessions]
+    val = [r for r in recs if r["session"] in val_sessions]
+    t0 = time.time()
+    sampler = Sampler(indoor, digits, train)
+    print(f"train photos {len(train)} ({len({r['session'] for r in train})} sessions), held out {len(val)} "
+          f"(sessions {sorted(val_sessions)}), pasted hands {len(sampler.hands)}; data ready in {time.time() - t0:.0f} s")
+    model = HandNet()
+    print(f"parameters {sum(p.numel() for p in model.parameters()):,}")
+    opt = torch.optim.AdamW(model.parameters(), lr=a.lr, weight_decay=1e-4)
+    sched = torch.optim.lr_scheduler.OneCycleLR(opt, max_lr=a.lr, total_steps=a.steps, pct_start=0.05)
+    dump_samples(sampler, a.seed, Path("/tmp/hand_detector_samples.png"))
+    global _SAMPLER
+    _SAMPLER = sampler
+    pool = multiprocessing.get_context("fork").Pool(1)  # draws the next batches while this process trains
+    jobs = pool.imap(_batch_job, ((a.seed, step, a.batch) for step in range(a.steps)), chunksize=4)
+    t0, run = time.time(), []
+    for step, (x, heat, reg, msk) in enumerate(jobs):
+        p_heat, p_reg = model(x)
+        l_heat = focal_loss(p_heat, heat)
+        n = msk.sum().clamp(min=1)
+        l_size = (F.l1_loss(p_reg[:, :2], reg[:, :2], reduction="none") * msk).sum() / n
+        l_off = (F.l1_loss(p_reg[:, 2:], reg[:, 2:], reduction="none") * msk).sum() / n
+        loss = l_heat + 0.5 * l_size + l_off
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+        sched.step()
+        run.append([loss.item(), l_heat.item(), l_size.item(), l_off.item()])
+        if (step + 1) % 250 == 0 or step == 0:
+            m = np.mean(run[-250:], axis=0)
+            print(f"step {step + 1:5d}/{a.steps}  loss {m[0]:.3f} (heat {m[1]:.3f} size {m[2]:.3f} offset {m[3]:.3f})"
+                  f"  {time.time() - t0:.0f} s", flush=True)
+    pool.close()
+    print(f"trained {a.steps} steps x {a.batch} in {(time.time() - t0) / 60:.1f} min")
+    a.out.mkdir(parents=True, exist_ok=True)
+    torch.save(model.state_dict(), "/tmp/hand_detector.pt")
+    validate(model, indoor, val)
+    export(model, a.out)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
