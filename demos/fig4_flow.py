@@ -5,7 +5,8 @@ a uniform force on a free colony only accelerates it as a whole (in the
 colony's own frame it is the same as no force at all). A linear drag ``-k v``
 (the robots' friction with the floor) does not change that: every particle
 then tends to the same speed f / k. Measured at the default 600 particles: the
-uniform-f colony ends with aspect 1.0 (printed as ``uniform_control``).
+uniform-f colony ends with aspect 1.03, spread ratio 1.00 (printed as
+``uniform_control``).
 
 What does: the body force *grows along its own direction across the colony*,
 
@@ -15,7 +16,9 @@ plus the drag. Its mean over the colony is exactly f = [2, 0], so the centroid
 moves as under f; but the leading edge is pushed harder than the back, so the
 colony is drawn out along f (each particle's drift speed f(x) / k grows
 downstream, the spread along f grows like exp(2 g t / (k L))), while pressure
-only keeps it from clumping. This is a field shared by all particles (a force
+only keeps it from clumping. The stretch is not resisted (pressure is floored at
+zero, the fluid has no tension), so the colony also thins: measured, its spread
+along f goes from 7.1 to 16.8 spacings and across f stays at 7.7 (start 7.1). This is a field shared by all particles (a force
 that depends on a particle's position along f), not a per-particle target.
 
 Drawn in a fixed frame, the start's random placement as a grey ghost. Prints
