@@ -189,6 +189,8 @@ def main() -> int:
     ap.add_argument("--threads", type=int, default=1,
                     help="torch threads (1: on a shared 2-core machine two OpenMP threads ran 10x slower)")
     ap.add_argument("--val-sessions", default="55,996")
+    ap.add_argument("--mix", default="0.55,0.17,0.08,0.20",
+                    help="shares of indoor photos, room composites, plain-wall composites, hand-free scenes")
     a = ap.parse_args()
     indoor, digits = a.data / "hands-indoor", a.data / "sign-language-digits"
     if not (indoor / "labels.csv").is_file() or not (digits / "labels.csv").is_file():
@@ -202,7 +204,7 @@ def main() -> int:
     train = [r for r in recs if r["session"] not in val_sessions]
     val = [r for r in recs if r["session"] in val_sessions]
     t0 = time.time()
-    sampler = Sampler(indoor, digits, train)
+    sampler = Sampler(indoor, digits, train, tuple(float(v) for v in a.mix.split(",")))
     print(f"train photos {len(train)} ({len({r['session'] for r in train})} sessions), held out {len(val)} "
           f"(sessions {sorted(val_sessions)}), pasted hands {len(sampler.hands)}; data ready in {time.time() - t0:.0f} s")
     model = HandNet()
