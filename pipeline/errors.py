@@ -53,3 +53,7 @@ class InvalidColony(FluidhandError, ValueError):
 
 class SettingsError(FluidhandError, ValueError):
     """A mapper setting is out of its range (named in the message)."""
+
+
+class BudgetError(FluidhandError, ValueError):
+    """The particle budget cannot resolve the hand (fingers narrower than the particles, an empty mask)."""

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import FluidhandError
-from .mapper import ControlPlan, Controller, MapperSettings, build_plan
+from .mapper import ControlPlan, MapperSettings, build_plan, controller_for
 from .presets import SETTLE_TOL, SETTLE_WINDOW, settings_for
 from .scoring import Colony, score
 from .sph import ParticleState, Simulation
@@ -39,10 +39,12 @@ def simulate(plan: ControlPlan, steps: int | None = None, n_frames: int = 40, pr
     :data:`~pipeline.presets.SETTLE_WINDOW`, per unit time, is below ``settle_tol``
     spacings (0 disables early stopping).
     """
-    ctrl = Controller(plan)
+    ctrl = controller_for(plan)
     state = ParticleState.from_positions(plan.start, plan.scene.rho0)  # unit area each: m = rho0 A / N
-    sim = Simulation(plan.scene, state, body_force=ctrl.body_force, attractors=ctrl.attractors)
-    frames = [(0.0, sim.state.positions, plan.phase_at(0.0))]
+    sc = plan.scene  # a scene computes only the terms it switches on; the controller's inputs follow them
+    sim = Simulation(sc, state, body_force=ctrl.body_force if sc.has("body_force") else None,
+                     attractors=ctrl.attractors if sc.has("attractors") else None)
+    frames = [(0.0, sim.state.positions, plan.phase_at(0.0))]  # (t, positions world, phase)
     bar = None
     if progress:
         from tqdm import tqdm
@@ -80,11 +82,11 @@ def simulate(plan: ControlPlan, steps: int | None = None, n_frames: int = 40, pr
 def imitate(source, preset: str = "balanced", seed: int = 0, particles: int | None = None,
             steps: int | None = None, out: str | Path | None = None, progress: bool = False,
             settings: MapperSettings | None = None, settle_tol: float = SETTLE_TOL,
-            work_side: int = WORK_SIDE) -> Imitation:
+            work_side: int = WORK_SIDE, control: str | None = None) -> Imitation:
     """Make a fluid colony imitate the hand in ``source`` (a path or an image array).
 
     ``preset`` picks the settings (``settings`` overrides it whole, ``particles``
-    the budget); ``settle_tol`` is the early-stopping tolerance, ``work_side`` the
+    the budget, ``control`` the controller: ``"field"`` or ``"targets"``); ``settle_tol`` is the early-stopping tolerance, ``work_side`` the
     vision working size. Returns an :class:`Imitation` with ``.scores``, ``.hand``
     and ``.colony``; with ``out`` the result files are written there too (see
     :mod:`pipeline.outputs`).
@@ -94,9 +96,10 @@ def imitate(source, preset: str = "balanced", seed: int = 0, particles: int | No
     hand = perceive(image, work_side=work_side)
     t_vision = time.perf_counter()
     if settings is None:
-        settings = settings_for(preset, particles)
-    elif particles:
-        settings = replace(settings, particles=particles)
+        settings = settings_for(preset, particles, control)
+    else:
+        settings = replace(settings, **({"particles": particles} if particles else {}),
+                           **({"control": control} if control else {}))
     plan = build_plan(hand, settings, seed)
     sim, frames = simulate(plan, steps=steps, progress=progress, settle_tol=settle_tol)
     t_sim = time.perf_counter()
@@ -106,13 +109,13 @@ def imitate(source, preset: str = "balanced", seed: int = 0, particles: int | No
                                                "positions": np.stack([f[1] for f in frames]).astype(np.float32)})
     scores = score(hand, colony)
     t_end = time.perf_counter()
-    scores.update(steps=sim.steps, t_simulated=round(sim.t, 3), escaped=sim.escaped,
+    scores.update(control=plan.control, steps=sim.steps, t_simulated=round(sim.t, 3), escaped=sim.escaped,
                   wall_s=round(t_end - t0, 3))
     import numba
 
     params = {
         "source": str(source) if not isinstance(source, np.ndarray) else "<array>",
-        "preset": preset, "seed": seed, "settle_tol": settle_tol, "work_side": work_side, "particles": plan.n,
+        "preset": preset, "control": settings.control, "seed": seed, "settle_tol": settle_tol, "work_side": work_side, "particles": plan.n,
         "steps_limit": steps,
         "settings": asdict(settings), "scene": asdict(plan.scene), "dx_px": plan.dx,
         "schedule": [asdict(p) for p in plan.schedule], "notes": plan.notes,

@@ -11,10 +11,12 @@ from __future__ import annotations
 
 from dataclasses import replace
 
+from .errors import SettingsError
 from .mapper import MapperSettings
 
 PRESETS: dict[str, MapperSettings] = {
-    "fast": MapperSettings(particles=400, cfl=1.0, t_gather=1.0, t_branch=2.5, t_extend=5.0, t_end=8.0),
+    "fast": MapperSettings(control="targets", particles=400, cfl=1.0, t_gather=1.0, t_branch=2.5, t_extend=5.0,
+                           t_end=8.0),
     "balanced": MapperSettings(particles=2000, cfl=1.0),
     "accurate": MapperSettings(particles=3000, cfl=0.6, t_gather=2.0, t_branch=6.0, t_extend=14.0, t_end=22.0),
 }
@@ -26,9 +28,13 @@ SETTLE_TOL = 0.02
 SETTLE_WINDOW = 0.5
 
 
-def settings_for(preset: str, particles: int | None = None) -> MapperSettings:
-    """The settings of ``preset``, with ``particles`` overriding its budget."""
+def settings_for(preset: str, particles: int | None = None, control: str | None = None) -> MapperSettings:
+    """The settings of ``preset``, with ``particles`` overriding its budget and ``control`` its controller."""
     if preset not in PRESETS:
-        raise ValueError(f"unknown preset {preset!r}; choose one of {', '.join(PRESETS)}")
+        raise SettingsError(f"unknown preset {preset!r}; choose one of {', '.join(PRESETS)}")
     s = PRESETS[preset]
-    return replace(s, particles=particles) if particles else s
+    if particles:
+        s = replace(s, particles=particles)
+    if control:
+        s = replace(s, control=control)
+    return s

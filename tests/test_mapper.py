@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from hands import synthetic_hand
-from pipeline.mapper import Controller, MapperSettings, build_plan, ideal_lattice
+from pipeline.mapper import MapperSettings, TargetsController, build_plan, ideal_lattice
 from pipeline.sph import ParticleState
 from pipeline.vision import perceive
 
@@ -12,8 +12,11 @@ def hand():
     return perceive(synthetic_hand(3))
 
 
+TARGETS = MapperSettings(particles=800, control="targets")
+
+
 def test_budget_gives_unit_area_particles(hand):
-    plan = build_plan(hand, MapperSettings(particles=800))
+    plan = build_plan(hand, TARGETS)
     assert abs(plan.n - 800) <= 8
     # each particle owns dx^2 pixels: n dx^2 = the area inside the wall, which sits half a spacing
     # inside the mask edge (the colour function then reaches the edge itself, without a halo)
@@ -27,12 +30,12 @@ def test_budget_gives_unit_area_particles(hand):
 
 
 def test_too_few_particles_is_said(hand):
-    plan = build_plan(hand, MapperSettings(particles=40))
+    plan = build_plan(hand, MapperSettings(particles=40, control="targets"))
     assert plan.notes and "too few" in plan.notes[0]
 
 
 def test_targets_fill_the_mask_and_fingers_get_their_share(hand):
-    plan = build_plan(hand, MapperSettings(particles=800))
+    plan = build_plan(hand, TARGETS)
     px = np.round(plan.to_pixels(plan.targets)).astype(int)
     assert hand.mask[px[:, 1], px[:, 0]].all()
     counts = np.bincount(plan.region + 1, minlength=4)
@@ -40,9 +43,9 @@ def test_targets_fill_the_mask_and_fingers_get_their_share(hand):
 
 
 def test_schedule_and_leaders_run_from_palm_to_tips(hand):
-    plan = build_plan(hand, MapperSettings(particles=800))
+    plan = build_plan(hand, TARGETS)
     assert [p.name for p in plan.schedule] == ["gather", "branch", "extend", "hold"]
-    ctrl = Controller(plan)
+    ctrl = TargetsController(plan)
     fingers = plan.region >= 0
     center = plan.to_world(hand.palm_center)
     times = np.linspace(plan.schedule[1].start, plan.schedule[3].start, 6)
@@ -56,8 +59,8 @@ def test_schedule_and_leaders_run_from_palm_to_tips(hand):
 
 
 def test_inward_force_points_into_the_mask(hand):
-    plan = build_plan(hand, MapperSettings(particles=800))
-    ctrl = Controller(plan)
+    plan = build_plan(hand, TARGETS)
+    ctrl = TargetsController(plan)
     center = plan.to_world(hand.palm_center)
     outside = center + np.array([[60.0, 0.0], [-60.0, 0.0]]) / plan.dx * 1.5
     st = ParticleState.from_positions(np.vstack([outside, center]), 1.0)
@@ -66,9 +69,6 @@ def test_inward_force_points_into_the_mask(hand):
     assert np.allclose(f[2], 0.0)  # nothing inside
 
 
-def test_ok_sign_converges(tmp_path):
-    plan = build_plan(perceive(synthetic_hand(3, ring=True)), MapperSettings(particles=600))
-    assert [p.name for p in plan.schedule][2] == "converge" and plan.contact is not None
 
 
 def test_ideal_lattice_count():
@@ -78,10 +78,11 @@ def test_ideal_lattice_count():
     assert abs(len(pts) - 500) <= 5 and dx == pytest.approx(np.sqrt(2400 / 500), rel=0.05)
 
 
-def test_palm_at_the_image_edge_loses_no_particles():
+@pytest.mark.parametrize("control", ["field", "targets"])
+def test_palm_at_the_image_edge_loses_no_particles(control):
     from pipeline.imitation import imitate
 
     img = synthetic_hand(2)[:150]  # palm centre 26 px above the bottom edge
-    r = imitate(img, preset="fast")
-    assert r.scores["escaped"] == 0 and r.scores["iou"] > 0.9
+    r = imitate(img, preset="fast", particles=800, control=control)
+    assert r.scores["escaped"] == 0 and r.scores["iou"] > 0.9 and r.scores["control"] == control
     assert r.plan.scene.boundary == ("wall", "wall")

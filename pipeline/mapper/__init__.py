@@ -1,8 +1,16 @@
-"""Mapper stage: a :class:`~pipeline.vision.HandShape` -> what the SPH core consumes."""
+"""Mapper stage: a :class:`~pipeline.vision.HandShape` -> what the SPH core consumes.
 
-from .build import MapperSettings, build_plan
-from .controller import Controller
+:func:`build_plan` turns the hand into a :class:`ControlPlan`;
+:func:`controller_for` makes the plan's controller (field or targets), whose
+``body_force(state, t)`` and ``attractors(state, t)`` are the SPH core's only inputs.
+"""
+
+from .build import build_plan
+from .control import CONTROLLERS, Controller, controller_for
+from .field import FieldController
 from .plan import BudgetError, ControlPlan, Phase, ideal_lattice, signed_distance
+from .settings import CONTROLS, MapperSettings
+from .targets import TargetsController
 
-__all__ = ["BudgetError", "ControlPlan", "Controller", "MapperSettings", "Phase", "build_plan", "ideal_lattice",
-           "signed_distance"]
+__all__ = ["BudgetError", "CONTROLLERS", "CONTROLS", "ControlPlan", "Controller", "FieldController", "MapperSettings",
+           "Phase", "TargetsController", "build_plan", "controller_for", "ideal_lattice", "signed_distance"]

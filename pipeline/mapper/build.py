@@ -1,54 +1,113 @@
 """Build a :class:`~pipeline.mapper.plan.ControlPlan` from a :class:`~pipeline.vision.HandShape`.
 
-1. **Budget**: ``n`` particles over the hand's area ``A`` give the spacing
-   ``dx = sqrt(A / n)`` (pixels) and mass ``m = rho0`` per unit area; the
-   narrowest finger must be at least ``MIN_ACROSS`` spacings wide, or the plan
-   says so in its notes.
-2. **Targets**: an ideal lattice of ``n`` points inside the mask (held half a
-   spacing inside the edge so the colour function does not spill out), each
-   labelled palm or finger ``k``.
-3. **Start**: particles placed at random (seeded) in a disc at the palm.
-4. **Assignment**: a monotone polar matching around the palm centre (angle
-   bins, then radius within each bin), so the particles facing a finger are
-   the ones that branch into it. O(n log n).
-5. **Schedule**: gather -> branch -> extend (or converge, for the OK/O shapes
-   whose thumb and index tips meet) -> hold.
+1. **Budget** (:func:`budget`): ``n`` particles over the hand's area ``A`` give
+   the spacing ``dx = sqrt(A / n)`` (pixels) and mass ``m = rho0`` per unit
+   area; the narrowest finger must be at least ``MIN_ACROSS`` spacings wide,
+   or the plan says so in its notes.
+2. **Start** (:func:`start_disc`): particles placed at random (seeded) in a disc
+   at the palm, moved inwards so that it lies inside the image.
+3. **Converge** (:func:`ring_contact`): for the OK/O shapes, the point where
+   thumb and index meet (the ring's far side from the palm) and the ring.
+4. **Schedule** (:func:`schedule`): gather -> branch -> extend (or converge) -> hold.
+5. **Scene** (:func:`scene_for`): the SPH scene with only the terms the
+   controller needs, walls a few spacings outside the image.
+6. **Targets** (:func:`assign_targets`, targets controller only): an ideal
+   lattice of ``n`` points, labelled palm or finger ``k``, matched to the
+   start by a monotone polar matching around the palm (O(n log n)).
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
 
+from ..errors import BudgetError
 from ..sph import Scene
 from ..vision import HandShape
 from .plan import ControlPlan, Phase, finger_width, ideal_lattice, rest_density, signed_distance
+from .settings import MapperSettings
 
+#: The narrowest finger should be at least this many particle spacings wide.
 MIN_ACROSS = 2.0
+#: Start disc radius, in units of the radius of a disc holding ``n`` unit-area particles.
+START_SPREAD = 1.3
+#: Walls sit this many smoothing lengths (plus 2 spacings) outside the image.
+WALL_MARGIN_H = 4.0
+#: Targets controller: finger targets lie beyond this many palm radii from the palm centre ...
+FINGER_BEYOND_PALM = 1.25
+#: ... and within this many palm radii of their finger's skeleton.
+FINGER_NEAR_SKELETON = 0.9
 
 
-@dataclass(frozen=True)
-class MapperSettings:
-    """Knobs of the mapping (presets choose them; see :mod:`pipeline.presets`)."""
+def budget(hand: HandShape, s: MapperSettings) -> tuple[np.ndarray, float, list[str]]:
+    """The ideal lattice of the budget (pixels), its spacing ``dx`` and notes on whether it resolves the fingers."""
+    targets_px, dx = ideal_lattice(hand.mask, s.particles, inset=s.wall_inset)
+    if len(targets_px) < 10:
+        raise BudgetError(f"{s.particles} particles give only {len(targets_px)} places inside this hand; "
+                          "raise --particles")
+    notes = []
+    width = finger_width(hand)
+    if width / dx < MIN_ACROSS:
+        notes.append(f"{len(targets_px)} particles are too few for this hand: the narrowest finger is {width:.1f} px "
+                     f"wide, {width / dx:.1f} particle spacings (need {MIN_ACROSS:g}); raise --particles")
+    return targets_px, dx, notes
 
-    particles: int = 1000
-    hfac: float = 1.3  # h in particle spacings
-    kernel: str = "gaussian"
-    B: float = 4.0  # Tait stiffness
-    cfl: float = 0.3
-    t_gather: float = 1.5
-    t_branch: float = 4.0
-    t_extend: float = 9.0
-    t_end: float = 14.0
-    attract: float = 20.0  # attractor pull (acceleration) toward each particle's moving target
-    attract_radius: float = 1.0  # spring zone of the pull, in spacings
-    hold_attract: float = 0.3  # fraction of the pull kept in the hold phase
-    inward: float = 8.0  # inward signed-distance force gain
-    wall_inset: float = 0.5  # wall held this many spacings inside the mask edge
-    damping: float = 1.5  # linear drag -c v
-    terms: tuple[str, ...] = ("pressure", "artificial_viscosity", "body_force", "attractors")
+
+def start_disc(n: int, center: np.ndarray, image_shape: tuple[int, int], dx: float, seed: int) -> np.ndarray:
+    """``n`` seeded random points (world) in a disc at ``center``, moved to lie inside the image."""
+    rng = np.random.default_rng(seed)
+    radius = START_SPREAD * math.sqrt(n / math.pi)
+    h, w = image_shape
+    lo, hi = radius, np.array([w, h]) / dx - radius
+    c = np.where(lo < hi, np.clip(center, lo, hi), np.array([w, h]) / (2 * dx))
+    rr = radius * np.sqrt(rng.uniform(0, 1, n))
+    th = rng.uniform(0, 2 * np.pi, n)
+    return c + np.column_stack([rr * np.cos(th), rr * np.sin(th)])
+
+
+def ring_contact(hand: HandShape, dx: float) -> tuple[np.ndarray | None, np.ndarray | None]:
+    """OK/O shapes: ``(contact, ring)`` in world units, else ``(None, None)``.
+
+    The ring is the hole nearest the palm; thumb and index meet on its far side.
+    """
+    if hand.preshape not in ("ok", "O_ring") or not hand.holes:
+        return None, None
+    ring = min(hand.holes, key=lambda h: np.hypot(*(h.mean(axis=0) - hand.palm_center)))
+    far = ring[np.argmax(np.hypot(*(ring - hand.palm_center).T))]
+    return far / dx, ring / dx
+
+
+def schedule(s: MapperSettings, converge: bool) -> list[Phase]:
+    return [Phase("gather", 0.0, s.t_gather), Phase("branch", s.t_gather, s.t_branch),
+            Phase("converge" if converge else "extend", s.t_branch, s.t_extend), Phase("hold", s.t_extend, s.t_end)]
+
+
+def scene_for(s: MapperSettings, image_shape: tuple[int, int], dx: float, converge: bool) -> Scene:
+    """The SPH scene: the controller's terms, Tait pressure clamped at 0, walls round the image."""
+    rho0 = rest_density(s.kernel, s.hfac)
+    h, w = image_shape
+    margin = WALL_MARGIN_H * s.hfac + 2
+    return Scene(h=s.hfac, kernel=s.kernel, rho0=rho0, B=s.B * rho0, pressure_floor=0.0, alpha_pi=0.5, beta_pi=1.0,
+                 terms=s.scene_terms(converge), cfl=s.cfl, dt=0.2,
+                 box=(-margin, w / dx + margin, -margin, h / dx + margin), boundary="wall")
+
+
+def assign_targets(hand: HandShape, targets_px: np.ndarray, dx: float, start: np.ndarray,
+                   paths: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """Targets controller: each start particle's lattice target (world) and region (-1 palm, k finger k)."""
+    center = hand.palm_center / dx
+    targets = targets_px / dx
+    n = len(targets)
+    region = np.full(n, -1)
+    if paths:
+        d = np.stack([np.min(np.hypot(targets[:, None, 0] - p[None, :, 0], targets[:, None, 1] - p[None, :, 1]),
+                             axis=1) for p in paths])
+        beyond = np.hypot(*(targets - center).T) > FINGER_BEYOND_PALM * hand.palm_radius / dx
+        near = d.min(axis=0) < FINGER_NEAR_SKELETON * hand.palm_radius / dx
+        region = np.where(beyond & near, d.argmin(axis=0), -1)
+    perm = _polar_match(start, targets, center)
+    return targets[perm], region[perm]
 
 
 def _polar_match(start: np.ndarray, targets: np.ndarray, center: np.ndarray) -> np.ndarray:
@@ -84,59 +143,23 @@ def build_plan(hand: HandShape, settings: MapperSettings = MapperSettings(), see
     >>> img = np.zeros((120, 100), np.uint8)
     >>> _ = cv2.circle(img, (50, 80), 22, 255, -1); _ = cv2.rectangle(img, (44, 10), (56, 70), 255, -1)
     >>> plan = build_plan(perceive(img), MapperSettings(particles=300))
-    >>> abs(plan.n - 300) <= 3, [p.name for p in plan.schedule]
-    (True, ['gather', 'branch', 'extend', 'hold'])
+    >>> abs(plan.n - 300) <= 3, [p.name for p in plan.schedule], plan.control, plan.targets is None
+    (True, ['gather', 'branch', 'extend', 'hold'], 'field', True)
+    >>> targets = build_plan(perceive(img), MapperSettings(particles=300, control="targets")).targets
+    >>> abs(len(targets) - 300) <= 3
+    True
     """
     s = settings
-    if s.particles < 10:
-        raise ValueError(f"need at least 10 particles, got {s.particles}")
-    targets_px, dx = ideal_lattice(hand.mask, s.particles, inset=s.wall_inset)
+    targets_px, dx, notes = budget(hand, s)
     n = len(targets_px)
-    notes = []
-    width = finger_width(hand)
-    if width / dx < MIN_ACROSS:
-        notes.append(f"{n} particles are too few for this hand: the narrowest finger is {width:.1f} px wide, "
-                     f"{width / dx:.1f} particle spacings (need {MIN_ACROSS:g}); raise --particles")
-    center = hand.palm_center / dx
-    targets = targets_px / dx
-    # regions: palm (-1) or the finger whose skeleton is nearest, beyond the palm disc
     paths = [f.polyline / dx for f in hand.fingers]
-    region = np.full(n, -1)
-    r_palm = 1.25 * hand.palm_radius / dx
-    if paths:
-        d = np.stack([np.min(np.hypot(targets[:, None, 0] - p[None, :, 0], targets[:, None, 1] - p[None, :, 1]),
-                             axis=1) for p in paths])
-        beyond = np.hypot(*(targets - center).T) > r_palm
-        near = d.min(axis=0) < 0.9 * hand.palm_radius / dx
-        region = np.where(beyond & near, d.argmin(axis=0), -1)
-    rng = np.random.default_rng(seed)
-    radius = 1.3 * math.sqrt(n / math.pi)
-    h, w = hand.mask.shape
-    # the start disc sits at the palm, moved inwards so that it lies inside the image
-    lo, hi = radius, np.array([w, h]) / dx - radius
-    start_center = np.where(lo < hi, np.clip(center, lo, hi), np.array([w, h]) / (2 * dx))
-    rr = radius * np.sqrt(rng.uniform(0, 1, n))
-    th = rng.uniform(0, 2 * np.pi, n)
-    start = start_center + np.column_stack([rr * np.cos(th), rr * np.sin(th)])
-    perm = _polar_match(start, targets, center)
-    targets, region = targets[perm], region[perm]
-    contact = None
-    converge = hand.preshape in ("ok", "O_ring") and bool(hand.holes)
-    if converge:
-        ring = min(hand.holes, key=lambda h: np.hypot(*(h.mean(axis=0) - hand.palm_center)))
-        far = ring[np.argmax(np.hypot(*(ring - hand.palm_center).T))]
-        contact = far / dx
-    schedule = [Phase("gather", 0.0, s.t_gather), Phase("branch", s.t_gather, s.t_branch),
-                Phase("converge" if converge else "extend", s.t_branch, s.t_extend), Phase("hold", s.t_extend, s.t_end)]
-    rho0 = rest_density(s.kernel, s.hfac)
-    margin = 4 * s.hfac + 2
-    # walls a few spacings outside the image: nothing escapes, and the inward force brings strays back
-    scene = Scene(h=s.hfac, kernel=s.kernel, rho0=rho0, B=s.B * rho0, pressure_floor=0.0, alpha_pi=0.5, beta_pi=1.0,
-                  terms=s.terms, cfl=s.cfl, dt=0.2, box=(-margin, w / dx + margin, -margin, h / dx + margin),
-                  boundary="wall")
-    sdf = signed_distance(hand.mask) / dx
-    gains = {"attract": s.attract, "attract_radius": s.attract_radius, "hold_attract": s.hold_attract,
-             "inward": s.inward, "wall_inset": s.wall_inset, "damping": s.damping}
-    return ControlPlan(scene=scene, n=n, dx=dx, start=start, targets=targets, region=region, paths=paths, sdf=sdf,
-                       schedule=schedule, t_end=s.t_end, gains=gains, notes=notes, contact=contact,
-                       palm_radius=hand.palm_radius / dx)
+    start = start_disc(n, hand.palm_center / dx, hand.mask.shape, dx, seed)
+    contact, ring = ring_contact(hand, dx)
+    converge = contact is not None
+    targets = region = None
+    if s.control == "targets":
+        targets, region = assign_targets(hand, targets_px, dx, start, paths)
+    return ControlPlan(scene=scene_for(s, hand.mask.shape, dx, converge), settings=s, n=n, dx=dx, start=start,
+                       paths=paths, sdf=signed_distance(hand.mask) / dx, mask=hand.mask, schedule=schedule(s, converge),
+                       palm_center=hand.palm_center / dx, palm_radius=hand.palm_radius / dx, targets=targets,
+                       region=region, notes=notes, contact=contact, ring=ring)

@@ -8,20 +8,19 @@ pixel coordinates ``(x, y) = (j, i)``, as in OpenCV and scikit-image.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import numpy as np
 from scipy import ndimage
 
-from ..errors import FluidhandError
+from ..errors import BudgetError
+from ..geometry import ideal_lattice, signed_distance
 from ..sph import Scene
 from ..sph.setup import lattice_density
 from ..vision import HandShape
+from .settings import MapperSettings
 
-
-class BudgetError(FluidhandError, ValueError):
-    """The particle budget cannot resolve the hand (fingers narrower than the particles)."""
+__all__ = ["BudgetError", "ControlPlan", "Phase", "finger_width", "ideal_lattice", "rest_density", "signed_distance"]
 
 
 @dataclass(frozen=True)
@@ -42,36 +41,64 @@ class ControlPlan:
         Particle count.
     dx : float
         Particle spacing in image pixels (world unit).
+    settings : MapperSettings
+        The knobs the plan was built with; ``settings.control`` names the controller.
     start : (n, 2)
         Initial positions (seeded random in the gather region).
-    targets : (n, 2)
-        Each particle's final place (its share of a finger or of the palm).
-    region : (n,) int
-        ``-1`` palm, ``k`` finger ``k``.
+    targets : (n, 2) or None
+        Targets controller only: each particle's final place (its share of a
+        finger or of the palm). The field controller assigns nothing.
+    region : (n,) int or None
+        Targets controller only: ``-1`` palm, ``k`` finger ``k``.
     paths : list of (m, 2)
         Per finger, the skeleton polyline palm -> tip that its particles follow.
     sdf : (H, W)
         Signed distance to the hand mask in world units (positive outside), on the
         image grid (pixel centres).
+    mask : (H, W) uint8
+        The hand mask the colony imitates (image pixels).
     schedule : list of Phase
     notes : list of str
         Warnings a user should read (too few particles for the fingers, ...).
+    contact : (2,) or None
+        OK/O shapes: where thumb and index tips meet (world).
+    ring : (k, 2) or None
+        OK/O shapes: the ring's outline (world) whose inside stays open.
+    palm_center, palm_radius
+        The palm (world units).
     """
 
     scene: Scene
+    settings: MapperSettings
     n: int
     dx: float
     start: np.ndarray
-    targets: np.ndarray
-    region: np.ndarray
     paths: list[np.ndarray]
     sdf: np.ndarray
+    mask: np.ndarray
     schedule: list[Phase]
-    t_end: float
-    gains: dict = field(default_factory=dict)
+    palm_center: np.ndarray
+    palm_radius: float  # world units; finger leaders start where their path leaves the palm
+    targets: np.ndarray | None = None
+    region: np.ndarray | None = None
     notes: list[str] = field(default_factory=list)
-    contact: np.ndarray | None = None  # OK/O: where thumb and index tips meet (world)
-    palm_radius: float = 0.0  # world units; finger leaders start where their path leaves the palm
+    contact: np.ndarray | None = None
+    ring: np.ndarray | None = None
+
+    @property
+    def control(self) -> str:
+        return self.settings.control
+
+    @property
+    def t_end(self) -> float:
+        return self.schedule[-1].end
+
+    def phase(self, name: str) -> Phase:
+        """The schedule's phase called ``name`` (``extend`` also finds ``converge``)."""
+        for ph in self.schedule:
+            if ph.name == name or (name == "extend" and ph.name == "converge"):
+                return ph
+        raise KeyError(f"no phase {name!r} in this plan's schedule")
 
     def to_world(self, px: np.ndarray) -> np.ndarray:
         return np.asarray(px, float) / self.dx
@@ -84,39 +111,6 @@ class ControlPlan:
             if ph.start <= t < ph.end:
                 return ph.name
         return self.schedule[-1].name
-
-
-def signed_distance(mask: np.ndarray) -> np.ndarray:
-    """Signed Euclidean distance to the mask boundary in pixels: negative inside, positive outside."""
-    inside = mask > 0
-    return ndimage.distance_transform_edt(~inside) - ndimage.distance_transform_edt(inside)
-
-
-def ideal_lattice(mask: np.ndarray, n: int, inset: float = 0.0) -> tuple[np.ndarray, float]:
-    """About ``n`` lattice points (pixels) inside ``mask``: the best any ``n`` particles can place.
-
-    The spacing is tuned so that the clipped lattice holds ``n`` points
-    (within a few); ``inset`` keeps points that many spacings inside the edge.
-    Returns ``(points, spacing)``.
-    """
-    area = float(np.count_nonzero(mask))
-    if area == 0:
-        raise BudgetError("the hand mask is empty")
-    sdf = signed_distance(mask)
-    h, w = mask.shape
-    dx = math.sqrt(area / n)
-    pts = np.zeros((0, 2))
-    for _ in range(12):
-        xs = np.arange(0.5 * dx - 0.5, w - 0.5, dx)
-        ys = np.arange(0.5 * dx - 0.5, h - 0.5, dx)
-        gx, gy = np.meshgrid(xs, ys)
-        cand = np.column_stack([gx.ravel(), gy.ravel()])
-        d = ndimage.map_coordinates(sdf, [cand[:, 1], cand[:, 0]], order=1, mode="nearest")
-        pts = cand[d < -inset * dx]
-        if abs(len(pts) - n) <= max(2, n // 200):
-            break
-        dx *= math.sqrt(len(pts) / n) if len(pts) else 0.8
-    return pts, dx
 
 
 def finger_width(hand: HandShape) -> float:

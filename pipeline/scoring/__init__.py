@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..mapper import ideal_lattice
+from ..geometry import ideal_lattice
 from ..vision import HandShape, perceive
 from .colony import Colony
 from .footprint import colour_field, footprint

@@ -6,33 +6,9 @@ footprint is what the particles themselves say they cover.
 
 from __future__ import annotations
 
-import math
-
-import numba
 import numpy as np
 
-from ..sph.kernels import kernel_alpha, kernel_id, kernel_wf
-
-
-@numba.njit(cache=True)
-def _splat(px, py, vol, h, kid, alpha, width, height, scale, out):
-    reach = 2.0 * h
-    for j in range(px.size):
-        x, y = px[j], py[j]
-        if not (np.isfinite(x) and np.isfinite(y)):
-            continue
-        i0 = max(0, int(math.floor((y - reach) * scale)))
-        i1 = min(height - 1, int(math.ceil((y + reach) * scale)))
-        j0 = max(0, int(math.floor((x - reach) * scale)))
-        j1 = min(width - 1, int(math.ceil((x + reach) * scale)))
-        for i in range(i0, i1 + 1):
-            wy = i / scale - y
-            for k in range(j0, j1 + 1):
-                wx = k / scale - x
-                q = math.sqrt(wx * wx + wy * wy) / h
-                if q < 2.0:
-                    w, _ = kernel_wf(kid, q, alpha, h, 1.0)
-                    out[i, k] += vol[j] * w
+from ..sph.colour import colour_on_grid
 
 
 def colour_field(positions: np.ndarray, volumes: np.ndarray, h: float, shape: tuple[int, int], dx: float,
@@ -59,12 +35,9 @@ def colour_field(positions: np.ndarray, volumes: np.ndarray, h: float, shape: tu
     >>> round(float(c[25, 25]), 1)  # a unit-volume lattice covers its area once
     1.0
     """
-    out = np.zeros(shape, np.float64)
-    pos = np.asarray(positions, float).reshape(-1, 2)
-    vol = np.ascontiguousarray(np.broadcast_to(np.asarray(volumes, float), (len(pos),)))
-    _splat(np.ascontiguousarray(pos[:, 0]), np.ascontiguousarray(pos[:, 1]), vol, float(h), kernel_id(kernel),
-           kernel_alpha(kernel, h, renormalise), shape[1], shape[0], float(dx), out)
-    return out
+    # pixel (i, k) has its centre at world (k / dx, i / dx)
+    return colour_on_grid(positions, volumes, h, shape, origin=(0.0, 0.0), step=1.0 / float(dx), kernel=kernel,
+                          renormalise=renormalise)
 
 
 def footprint(positions, volumes, h, shape, dx, kernel="gaussian", threshold: float = 0.5) -> np.ndarray:

@@ -145,7 +145,8 @@ class Simulation:
     def _bounds(self, vmax: float, amax: float, rho_max: float) -> float:
         s = self.scene
         c = 0.0
-        if s.has("pressure") or s.alpha_pi > 0:
+        # the sound speed limits the step only where a term uses it: pressure, or Monaghan's linear viscosity
+        if s.has("pressure") or (s.has("artificial_viscosity") and s.alpha_pi > 0):
             if s.eos == "tait":
                 c = math.sqrt(s.gamma * s.B / s.rho0 * max(rho_max / s.rho0, 1.0) ** (s.gamma - 1.0))
             else:

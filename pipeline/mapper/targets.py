@@ -1,4 +1,4 @@
-"""Closed-loop formation control: a plan's body force and attractors at time ``t``.
+"""The targets controller (the baseline): every particle pulled toward its own place on a lattice.
 
 * **Attractors** — every particle is pulled toward its own moving target.
   In *gather* the targets sit at the palm; in *branch* and *extend* each
@@ -29,18 +29,20 @@ def _along(path: np.ndarray, s: np.ndarray) -> np.ndarray:
     return np.column_stack([np.interp(s, cum, path[:, 0]), np.interp(s, cum, path[:, 1])])
 
 
-class Controller:
-    """Callables ``body_force(state, t)`` and ``attractors(state, t)`` for one plan."""
+class TargetsController:
+    """Callables ``body_force(state, t)`` and ``attractors(state, t)`` for one plan (``control = "targets"``)."""
 
     def __init__(self, plan: ControlPlan):
+        if plan.targets is None or plan.region is None:
+            raise ValueError("the targets controller needs a plan built with control='targets'")
         self.plan = plan
-        g = plan.gains
-        self.k_att = float(g["attract"])
-        self.r_att = float(g["attract_radius"])
-        self.k_in = float(g["inward"])
-        self.inset = float(g["wall_inset"])
-        self.c = float(g["damping"])
-        self.hold = float(g["hold_attract"])
+        g = plan.settings
+        self.k_att = g.attract
+        self.r_att = g.attract_radius
+        self.k_in = g.inward
+        self.inset = g.wall_inset
+        self.c = g.damping
+        self.hold = g.hold_attract
         sdf = plan.sdf
         self._sdf = sdf
         gy, gx = np.gradient(sdf)
@@ -66,8 +68,8 @@ class Controller:
     def progress(self, t: float) -> float:
         """Leader progress 0..1 along the fingers: 0 in gather, ramping through branch and extend."""
         p = self.plan
-        t0 = p.schedule[0].end
-        t1 = p.schedule[2].end
+        t0 = p.phase("gather").end
+        t1 = p.phase("extend").end
         return float(np.clip((t - t0) / max(t1 - t0, 1e-9), 0.0, 1.0))
 
     def targets_at(self, t: float) -> np.ndarray:

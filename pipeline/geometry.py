@@ -1,0 +1,57 @@
+"""Mask geometry shared by the mapper and the scoring stage (neither owns it).
+
+Examples
+--------
+>>> import numpy as np
+>>> mask = np.zeros((100, 100), np.uint8); mask[20:80, 30:70] = 1
+>>> pts, dx = ideal_lattice(mask, 500)
+>>> abs(len(pts) - 500) <= 5, round(dx, 1)
+(True, 2.2)
+>>> float(signed_distance(mask)[50, 50])  # negative inside: 20 px to the nearest edge
+-20.0
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy import ndimage
+
+from .errors import BudgetError
+
+
+def signed_distance(mask: np.ndarray) -> np.ndarray:
+    """Signed Euclidean distance to the mask boundary in pixels: negative inside, positive outside."""
+    inside = np.asarray(mask) > 0
+    return ndimage.distance_transform_edt(~inside) - ndimage.distance_transform_edt(inside)
+
+
+def ideal_lattice(mask: np.ndarray, n: int, inset: float = 0.0) -> tuple[np.ndarray, float]:
+    """About ``n`` lattice points (pixels) inside ``mask``: the best any ``n`` particles can place.
+
+    The spacing is tuned so that the clipped lattice holds ``n`` points
+    (within a few); ``inset`` keeps points that many spacings inside the edge.
+    Returns ``(points, spacing)``. Raises :class:`~pipeline.errors.BudgetError`
+    for an empty mask or ``n < 1``.
+    """
+    if not isinstance(n, (int, np.integer)) or n < 1:
+        raise BudgetError(f"the ideal lattice needs at least 1 point, got {n!r}")
+    area = float(np.count_nonzero(mask))
+    if area == 0:
+        raise BudgetError("the hand mask is empty")
+    sdf = signed_distance(mask)
+    h, w = mask.shape
+    dx = math.sqrt(area / n)
+    pts = np.zeros((0, 2))
+    for _ in range(12):
+        xs = np.arange(0.5 * dx - 0.5, w - 0.5, dx)
+        ys = np.arange(0.5 * dx - 0.5, h - 0.5, dx)
+        gx, gy = np.meshgrid(xs, ys)
+        cand = np.column_stack([gx.ravel(), gy.ravel()])
+        d = ndimage.map_coordinates(sdf, [cand[:, 1], cand[:, 0]], order=1, mode="nearest")
+        pts = cand[d < -inset * dx]
+        if abs(len(pts) - n) <= max(2, n // 200):
+            break
+        dx *= math.sqrt(len(pts) / n) if len(pts) else 0.8
+    return pts, dx

@@ -1,0 +1,209 @@
+"""The field controller: the fluid forms the hand, with no particle told where to go.
+
+Each particle's control acceleration depends only on its own position and
+velocity, the time, and fields shared by all particles (sampled bilinearly
+from a :class:`~pipeline.mapper.fields.FieldGrid` half a spacing fine, all
+fields in one compiled pass):
+
+* **wall** — an inward push ``inward * clip(phi + inset, 0, 3)`` along the
+  mask's inward normal, where ``phi`` is the signed distance to the mask in
+  spacings and the wall sits ``field_inset`` spacings inside the edge (the
+  fluid's free surface bulges past it), less in thin fingers (:func:`wall_inset`);
+* **fill** — an acceleration ``fill`` down the geodesic distance (inside the
+  mask) to the nearest part of the mask the colony does not cover yet (where
+  the SPH colour function is below ``cover``), rebuilt every ``fill_every`` steps. In *gather*
+  only the palm counts, so the colony first settles there; from *branch* on,
+  the whole hand, so the fluid flows out into the fingers;
+* **drive** (off unless ``drive > 0``) — an acceleration along each finger's
+  skeleton toward its tip, in branch and extend;
+* **damping** ``-c v`` (``flow_damping``), rising to ``anneal * c`` through *hold* while fill and
+  drive fade out, so the fluid settles instead of churning.
+
+SPH pressure does the even spreading: with pressure off the fill drive piles
+the colony up against the uncovered parts instead of filling them (see
+``benchmarks/ablation.py``). For the OK/O shapes one **attractor point**, the
+contact where thumb and index meet, pulls the particles within
+``contact_reach`` spacings of it (geodesic, inside the mask) in *converge* and
+*hold*: the two branches that run round the ring close on it.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy import ndimage
+
+from ..sph import Attractors, ParticleState
+from ..sph.colour import colour_on_grid
+from .fields import FieldGrid, descent, geodesic_distance, sample, unit_gradient
+from .plan import ControlPlan
+
+#: Field grid cell, in particle spacings.
+CELL = 0.5
+#: Fill fades out over this share of the hold phase.
+FADE = 0.6
+#: The gather phase fills only within this many palm radii of the palm centre.
+GATHER_PALM = 1.1
+#: Finger cells for the drive lie beyond this many palm radii ...
+DRIVE_BEYOND_PALM = 1.1
+#: ... and within this many palm radii of their finger's skeleton.
+DRIVE_NEAR_SKELETON = 0.9
+
+#: In thin parts the wall sits at most this share of the local half-width inside the edge ...
+THIN = 0.35
+#: ... the half-width being the deepest point within the inset plus this many spacings.
+THIN_REACH = 1.5
+
+_PHI, _NX, _NY, _FX, _FY, _DX, _DY, _GC, _G, _INSET = range(10)
+
+
+def wall_inset(phi: np.ndarray, inset: float) -> np.ndarray:
+    """The wall's inset per cell: ``inset`` spacings, less where the hand is thin.
+
+    Where the largest inscribed half-width nearby is ``w``, the wall sits at
+    most ``THIN * w`` inside the edge, so a finger a few spacings wide keeps
+    room for more than one file of particles.
+    """
+    depth = np.maximum(-phi, 0.0)
+    r = int(np.ceil((inset + THIN_REACH) / CELL))
+    yy, xx = np.mgrid[-r:r + 1, -r:r + 1]
+    local = ndimage.maximum_filter(depth, footprint=(xx**2 + yy**2) <= r * r)
+    return np.minimum(inset, THIN * local)
+
+
+def _finger_tangents(grid: FieldGrid, paths: list[np.ndarray], palm_c: np.ndarray, palm_r: float,
+                     inside: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Unit tangents (palm -> tip) of the nearest finger skeleton on the finger cells of the grid; 0 elsewhere."""
+    tx, ty = np.zeros(grid.shape), np.zeros(grid.shape)
+    if not paths:
+        return tx, ty
+    gx, gy = grid.centres_px(1.0)  # with dx = 1 these are world coordinates
+    cells = np.column_stack([gx[inside], gy[inside]])
+    best_d = np.full(len(cells), np.inf)
+    best_t = np.zeros((len(cells), 2))
+    for path in paths:
+        if len(path) < 2:
+            continue
+        seg = np.diff(path, axis=0)
+        length = np.maximum(np.hypot(*seg.T), 1e-9)
+        tang = seg / length[:, None]
+        rel = cells[:, None, :] - path[None, :-1, :]
+        along = np.clip(np.einsum("nkd,kd->nk", rel, tang), 0, length[None, :])
+        foot = path[None, :-1, :] + along[..., None] * tang[None]
+        d = np.hypot(*(cells[:, None, :] - foot).transpose(2, 0, 1))
+        k = d.argmin(axis=1)
+        dk = d[np.arange(len(cells)), k]
+        better = dk < best_d
+        best_d[better] = dk[better]
+        best_t[better] = tang[k[better]]
+    beyond = np.hypot(*(cells - palm_c).T) > DRIVE_BEYOND_PALM * palm_r
+    keep = beyond & (best_d < DRIVE_NEAR_SKELETON * palm_r)
+    vx, vy = np.zeros(len(cells)), np.zeros(len(cells))
+    vx[keep], vy[keep] = best_t[keep, 0], best_t[keep, 1]
+    tx[inside], ty[inside] = vx, vy
+    return tx, ty
+
+
+class FieldController:
+    """Callables ``body_force(state, t)`` and ``attractors(state, t)`` for one plan (``control = "field"``).
+
+    ``fill_updates`` counts the rebuilds of the fill field and ``last_uncovered``
+    the grid cells found uncovered at the last one.
+    """
+
+    def __init__(self, plan: ControlPlan):
+        self.plan = plan
+        s = plan.settings
+        self.grid = grid = FieldGrid.over_image(plan.mask.shape, plan.dx, CELL)
+        phi = grid.resample(plan.sdf, plan.dx)  # world units (spacings)
+        nx, ny = unit_gradient(phi)
+        self._inside = np.ascontiguousarray(phi < 0)
+        inset = wall_inset(phi, s.field_inset)
+        self._want = phi < -inset  # the cells the colony should cover
+        gx, gy = grid.centres_px(1.0)
+        self._palm_cells = np.hypot(gx - plan.palm_center[0], gy - plan.palm_center[1]) < GATHER_PALM * plan.palm_radius
+        fields = np.zeros((10,) + grid.shape)
+        fields[_PHI], fields[_NX], fields[_NY], fields[_INSET] = phi, nx, ny, inset
+        if s.drive > 0:
+            fields[_DX], fields[_DY] = _finger_tangents(grid, plan.paths, plan.palm_center, plan.palm_radius,
+                                                        self._inside)
+        fields[_GC] = np.inf
+        if plan.contact is not None:
+            seed = np.zeros(grid.shape, bool)
+            i = min(grid.shape[0] - 1, max(0, int(plan.contact[1] / CELL)))
+            j = min(grid.shape[1] - 1, max(0, int(plan.contact[0] / CELL)))
+            seed[i, j] = True
+            fields[_GC] = geodesic_distance(seed, self._inside | seed, CELL)
+        fields[_GC] = np.minimum(fields[_GC], 1e6)
+        self._fields = np.ascontiguousarray(fields)
+        self._buf = np.zeros((0, 10))
+        self._calls = 0
+        self._phase_of_fill = None
+        self.fill_updates = 0
+        self.last_uncovered = -1
+        self.g = s
+
+    # ------------------------------------------------------------------ schedule
+    def weights(self, t: float) -> tuple[float, float, float]:
+        """``(fill, drive, damping)`` at time ``t``: full until hold, then fading (fill, drive) and rising (damping)."""
+        s, p = self.g, self.plan
+        hold = p.phase("hold")
+        if t < hold.start:
+            drive = 1.0 if p.phase_at(t) in ("branch", "extend", "converge") else 0.0
+            return 1.0, drive, s.flow_damping
+        x = (t - hold.start) / max(hold.end - hold.start, 1e-9)
+        fade = max(0.0, 1.0 - x / FADE)
+        return fade, 0.0, s.flow_damping * (1.0 + (s.anneal - 1.0) * min(1.0, x / FADE))
+
+    # ------------------------------------------------------------------ fields
+    def update_fill(self, state: ParticleState, t: float) -> int:
+        """Rebuild the fill field from where the particles are now; returns the uncovered cell count."""
+        a = state.active
+        vol = state.m[a] / np.maximum(state.rho[a], 1e-12)
+        colour = colour_on_grid(np.column_stack([state.x[a], state.y[a]]), vol, self.plan.scene.h, self.grid.shape,
+                                origin=(0.5 * CELL, 0.5 * CELL), step=CELL, kernel=self.plan.scene.kernel)
+        covered = colour >= self.g.cover  # where the SPH colour function says the fluid is there
+        want = self._want & self._palm_cells if self.plan.phase_at(t) == "gather" else self._want
+        holes = want & ~covered
+        dist = geodesic_distance(holes, self._inside, CELL)
+        fx, fy = np.zeros(self.grid.shape), np.zeros(self.grid.shape)
+        descent(dist, fx, fy)
+        self._fields[_FX], self._fields[_FY] = fx, fy
+        self._fields[_G] = np.minimum(dist, 1e6)
+        self.fill_updates += 1
+        self.last_uncovered = int(holes.sum())
+        return self.last_uncovered
+
+    def sampled(self, state: ParticleState) -> np.ndarray:
+        """All fields at the particles: ``(n, 8)`` (phi, normal, fill, drive, contact distance)."""
+        if self._buf.shape[0] != state.n:
+            self._buf = np.zeros((state.n, self._fields.shape[0]))
+        sample(self._fields, state.x, state.y, CELL, self._buf)
+        return self._buf
+
+    # ------------------------------------------------------------------ controller inputs
+    def body_force(self, state: ParticleState, t: float) -> np.ndarray:
+        s = self.g
+        phase = self.plan.phase_at(t)
+        if self._calls % s.fill_every == 0 or phase != self._phase_of_fill:
+            self.update_fill(state, t)
+            self._phase_of_fill = phase
+        self._calls += 1
+        f = self.sampled(state)
+        w_fill, w_drive, c = self.weights(t)
+        push = s.inward * np.clip(f[:, _PHI] + f[:, _INSET], 0.0, 3.0)
+        fill = w_fill * s.fill
+        if s.fill_reach > 0:  # only the fluid's front, within fill_reach of a hole, is drawn; pressure moves the rest
+            fill = fill * np.clip(1.0 - f[:, _G] / s.fill_reach, 0.0, 1.0)
+        ax = -push * f[:, _NX] + fill * f[:, _FX] + (w_drive * s.drive) * f[:, _DX] - c * state.u
+        ay = -push * f[:, _NY] + fill * f[:, _FY] + (w_drive * s.drive) * f[:, _DY] - c * state.v
+        return np.column_stack([ax, ay])
+
+    def attractors(self, state: ParticleState, t: float) -> Attractors:
+        """The contact point, pulling the particles near it (geodesic) in converge and hold; nobody otherwise."""
+        p = self.plan
+        if p.contact is None:
+            return Attractors(np.zeros((1, 2)), 0.0, 1.0, np.full(state.n, -1))
+        on = p.phase_at(t) in ("converge", "hold")
+        near = self.sampled(state)[:, _GC] < self.g.contact_reach
+        target = np.where(on & near, 0, -1)
+        return Attractors(p.contact[None, :], self.g.contact, 1.0, target)

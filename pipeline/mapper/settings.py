@@ -1,0 +1,179 @@
+"""The mapper's knobs: :class:`MapperSettings`, validated when made.
+
+Presets (:mod:`pipeline.presets`) choose them. Two controllers read them:
+
+* ``control = "field"`` (default): every particle is steered by fields shared
+  by all particles (an inward wall, a drive toward the parts of the mask the
+  colony does not cover yet, optionally a drive along each finger) and, for
+  the OK/O shapes, one attractor point where thumb and index meet. SPH
+  pressure spreads the colony evenly. See :mod:`pipeline.mapper.field`.
+* ``control = "targets"``: every particle is pulled by a spring toward its own
+  place on an ideal lattice (the baseline). See :mod:`pipeline.mapper.targets`.
+
+Examples
+--------
+>>> MapperSettings(particles=500).control
+'field'
+>>> MapperSettings(hfac=0)
+Traceback (most recent call last):
+...
+pipeline.errors.SettingsError: mapper setting 'hfac' must be a number in [0.3, 10], got 0
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+
+from ..errors import SettingsError
+
+CONTROLS = ("field", "targets")
+KERNELS = ("gaussian", "cubic_spline", "wendland_c2")
+FIELD_TERMS = ("pressure", "artificial_viscosity", "body_force")
+TARGET_TERMS = ("pressure", "artificial_viscosity", "body_force", "attractors")
+
+#: Settings bounds: (low, high, low inclusive). A value outside is refused by name.
+_BOUNDS = {
+    "particles": (10, 2_000_000, True),
+    "hfac": (0.3, 10.0, True),
+    "B": (0.0, 1e4, False),
+    "cfl": (0.0, 10.0, False),
+    "attract": (0.0, 1e4, True),
+    "attract_radius": (0.0, 100.0, False),
+    "hold_attract": (0.0, 1.0, True),
+    "inward": (0.0, 1e4, True),
+    "wall_inset": (0.0, 10.0, True),
+    "damping": (0.0, 1e3, True),
+    "flow_damping": (0.0, 1e3, True),
+    "fill": (0.0, 1e4, True),
+    "fill_every": (1, 1000, True),
+    "fill_reach": (0.0, 1e4, True),
+    "cover": (0.0, 2.0, False),
+    "field_inset": (0.0, 10.0, True),
+    "drive": (0.0, 1e4, True),
+    "contact": (0.0, 1e4, True),
+    "contact_reach": (0.0, 100.0, True),
+    "anneal": (1.0, 100.0, True),
+}
+
+
+@dataclass(frozen=True)
+class MapperSettings:
+    """Knobs of the mapping. Every value is checked when the settings are made (:class:`SettingsError`).
+
+    Parameters
+    ----------
+    control : {'field', 'targets'}
+        Which controller steers the colony (see the module docstring).
+    particles : int
+        The particle budget.
+    hfac : float
+        Smoothing length in particle spacings.
+    kernel : str
+        SPH kernel name.
+    B, cfl : float
+        Tait stiffness (times the rest density) and Courant number.
+    t_gather, t_branch, t_extend, t_end : float
+        Ends of the schedule's phases: gather -> branch -> extend/converge -> hold.
+    damping : float
+        Targets controller: linear drag ``-c v``.
+    inward : float
+        Gain of the inward wall force (per spacing outside the wall).
+    attract, attract_radius, hold_attract, wall_inset : float
+        Targets controller: spring pull toward each particle's own target,
+        its spring zone in spacings, the share kept in hold, and the wall's
+        inset in spacings.
+    flow_damping : float
+        Field controller: linear drag ``-c v`` while the fluid flows (lower than
+        the targets controller's: pressure must be able to spread the colony).
+    fill : float
+        Field controller: acceleration toward the nearest uncovered part of the mask.
+    fill_every : int
+        Steps between updates of the fill field.
+    fill_reach : float
+        Only particles within this geodesic distance (spacings) of an uncovered
+        part feel the fill, tapering to 0 there (0: every particle feels it).
+    cover : float
+        A grid cell counts as covered where the SPH colour function reaches this.
+    field_inset : float
+        Field controller: the wall's inset in spacings (the free surface bulges past it).
+    drive : float
+        Field controller: acceleration along each finger's skeleton, palm to tip,
+        in branch and extend (0 switches the field off).
+    contact, contact_reach : float
+        Field controller, OK/O shapes: pull of the one attractor where thumb and
+        index meet, on the particles within ``contact_reach`` spacings of it
+        (geodesic, inside the mask), in converge and hold.
+    anneal : float
+        Field controller: damping multiplier reached at the end of hold, while
+        the drives fade out.
+    terms : tuple of str or None
+        SPH terms switched on; ``None`` takes the controller's own set.
+    """
+
+    control: str = "field"
+    particles: int = 1000
+    hfac: float = 1.3
+    kernel: str = "gaussian"
+    B: float = 4.0
+    cfl: float = 0.3
+    t_gather: float = 1.5
+    t_branch: float = 4.0
+    t_extend: float = 9.0
+    t_end: float = 14.0
+    damping: float = 1.5
+    inward: float = 8.0
+    attract: float = 20.0
+    attract_radius: float = 1.0
+    hold_attract: float = 0.3
+    wall_inset: float = 0.5
+    flow_damping: float = 0.5
+    fill: float = 6.0
+    fill_every: int = 4
+    fill_reach: float = 0.0
+    cover: float = 0.8
+    field_inset: float = 1.3
+    drive: float = 0.0
+    contact: float = 4.0
+    contact_reach: float = 4.0
+    anneal: float = 4.0
+    terms: tuple[str, ...] | None = None
+
+    def __post_init__(self) -> None:
+        if self.control not in CONTROLS:
+            raise SettingsError(f"mapper setting 'control' must be one of {', '.join(CONTROLS)}, got {self.control!r}")
+        if self.kernel not in KERNELS:
+            raise SettingsError(f"mapper setting 'kernel' must be one of {', '.join(KERNELS)}, got {self.kernel!r}")
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if f.name in _BOUNDS:
+                lo, hi, inclusive = _BOUNDS[f.name]
+                if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) \
+                        or (v < lo if inclusive else v <= lo) or v > hi:
+                    kind = f"a number in {'[' if inclusive else '('}{lo:g}, {hi:g}]"
+                    raise SettingsError(f"mapper setting {f.name!r} must be {kind}, got {v!r}")
+        times = (0.0, self.t_gather, self.t_branch, self.t_extend, self.t_end)
+        if not all(math.isfinite(t) for t in times) or any(b < a for a, b in zip(times, times[1:])) \
+                or self.t_end <= 0 or self.t_end > 1e4:
+            raise SettingsError(f"mapper schedule must satisfy 0 <= t_gather <= t_branch <= t_extend <= t_end "
+                                f"<= 1e4 with t_end > 0, got {times[1:]}")
+        if self.terms is not None:
+            from ..sph.scene import TERMS
+
+            bad = [t for t in self.terms if t not in TERMS]
+            if bad:
+                raise SettingsError(f"mapper setting 'terms' names unknown terms {bad}; known: {', '.join(TERMS)}")
+            object.__setattr__(self, "terms", tuple(self.terms))
+
+    def scene_terms(self, converge: bool) -> tuple[str, ...]:
+        """The SPH terms this run switches on: the given ``terms``, else the controller's own set.
+
+        The field controller has an attractor only where the shape converges (OK/O)
+        and ``contact > 0``, so its ``attractors`` term is on exactly then.
+        """
+        terms = self.terms if self.terms is not None else TARGET_TERMS if self.control == "targets" else \
+            FIELD_TERMS + ("attractors",)
+        if self.control == "field":
+            keep = converge and self.contact > 0
+            terms = tuple(t for t in terms if t != "attractors" or keep)
+        return terms

@@ -1,0 +1,149 @@
+"""The field controller: shared fields, no per-particle assignment, a real converge phase, the fluid doing the filling."""
+
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from hands import synthetic_hand
+from pipeline.errors import SettingsError
+from pipeline.imitation import imitate
+from pipeline.mapper import FieldController, MapperSettings, TargetsController, build_plan
+from pipeline.mapper.converge import branch_tips
+from pipeline.mapper.fields import geodesic_distance
+from pipeline.sph import ParticleState
+from pipeline.vision import perceive
+
+DATA = Path(__file__).resolve().parents[1] / "data" / "hands"
+
+
+@pytest.fixture(scope="module")
+def hand():
+    return perceive(synthetic_hand(3))
+
+
+#: The field controller at a budget that resolves the synthetic hands' fingers (about 4 spacings wide).
+FIELD = MapperSettings(particles=1000, cfl=1.0)
+
+
+@pytest.fixture(scope="module")
+def ring_run():
+    return imitate(synthetic_hand(3, ring=True), settings=FIELD, seed=0)
+
+
+def _scatter(plan, n, seed=1):
+    """``n`` random particle states over the hand's bounding box (world units), with random velocities."""
+    rng = np.random.default_rng(seed)
+    ys, xs = np.nonzero(plan.mask)
+    lo, hi = np.array([xs.min(), ys.min()]) / plan.dx, np.array([xs.max(), ys.max()]) / plan.dx
+    pos = rng.uniform(lo, hi, (n, 2))
+    return ParticleState.from_positions(pos, 1.0, vel=rng.normal(0, 1, (n, 2)))
+
+
+def test_field_force_depends_only_on_each_particles_own_state(hand):
+    plan = build_plan(hand, MapperSettings(particles=800))
+    assert plan.targets is None and plan.region is None  # nothing assigned
+    ctrl = FieldController(plan)
+    st = _scatter(plan, plan.n)
+    f = ctrl.body_force(st, 5.0).copy()
+    perm = np.random.default_rng(2).permutation(plan.n)
+    shuffled = ParticleState.from_positions(st.positions[perm], 1.0, vel=st.velocities[perm])
+    ctrl2 = FieldController(plan)
+    np.testing.assert_allclose(ctrl2.body_force(shuffled, 5.0), f[perm], atol=1e-12)
+    # the targets controller is an assignment: the same shuffle changes what each particle feels
+    tc = TargetsController(build_plan(hand, replace(plan.settings, control="targets")))
+    a = tc.attractors(st, 5.0).points[tc.attractors(st, 5.0).target]
+    b = tc.attractors(shuffled, 5.0).points[tc.attractors(shuffled, 5.0).target]
+    assert not np.allclose(b, a[perm])
+
+
+def test_fill_field_draws_the_colony_into_an_uncovered_finger(hand):
+    plan = build_plan(hand, MapperSettings(particles=800))
+    ctrl = FieldController(plan)
+    ys, xs = np.nonzero(plan.mask)
+    full = np.column_stack([xs, ys]) / plan.dx  # particles on every pixel: the whole hand covered
+    tip = plan.paths[0][-1]
+    mid = plan.palm_center + 0.7 * (tip - plan.palm_center)  # paths run from the palm centre to the tip
+    axis = (tip - mid) / np.hypot(*(tip - mid))
+    half_width = -plan.sdf[int(round(mid[1] * plan.dx)), int(round(mid[0] * plan.dx))]  # world units
+    rel = full - mid
+    across = np.abs(rel[:, 0] * axis[1] - rel[:, 1] * axis[0])
+    beyond = (rel @ axis > 0) & (across < 1.5 * half_width)  # the outer half of finger 0 only
+    assert 50 < beyond.sum() < 0.2 * len(full)
+    st = ParticleState.from_positions(full[~beyond], 1.0)
+    assert ctrl.update_fill(st, 5.0) > 0
+    f = ctrl.sampled(st)
+    below = np.hypot(*(st.positions - mid).T) < 4.0  # the fluid just below the hole, inside finger 0
+    assert below.sum() > 5
+    drive = f[below, 3:5]
+    assert np.mean(drive @ axis) > 0.7  # drawn along the finger, toward its tip
+    far = np.hypot(*(st.positions - mid).T) > 0.5 * np.hypot(*(tip - plan.palm_center))
+    assert np.mean(f[far & ~below, 3:5] @ axis) > 0  # even far away, the way leads there
+    ctrl.update_fill(ParticleState.from_positions(full, 1.0), 5.0)  # all covered: nothing left to fill
+    assert ctrl.last_uncovered == 0 and np.allclose(ctrl.sampled(st)[:, 3:5], 0.0)
+
+
+def test_geodesic_distance_goes_round_walls():
+    domain = np.ones((20, 20), bool)
+    domain[:15, 10] = False  # a wall open at the bottom
+    seeds = np.zeros_like(domain)
+    seeds[0, 0] = True
+    d = geodesic_distance(seeds, domain, 1.0)
+    assert d[0, 11] > 2 * 14  # down, through the gap, and up again
+    assert np.isinf(geodesic_distance(seeds, np.zeros_like(domain), 1.0)).all()
+
+
+def test_converge_phase_closes_the_ring_on_the_contact(ring_run):
+    plan = ring_run.plan
+    assert [p.name for p in plan.schedule][2] == "converge" and plan.contact is not None
+    assert plan.scene.has("attractors")  # the one attractor point of this scene
+    ctrl = FieldController(plan)
+    st = _scatter(plan, 2000)
+    for t, on in ((1.0, False), (plan.phase("converge").start + 0.1, True)):
+        a = ctrl.attractors(st, t)
+        pulled = a.target >= 0
+        assert pulled.any() == on and len(a.points) == 1
+    near = np.hypot(*(st.positions[pulled] - plan.contact).T)
+    assert near.max() < plan.settings.contact_reach + 1.0  # only the particles at the contact
+    # at the end the two branch tips (one each side of the ring) have met, and the ring is open
+    tip_a, tip_b, gap = branch_tips(plan, ring_run.colony.positions)
+    assert gap <= 1.5  # spacings
+    assert ring_run.scores["holes_open"] == 1.0
+    assert ring_run.scores["iou"] > ring_run.scores["iou_ceiling"] - 0.03
+
+
+def test_branch_tips_see_an_open_ring(ring_run):
+    plan = ring_run.plan
+    pos = ring_run.colony.positions
+    cut = np.hypot(*(pos - plan.contact).T) < 3.0  # remove the fluid round the contact: the branches no longer meet
+    _, _, gap = branch_tips(plan, pos[~cut])
+    assert gap > 3.0
+
+
+def test_field_imitation_of_the_bundled_ok_photo():
+    r = imitate(DATA / "asl_9_ok_ring.jpg")  # the default: balanced, field control
+    assert r.hand.preshape == "ok" and r.scores["control"] == "field" and r.plan.scene.has("attractors")
+    assert r.scores["iou"] > 0.97 and r.scores["holes_open"] == 1.0
+    assert r.scores["iou"] >= r.scores["iou_ceiling"] - 0.02
+    assert branch_tips(r.plan, r.colony.positions)[2] <= 1.5
+
+
+def test_the_fluid_does_the_filling():
+    s = MapperSettings(particles=2000, cfl=1.0)
+    full = imitate(DATA / "asl_2_v.jpg", settings=s).scores
+    no_p = imitate(DATA / "asl_2_v.jpg", settings=replace(s, terms=("artificial_viscosity", "body_force"))).scores
+    no_fluid = imitate(DATA / "asl_2_v.jpg", settings=replace(s, terms=("body_force",))).scores
+    # without pressure only the artificial viscosity's repulsion of approaching particles spreads the colony:
+    # worse, and at several times the steps
+    assert full["iou"] - no_p["iou"] > 0.015 and no_p["steps"] > 3 * full["steps"]
+    # without any fluid force the fill drive piles the particles into the fingers' roots and tips
+    assert full["iou"] - no_fluid["iou"] > 0.06
+    assert full["fingertip_recall"] - no_fluid["fingertip_recall"] > 0.15
+
+
+@pytest.mark.parametrize("field, value", [("hfac", 0), ("attract", 1e12), ("particles", 5), ("cfl", -1.0),
+                                          ("control", "springs"), ("fill_every", 0), ("t_end", float("nan"))])
+def test_absurd_settings_are_refused_by_name(field, value):
+    with pytest.raises(SettingsError, match=field if field != "t_end" else "schedule"):
+        MapperSettings(**{field: value})
