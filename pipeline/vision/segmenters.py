@@ -11,7 +11,10 @@ binary, work_side) -> Found``):
   hand is; the photo is cropped around its box and the same stage, whose skin
   and background models are fitted to the pixels it is given, cuts the mask
   there (wrist cut as everywhere). A confident "no hand" raises
-  :class:`~pipeline.errors.NoHandFound`.
+  :class:`~pipeline.errors.NoHandFound`. Gated by measurement: on a plain
+  photo (one-coloured borders, :func:`border_spread`) the classical find is
+  kept, since there it counted 95.3 % of the digit photos right and the crop
+  87.0 %.
 
 :func:`choose` is the one point where the segmenter is picked.
 """
@@ -158,6 +161,12 @@ class Classical:
 
 class Learned:
     """The detector finds the hand; the colour/shape stage cuts it out of a crop around the box.
+
+    Order: the detector runs (its confidence is recorded on every path); on a plain photo
+    (:data:`PLAIN_BORDER`) the classical find is kept when hand-like; otherwise a peak under
+    :data:`~.detector.NO_HAND_BELOW` raises :class:`~pipeline.errors.NoHandFound`, and the
+    crop around the box (:data:`CROP_MARGIN`, :data:`CROP_TARGET`) is segmented with Otsu's
+    threshold over the box (:data:`ROI_GROW`) and regions whose palm lies outside it ranked down.
 
     Parameters
     ----------
