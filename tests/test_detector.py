@@ -121,3 +121,26 @@ def test_any_object_with_the_interface_is_a_segmenter():
 
     hand = perceive(DATA / "asl_2_v.jpg", segmenter=Spy())
     assert calls and hand.path == "spy" and hand.finger_count == 2
+
+
+def test_eval_vision_takes_rows_without_a_count_and_reports_boxes_and_empty_rooms(tmp_path):
+    import shutil
+    import subprocess
+    import sys
+
+    (tmp_path / "images").mkdir()
+    for name in INDOOR:
+        shutil.copy(DATA / name, tmp_path / "images" / name)
+    rows = ["file,finger_count,xmin,ymin,xmax,ymax,session"]
+    for i, (name, (count, box)) in enumerate(sorted(INDOOR.items())):
+        rows.append(f"images/{name},{count if i == 0 else ''},{','.join(map(str, box))},s{i}")
+    (tmp_path / "labels.csv").write_text("\n".join(rows) + "\n")
+    script = ROOT / "benchmarks" / "eval_vision.py"
+    run = [sys.executable, str(script), str(tmp_path), "--out", str(tmp_path / "out")]
+    r = subprocess.run(run, capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    assert "finger count scored on 1" in r.stdout and "palm centre inside a true box  100.0 %" in r.stdout
+    assert "box IoU" in r.stdout
+    r = subprocess.run(run + ["--paint-out"], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    assert "of 2 scenes without a hand, said 'no hand' on 2 (100.0 %)" in r.stdout
