@@ -12,9 +12,9 @@ $(STAMP): pyproject.toml
 	$(PY) -m pip install -q -e ".[test,cluster]"
 	touch $(STAMP)
 
-## demo: imitate the bundled hand photo (results in out/)
+## demo: imitate the bundled OK-sign photo with the field controller (results in out/asl_9_ok_ring/)
 demo: $(STAMP)
-	$(PY) -m pipeline imitate data/hands/asl_9_ok.jpg --out out/asl_9_ok
+	$(PY) -m pipeline imitate data/hands/asl_9_ok_ring.jpg --out out/asl_9_ok_ring
 
 ## browser: Debian's chromium for the gallery test, installed when missing (as root, with apt-get);
 ## where it cannot be installed the browser test skips and says why

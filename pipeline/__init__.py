@@ -5,7 +5,14 @@ Stages, data flowing one way: :mod:`pipeline.vision` (image -> HandShape),
 (the colony), :mod:`pipeline.scoring` (colony vs hand).
 """
 
+import os
+
 __version__ = "0.1.0"
+
+# numba's OpenMP threads wait passively: with the default (spinning) policy every parallel kernel of a step
+# costs ~15 ms on a loaded 2-core machine instead of microseconds (a 4x slower imitation beside other work).
+# Set before numba loads its threading layer; a user's own setting wins.
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
 
 def __getattr__(name):  # lazy: `import pipeline.sph` alone must not load vision or OpenCV
