@@ -5,8 +5,7 @@ Usage::
     python benchmarks/ablation.py FOLDER [--limit K] [--controls field,targets] [--preset balanced] [--out DIR]
 
 For each controller it runs the preset as it is (``nothing``), then with one
-part off: the SPH terms (pressure, artificial viscosity, the body force as a
-whole) and the controller's own parts (field: the wall, the fill drive, the
+part off: the SPH terms (pressure, artificial viscosity, both) and the controller's own parts (field: the wall, the fill drive, the
 contact attractor, the end annealing, and the finger drive switched *on*;
 targets: the per-particle attractors, the inward wall). It prints, per row,
 mean and worst IoU, fingertip recall, rings kept open, re-recognised finger
@@ -42,7 +41,9 @@ def cases(control: str, preset: str) -> list[tuple[str, object]]:
         return replace(base, terms=tuple(t for t in own if t != term))
 
     out = [("nothing", base), ("pressure", without("pressure")),
-           ("artificial viscosity", without("artificial_viscosity"))]
+           ("artificial viscosity", without("artificial_viscosity")),
+           ("pressure and artificial viscosity", replace(base, terms=tuple(t for t in own if t not in (
+               "pressure", "artificial_viscosity"))))]
     if control == "field":
         out += [("wall (inward = 0)", replace(base, inward=0.0)), ("fill drive", replace(base, fill=0.0)),
                 ("contact attractor", replace(base, contact=0.0)), ("annealing", replace(base, anneal=1.0)),
@@ -65,16 +66,27 @@ def main() -> int:
     ap.add_argument("--controls", default="field,targets")
     ap.add_argument("--preset", default="balanced")
     ap.add_argument("--out", type=Path, default=Path("out/ablation"))
+    ap.add_argument("--gestures", help="only rows of labels.csv with these gestures (comma list), e.g. O_ring,ok")
+    ap.add_argument("--cases", help="only these cases (comma list of the names printed), e.g. nothing,contact attractor")
     a = ap.parse_args()
     if not a.folder.is_dir():
         print(f"ablation: error: {a.folder} is not a folder", file=sys.stderr)
         return 2
-    items = images(a.folder, a.limit)
+    items = images(a.folder, None if a.gestures else a.limit)
+    if a.gestures:
+        import csv
+
+        keep = set(a.gestures.split(","))
+        wanted = {r["file"] for r in csv.DictReader((a.folder / "labels.csv").open()) if r.get("gesture") in keep}
+        items = [it for it in items if it[0] in wanted]
+        items = items[:: max(1, len(items) // a.limit)][: a.limit] if a.limit else items
     a.out.mkdir(parents=True, exist_ok=True)
     imitate(a.folder / items[0][0], preset="fast")  # compile outside the timings
     rows, table = [], []
     for control in a.controls.split(","):
         for name, settings in cases(control, a.preset):
+            if a.cases and name not in a.cases.split(","):
+                continue
             res = []
             for rel, _ in items:
                 t = time.perf_counter()

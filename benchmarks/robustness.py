@@ -10,8 +10,9 @@ same share on one side of the colony (the particles furthest along a random
 direction, ``lose a side``), or as many new ones are injected in a disc at
 the palm (``gain``). The run goes on with the same
 particles, re-planned for the new count (a new spacing ``dx`` for the new N,
-positions kept in pixels), from the start of the extend phase of the new
-plan's schedule. Reported against the ceiling of the *new* N:
+positions kept in pixels): the field controller from one time unit before
+its hold phase (the fill drive on, then annealed), the targets controller
+from the start of hold (its targets final). Reported against the ceiling of the *new* N:
 
 * ``field``: the field controller (nothing to re-assign: the fields are the same);
 * ``targets, re-assigned``: new lattice targets for the new N, matched to where the particles are;
@@ -46,7 +47,8 @@ from pipeline.sph import ParticleState, Simulation  # noqa: E402
 from pipeline.vision import perceive  # noqa: E402
 from tables import write_csv  # noqa: E402
 
-WINDOW = 6.0  # simulated time after the event
+WINDOW = 5.0  # simulated time after the event
+FIELD_REWIND = 1.0  # the field controller restarts this long before its hold phase
 SAMPLE = 0.25  # how often the footprint is scored
 RECOVERED = 0.97  # of the new ceiling
 EVENTS = ("lose", "lose a side", "gain")
@@ -115,7 +117,9 @@ def one(hand, settings, event: str, fraction: float, case: str, seed: int) -> di
     elif case == "targets, kept":
         new_plan = replace(new_plan, targets=old_targets / dx, region=old_region, n=len(px))
     new_ctrl = controller_for(new_plan)
-    restart = new_plan.phase("extend").start if case == "field" else new_plan.phase("hold").start
+    # the field controller goes back to the end of its extend phase (a full fill drive, then the annealed hold);
+    # the targets controller's targets are final from the hold phase on
+    restart = new_plan.phase("hold").start - (FIELD_REWIND if case == "field" else 0.0)
     top = ceiling(hand.mask, len(px), new_plan)
     trace = []
 

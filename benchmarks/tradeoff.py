@@ -42,10 +42,24 @@ from tables import write_csv  # noqa: E402
 EXTS = {".jpg", ".jpeg", ".png", ".bmp", ".tif", ".tiff", ".webp"}
 
 
-def configs() -> list[tuple[str, dict]]:
+def controller_configs() -> list[tuple[str, dict]]:
+    """Both controllers at the same budgets and schedules: the presets' choice of controller is read off these."""
+    out = []
+    for control in ("field", "targets"):
+        for n in (400, 1000, 2000, 3000):
+            out.append((f"{control} n{n}", {"settings": replace(PRESETS["balanced"], control=control, particles=n)}))
+        out.append((f"{control} n400 short", {"settings": replace(PRESETS["fast"], control=control)}))
+        out.append((f"{control} accurate", {"settings": replace(PRESETS["accurate"], control=control)}))
+    return out
+
+
+def configs(subset: str = "all") -> list[tuple[str, dict]]:
     base = PRESETS["balanced"]
     out = [("preset fast", {"settings": PRESETS["fast"]}), ("preset balanced", {"settings": base}),
            ("preset accurate", {"settings": PRESETS["accurate"]})]
+    out += controller_configs()
+    if subset == "controllers":
+        return out
     for n in (200, 400, 700, 1500, 2000, 3000):
         out.append((f"particles {n}", {"settings": replace(base, particles=n)}))
     for n in (400, 1000):
@@ -198,6 +212,8 @@ def main() -> int:
     ap.add_argument("--out", type=Path, default=Path("out/tradeoff"))
     ap.add_argument("--limit", type=int, default=20, help="images used (evenly spaced)")
     ap.add_argument("--no-stability", action="store_true")
+    ap.add_argument("--subset", choices=("all", "controllers"), default="all",
+                    help="'controllers': only the presets and both controllers at each budget")
     a = ap.parse_args()
     files = sorted(p for p in a.folder.rglob("*") if p.suffix.lower() in EXTS)
     if not files:
@@ -207,7 +223,7 @@ def main() -> int:
     a.out.mkdir(parents=True, exist_ok=True)
     imitate(files[0], preset="fast")  # compile outside the timings
     rows = []
-    for name, kw in configs():
+    for name, kw in configs(a.subset):
         r = {"config": name, **run(files, kw)}
         rows.append(r)
         print(f"{name:<26} {r['time_s_median']:7.3f} s  IoU {r['iou_mean']:.4f}  rerec {r['rerecognised']:.2f}  "

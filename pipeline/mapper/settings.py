@@ -129,7 +129,7 @@ class MapperSettings:
     wall_inset: float = 0.5
     flow_damping: float = 0.5
     fill: float = 6.0
-    fill_every: int = 4
+    fill_every: int = 8
     fill_reach: float = 0.0
     cover: float = 0.8
     field_inset: float = 1.3
