@@ -24,6 +24,10 @@ def __getattr__(name):  # lazy: `import pipeline.sph` alone must not load vision
         from . import imitation as _m
 
         return getattr(_m, name)
+    if name in ("follow", "Following"):
+        from . import sequence as _s
+
+        return getattr(_s, name)
     if name == "score":
         from .scoring import score
 
@@ -31,4 +35,4 @@ def __getattr__(name):  # lazy: `import pipeline.sph` alone must not load vision
     raise AttributeError(f"module 'pipeline' has no attribute {name!r}")
 
 
-__all__ = ["imitate", "perceive", "score"]
+__all__ = ["follow", "imitate", "perceive", "score"]

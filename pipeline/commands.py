@@ -1,4 +1,4 @@
-"""Sub-commands of the CLI beyond ``bench``: perceive, imitate, score.
+"""Sub-commands of the CLI beyond ``bench``: perceive, imitate, batch, follow, score.
 
 Each handler receives the argparse namespace, calls the Python API and prints.
 """
@@ -112,6 +112,43 @@ def _batch(args: argparse.Namespace) -> int:
     return 0
 
 
+def _follow(args: argparse.Namespace) -> int:
+    from .outputs import check_out, sweep_stale
+    from .sequence import follow
+
+    out = check_out(args.out if args.out is not None else Path("out") / "follow" / Path(args.source).stem)
+    sweep_stale(out.parent, only=out.name)
+    try:
+        r = follow(args.source, preset=args.preset, control=args.control, every=args.every, fps=args.fps,
+                   time_per_frame=args.time_per_frame, particles=args.particles, size_from=args.size_from,
+                   seed=args.seed, ceiling=args.ceiling, out=out, progress=not args.quiet)
+    except FluidhandError:
+        raise
+    except ValueError as e:  # a setting the mapper refuses
+        raise FluidhandError(str(e).splitlines()[0] if str(e) else type(e).__name__) from None
+    s = r.summary
+    for note in s["notes"]:
+        print(f"note: {note}")
+    lag = "n/a" if s["median_lag"] is None else f"{s['median_lag']:g}"
+    print(f"{Path(args.source).name}: {s['frames']} frames ({s['held']} held), {s['particles']} particles, "
+          f"{s['control']}; median IoU {s['median_iou']:.3f} (settled {s['median_iou_settled']:.3f}), "
+          f"median lag {lag} frames, count followed on {100 * s['count_follow_settled']:.0f}% of settled frames, "
+          f"{s['frames_per_s'] or 0:.1f} frames/s")
+    print(f"results in {out}/ (follow.gif, follow.mp4, frames.csv, summary.json, run.json, colony.npz)")
+    return 0
+
+
+def positive_float(text: str) -> float:
+    """argparse type: a finite number > 0."""
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}") from None
+    if not (v > 0 and v < float("inf")):
+        raise argparse.ArgumentTypeError(f"expected a positive number, got {text}")
+    return v
+
+
 PRESET_NAMES = ("fast", "balanced", "accurate")  # pipeline.presets.PRESETS, without importing OpenCV here
 
 
@@ -174,6 +211,21 @@ def register(sub: argparse._SubParsersAction) -> None:
     b.add_argument("--follow-links", action=argparse.BooleanOptionalAction, default=True,
                    help="follow symbolic links (default; links leaving FOLDER are counted in the summary)")
     b.set_defaults(func=_batch)
+
+    f = sub.add_parser("follow", help="one colony follows a moving hand: a video, an animated GIF or a folder of frames")
+    f.add_argument("source", type=str)
+    _run_options(f, "output folder (default out/follow/<source name>/)", "seed of the random start")
+    f.add_argument("--every", type=positive_int, default=1, help="take every K-th frame (default 1)")
+    f.add_argument("--fps", type=positive_float, default=None,
+                   help="input frames per second (default: the video's or GIF's own, 10 for a folder)")
+    f.add_argument("--time-per-frame", type=positive_float, default=2.0,
+                   help="simulated time the colony gets per frame (default 2.0)")
+    f.add_argument("--particles", type=positive_int, default=None, help="particle budget (default: the preset's)")
+    f.add_argument("--size-from", choices=("first", "largest"), default="first",
+                   help="the hand that fixes the budget and world unit (default: the first)")
+    f.add_argument("--ceiling", action=argparse.BooleanOptionalAction, default=True,
+                   help="also score the ideal placement per frame (default on)")
+    f.set_defaults(func=_follow)
 
     s = sub.add_parser("score", help="score a saved colony.npz against an image or mask")
     s.add_argument("image", type=str)

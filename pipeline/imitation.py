@@ -30,6 +30,38 @@ class Imitation:
     params: dict = field(default_factory=dict)
 
 
+def advance(sim: Simulation, plan: ControlPlan, until: float, t0: float = 0.0, steps: int | None = None,
+            settle_tol: float = 0.0, on_step=None, land: bool = False) -> Simulation:
+    """Step ``sim`` under ``plan`` until the plan's time ``sim.t - t0`` reaches ``until``: the one runner loop.
+
+    :func:`simulate` (one still image, ``t0 = 0``) and :func:`pipeline.sequence.follow`
+    (a plan per frame, its time starting at the frame's ``t0``) both run it.
+    ``steps`` caps ``sim.steps``; ``settle_tol > 0`` stops early in the hold phase
+    once the colony has settled (see :func:`simulate`; only without ``steps``);
+    ``on_step(sim, t, phase)`` is called after every step with the plan's time
+    and phase; ``land`` shortens the last step to end exactly on ``until``.
+    """
+    check_t, check_pos = None, None
+    end = t0 + until
+    while sim.t - t0 < until and (not land or end - sim.t > 1e-9 * max(1.0, abs(end))) \
+            and (steps is None or sim.steps < steps):
+        sim.step(max_dt=end - sim.t if land else None)
+        t = sim.t - t0
+        phase = plan.phase_at(t)
+        if on_step is not None:
+            on_step(sim, t, phase)
+        if phase == "hold" and steps is None and settle_tol > 0:
+            if check_t is None:
+                check_t, check_pos = t, sim.state.positions
+            elif t - check_t >= SETTLE_WINDOW:
+                pos = sim.state.positions
+                rms = float(np.sqrt(np.mean(np.sum((pos - check_pos) ** 2, axis=1))))
+                if rms / (t - check_t) < settle_tol:
+                    break
+                check_t, check_pos = t, pos
+    return sim
+
+
 def simulate(plan: ControlPlan, steps: int | None = None, n_frames: int = 40, progress: bool = False,
              settle_tol: float = SETTLE_TOL):
     """Run the SPH colony under ``plan``; returns ``(sim, frames)``.
@@ -52,26 +84,17 @@ def simulate(plan: ControlPlan, steps: int | None = None, n_frames: int = 40, pr
         bar = tqdm(total=round(plan.t_end, 2), unit="t", desc="simulating", leave=False,
                    bar_format="{desc} {bar} {n:.1f}/{total:.1f} [{elapsed}<{remaining}]")
     every = plan.t_end / n_frames
-    next_frame = every
-    check_t, check_pos = None, None
+    next_frame = [every]
+
+    def on_step(sim, t, phase):
+        if bar is not None:
+            bar.update(min(t, plan.t_end) - bar.n)
+        if t >= next_frame[0]:
+            frames.append((t, sim.state.positions, phase))
+            next_frame[0] += every
+
     try:
-        while sim.t < plan.t_end and (steps is None or sim.steps < steps):
-            sim.step()
-            if bar is not None:
-                bar.update(min(sim.t, plan.t_end) - bar.n)
-            phase = plan.phase_at(sim.t)
-            if sim.t >= next_frame:
-                frames.append((sim.t, sim.state.positions, phase))
-                next_frame += every
-            if phase == "hold" and steps is None and settle_tol > 0:
-                if check_t is None:
-                    check_t, check_pos = sim.t, sim.state.positions
-                elif sim.t - check_t >= SETTLE_WINDOW:
-                    pos = sim.state.positions
-                    rms = float(np.sqrt(np.mean(np.sum((pos - check_pos) ** 2, axis=1))))
-                    if rms / (sim.t - check_t) < settle_tol:
-                        break
-                    check_t, check_pos = sim.t, pos
+        advance(sim, plan, plan.t_end, steps=steps, settle_tol=settle_tol, on_step=on_step)
     finally:
         if bar is not None:
             bar.close()
@@ -131,4 +154,4 @@ def imitate(source, preset: str = "balanced", seed: int = 0, particles: int | No
     return result
 
 
-__all__ = ["FluidhandError", "Imitation", "imitate", "simulate"]
+__all__ = ["FluidhandError", "Imitation", "advance", "imitate", "simulate"]

@@ -163,3 +163,57 @@ def build_plan(hand: HandShape, settings: MapperSettings = MapperSettings(), see
                        paths=paths, sdf=signed_distance(hand.mask) / dx, mask=hand.mask, schedule=schedule(s, converge),
                        palm_center=hand.palm_center / dx, palm_radius=hand.palm_radius / dx, targets=targets,
                        region=region, notes=notes, contact=contact, ring=ring)
+
+
+#: :func:`retarget` notes a hand whose area differs from the colony's by more than this factor.
+AREA_NOTE = 1.25
+
+
+def lattice_of(mask: np.ndarray, n: int, inset: float = 0.0, seed: int = 0) -> np.ndarray:
+    """Exactly ``n`` lattice points (pixels) inside ``mask``: :func:`ideal_lattice`'s few extra dropped
+    or missing ones filled by seeded, jittered copies."""
+    pts, d = ideal_lattice(mask, n, inset=inset)
+    if len(pts) < 1:
+        raise BudgetError("the hand mask holds no lattice point")
+    rng = np.random.default_rng(seed)
+    if len(pts) > n:
+        pts = pts[np.sort(rng.choice(len(pts), n, replace=False))]
+    elif len(pts) < n:
+        extra = pts[rng.integers(0, len(pts), n - len(pts))] + rng.uniform(-0.25, 0.25, (n - len(pts), 2)) * d
+        pts = np.vstack([pts, extra])
+    return pts
+
+
+def retarget(plan: ControlPlan, hand: HandShape, positions: np.ndarray | None = None,
+             settings: MapperSettings | None = None) -> ControlPlan:
+    """A plan for a new ``hand`` at the colony's own ``n`` and ``dx``: a moving hand's next frame.
+
+    The budget is not redone (the colony keeps its particles and world unit, and
+    the plan keeps ``plan.scene`` and ``plan.start``); the paths, signed distance,
+    mask, palm, contact/ring and schedule (from ``settings``, default the plan's)
+    are the new hand's. Where the hand's area differs from the colony's (``n``
+    unit areas) by more than :data:`AREA_NOTE` times, a note says so. Targets
+    controller: ``n`` lattice places in the new mask, matched to ``positions``
+    (world, default ``plan.start``), the particles' current places, by
+    :func:`assign_targets` -- that re-assignment is this controller's cost of a
+    new gesture; the field controller needs none.
+    """
+    s = settings if settings is not None else plan.settings
+    if hand.mask.shape != plan.mask.shape:
+        raise ValueError(f"retarget: the new hand's image is {hand.mask.shape}, the colony's {plan.mask.shape}")
+    n, dx = plan.n, plan.dx
+    paths = [f.polyline / dx for f in hand.fingers]
+    contact, ring = ring_contact(hand, dx)
+    notes = []
+    ratio = float(np.count_nonzero(hand.mask)) / (n * dx * dx)
+    if not 1 / AREA_NOTE <= ratio <= AREA_NOTE:
+        notes.append(f"this hand's area is {ratio:.2f} times the colony's ({n} particles of {dx:.2f} px): at a fixed "
+                     f"budget the fluid must {'crowd' if ratio < 1 else 'thin out'} to fit it")
+    targets = region = None
+    if s.control == "targets":
+        pos = plan.start if positions is None else np.asarray(positions, float)
+        targets, region = assign_targets(hand, lattice_of(hand.mask, n, s.wall_inset), dx, pos, paths)
+    return ControlPlan(scene=plan.scene, settings=s, n=n, dx=dx, start=plan.start, paths=paths,
+                       sdf=signed_distance(hand.mask) / dx, mask=hand.mask, schedule=schedule(s, contact is not None),
+                       palm_center=hand.palm_center / dx, palm_radius=hand.palm_radius / dx, targets=targets,
+                       region=region, notes=notes, contact=contact, ring=ring)

@@ -21,6 +21,8 @@ class Controller(Protocol):
 
     def attractors(self, state: ParticleState, t: float) -> Attractors: ...
 
+    def retarget(self, plan: ControlPlan, state: ParticleState | None = None) -> "Controller": ...
+
 
 CONTROLLERS = {"field": FieldController, "targets": TargetsController}
 
@@ -28,3 +30,10 @@ CONTROLLERS = {"field": FieldController, "targets": TargetsController}
 def controller_for(plan: ControlPlan) -> Controller:
     """The controller that ``plan.settings.control`` names, built for ``plan``."""
     return CONTROLLERS[plan.control](plan)
+
+
+def retarget_controller(ctrl: Controller, plan: ControlPlan, state: ParticleState | None = None) -> Controller:
+    """Point ``ctrl`` at ``plan`` (a new frame's hand at the same ``n`` and ``dx``); returns the same object."""
+    if plan.control != ctrl.plan.control:
+        raise ValueError(f"retarget: a {ctrl.plan.control} controller cannot take a {plan.control} plan")
+    return ctrl.retarget(plan, state)

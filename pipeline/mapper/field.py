@@ -142,6 +142,17 @@ class FieldController:
         self.last_uncovered = -1
         self.g = s
 
+    def retarget(self, plan: ControlPlan, state: ParticleState | None = None) -> "FieldController":
+        """Steer toward ``plan``'s hand from now on (a moving hand's next frame, same ``n`` and ``dx``).
+
+        The fields are rebuilt from the new mask; no particle holds an assignment,
+        so ``state`` is not read. The fill field is rebuilt at the next step.
+        """
+        updates = self.fill_updates
+        self.__init__(plan)
+        self.fill_updates = updates
+        return self
+
     # ------------------------------------------------------------------ schedule
     def weights(self, t: float) -> tuple[float, float, float]:
         """``(fill, drive, damping)`` at time ``t``: full until hold, then fading (fill, drive) and rising (damping)."""

@@ -65,6 +65,18 @@ class TargetsController:
             plan.targets.mean(axis=0)
         self._all = np.arange(plan.n)
 
+    def retarget(self, plan: ControlPlan, state: ParticleState | None = None) -> "TargetsController":
+        """Steer toward ``plan``'s hand from now on (a moving hand's next frame, same ``n`` and ``dx``).
+
+        Every particle needs a new place: ``plan`` must carry targets assigned
+        from the particles' current positions (:func:`pipeline.mapper.build.retarget`
+        with ``positions=state.positions``); ``state`` is only checked against it.
+        """
+        if state is not None and state.n != plan.n:
+            raise ValueError(f"retarget: the colony has {state.n} particles, the plan {plan.n}")
+        self.__init__(plan)
+        return self
+
     def progress(self, t: float) -> float:
         """Leader progress 0..1 along the fingers: 0 in gather, ramping through branch and extend."""
         p = self.plan

@@ -1,0 +1,452 @@
+"""Follow a moving hand: one colony that flows from each frame's gesture to the next (``fluidhand follow``).
+
+* **Frames** (:func:`read_frames`): a video OpenCV reads, an animated GIF, or a
+  folder of images in name order; every ``every``-th frame, resized to the first
+  frame's size. An unreadable source is a one-line :class:`FluidhandError`.
+* **Perception**: each frame is perceived; a frame with no hand, or a confidence
+  below ``min_confidence``, is *held*: the colony keeps following the last good
+  hand (frames before the first good one follow that first one).
+* **One colony**: ``n`` and the world unit ``dx`` come from the first good hand
+  (``size_from="first"``) or the largest (``"largest"``) and never change; one
+  :class:`~pipeline.sph.Simulation` runs the whole sequence. The first frame gets
+  the still-image schedule (the colony forms from its start disc); every later
+  frame gets ``time_per_frame`` of simulated time under a plan re-targeted at the
+  same ``n`` and ``dx`` (:func:`pipeline.mapper.build.retarget`) whose schedule
+  is a short *extend* (``fill_time``: the field controller's fill drive is on)
+  and an annealed *hold*. The controller is pointed at the new plan
+  (``retarget``), not rebuilt; the field controller assigns nothing, the targets
+  controller re-assigns every particle's place from where it is now.
+* **Scores** per frame: IoU of the colony against that frame's mask (the held
+  hand's for a held frame), the ceiling, the colony's re-recognised finger count,
+  and the lag: after a change of the hand's count, the frames until the colony's
+  count equals it again.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+import os
+import platform
+import tempfile
+import time
+from dataclasses import asdict, dataclass, field, replace
+from pathlib import Path
+
+import numpy as np
+
+from .errors import FluidhandError, NoHandFound
+from .imitation import advance
+from .mapper import MapperSettings, build_plan, controller_for
+from .mapper.build import AREA_NOTE, retarget, scene_for, start_disc
+from .mapper.control import retarget_controller
+from .presets import SETTLE_TOL, settings_for
+from .scoring import Colony, score
+from .sph import ParticleState, Simulation
+from .vision import load_image, perceive
+from .vision.perceive import WORK_SIDE
+
+IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".webp")
+#: Input pace of a folder of frames (or a video/GIF that does not say), frames per second.
+DEFAULT_FPS = 10.0
+#: Per-frame simulated time, and the share of it with the fill/leaders on (extend) before the annealed hold.
+TIME_PER_FRAME = 2.0
+FILL_TIME = {"field": 1.0, "targets": 0.0}
+MIN_CONFIDENCE = 0.3
+FOLLOW_FILES = ("follow.gif", "follow.mp4", "frames.csv", "summary.json", "run.json", "colony.npz")
+CSV_FIELDS = ("index", "source_index", "time_s", "file", "held", "finger_count", "preshape", "confidence", "iou",
+              "iou_ceiling", "finger_count_colony", "lag", "settled", "steps", "wall_s")
+
+
+@dataclass
+class Following:
+    """Result of :func:`follow`: one row per frame, a summary, and the colony per frame."""
+
+    rows: list[dict]
+    summary: dict
+    params: dict
+    positions: np.ndarray  # (frames, n, 2) world units
+    dx: float
+    images: list = field(default_factory=list, repr=False)
+    masks: list = field(default_factory=list, repr=False)
+    fps: float = DEFAULT_FPS
+
+
+# ---------------------------------------------------------------------------------------------- frames
+class _quiet_stderr:
+    """Silence file descriptor 2 (native libraries' messages) for the block."""
+
+    def __enter__(self):
+        try:
+            self._saved = os.dup(2)
+            null = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(null, 2)
+            os.close(null)
+        except OSError:
+            self._saved = None
+        return self
+
+    def __exit__(self, *exc):
+        if self._saved is not None:
+            os.dup2(self._saved, 2)
+            os.close(self._saved)
+        return False
+
+
+def read_frames(source, every: int = 1) -> tuple[list[tuple[int, str, np.ndarray]], float | None]:
+    """``([(source index, name, RGB image)], fps or None)`` of every ``every``-th frame of ``source``."""
+    if every < 1:
+        raise FluidhandError(f"--every must be at least 1, got {every}")
+    path = Path(source)
+    if not path.exists():
+        raise FluidhandError(f"{path}: no such file or folder")
+    fps = None
+    frames: list[tuple[int, str, np.ndarray]] = []
+    if path.is_dir():
+        names = sorted(p for p in path.iterdir() if p.suffix.lower() in IMAGE_SUFFIXES and p.is_file())
+        if not names:
+            raise FluidhandError(f"{path}: no image files ({', '.join(IMAGE_SUFFIXES)}) in this folder")
+        for i, p in enumerate(names):
+            if i % every == 0:
+                frames.append((i, p.name, load_image(p)))
+    elif path.suffix.lower() == ".gif":
+        from PIL import Image, ImageSequence, UnidentifiedImageError
+
+        try:
+            with Image.open(path) as im:
+                durations = []
+                for i, fr in enumerate(ImageSequence.Iterator(im)):
+                    durations.append(fr.info.get("duration", 0) or 0)
+                    if i % every == 0:
+                        frames.append((i, f"{path.name}#{i}", np.asarray(fr.convert("RGB"))))
+        except (UnidentifiedImageError, OSError, ValueError) as e:
+            raise FluidhandError(f"{path.name}: not a readable GIF ({str(e).splitlines()[0] if str(e) else e})") \
+                from None
+        d = float(np.median(durations)) if durations else 0.0
+        fps = 1000.0 / d if d > 0 else None
+    else:
+        import cv2
+
+        with _quiet_stderr():  # FFmpeg's own complaints ("moov atom not found") would break the one-line error
+            cap = cv2.VideoCapture(str(path))
+        try:
+            if not cap.isOpened():
+                raise FluidhandError(f"{path.name}: not a video OpenCV can read")
+            f = cap.get(cv2.CAP_PROP_FPS)
+            fps = float(f) if f and math.isfinite(f) and 0 < f < 1000 else None
+            i = 0
+            while True:
+                ok, bgr = cap.read()
+                if not ok:
+                    break
+                if i % every == 0 and bgr is not None and bgr.size:
+                    frames.append((i, f"{path.name}#{i}", cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB)))
+                i += 1
+        finally:
+            cap.release()
+        if not frames:
+            raise FluidhandError(f"{path.name}: not a video OpenCV can read (no frame decoded)")
+    if frames:
+        import cv2
+
+        h, w = frames[0][2].shape[:2]
+        frames = [(i, n, im if im.shape[:2] == (h, w) else cv2.resize(im, (w, h), interpolation=cv2.INTER_AREA))
+                  for i, n, im in frames]
+    return frames, fps
+
+
+# ---------------------------------------------------------------------------------------------- running
+class Steer:
+    """The callables the one :class:`Simulation` holds for the whole sequence: the current controller, with the
+    simulation's time shifted to the current plan's (``t - t0``)."""
+
+    def __init__(self, ctrl):
+        self.ctrl = ctrl
+        self.t0 = 0.0
+
+    def body_force(self, state, t):
+        return self.ctrl.body_force(state, t - self.t0)
+
+    def attractors(self, state, t):
+        return self.ctrl.attractors(state, t - self.t0)
+
+
+def frame_settings(s: MapperSettings, time_per_frame: float, fill_time: float) -> MapperSettings:
+    """A frame's schedule: extend (fill on) for ``fill_time``, then hold to ``time_per_frame``."""
+    fill_time = min(max(fill_time, 0.0), time_per_frame)
+    return replace(s, t_gather=0.0, t_branch=0.0, t_extend=fill_time, t_end=time_per_frame)
+
+
+def lags(target: list[int], colony: list[int]) -> tuple[list[int | None], list[int]]:
+    """Per frame the lag after a change of ``target`` (None elsewhere, or where the colony never caught up
+    before the next change: -1), and per frame the frames since the last change. Frame 0 counts as a change."""
+    k = len(target)
+    lag: list[int | None] = [None] * k
+    since = [0] * k
+    changes = [0] + [i for i in range(1, k) if target[i] != target[i - 1]]
+    for a, b in zip(changes, changes[1:] + [k]):
+        hit = next((j - a for j in range(a, b) if colony[j] == target[j]), -1)
+        lag[a] = hit
+        for j in range(a, b):
+            since[j] = j - a
+    return lag, since
+
+
+def _hand_ok(image, work_side, min_confidence):
+    try:
+        hand = perceive(image, work_side=work_side)
+    except NoHandFound:
+        return None
+    return hand if hand.confidence >= min_confidence else None
+
+
+def follow(source, preset: str = "balanced", control: str | None = None, every: int = 1, fps: float | None = None,
+           time_per_frame: float = TIME_PER_FRAME, fill_time: float | None = None, particles: int | None = None,
+           size_from: str = "first", seed: int = 0, min_confidence: float = MIN_CONFIDENCE, ceiling: bool = True,
+           out: str | Path | None = None, progress: bool = False, work_side: int = WORK_SIDE,
+           settings: MapperSettings | None = None) -> Following:
+    """Make one colony follow the hand through ``source`` (video, GIF, folder of frames, or a list of images).
+
+    ``preset``/``control``/``particles``/``settings`` as for :func:`~pipeline.imitate`; ``every`` subsamples;
+    ``fps`` overrides the input's pace; ``time_per_frame`` is each frame's simulated time, ``fill_time`` the
+    part of it before the hold (default per controller: :data:`FILL_TIME`); ``size_from`` (``first`` or
+    ``largest``) picks the hand that fixes the budget; ``ceiling=False`` skips the ceiling (faster).
+    With ``out`` the files :data:`FOLLOW_FILES` are written there, atomically.
+    """
+    t_start = time.perf_counter()
+    if size_from not in ("first", "largest"):
+        raise FluidhandError(f"size_from must be 'first' or 'largest', got {size_from!r}")
+    if not (time_per_frame > 0 and math.isfinite(time_per_frame)):
+        raise FluidhandError(f"--time-per-frame must be a positive number, got {time_per_frame}")
+    if isinstance(source, (list, tuple)):
+        frames = [(i, f"#{i}", load_image(im)) for i, im in enumerate(source) if i % every == 0]
+        src_fps = None
+        if not frames:
+            raise FluidhandError("no frames given")
+    else:
+        frames, src_fps = read_frames(source, every)
+    pace = (fps if fps else src_fps or DEFAULT_FPS) / every  # frames per second of the kept frames
+    if settings is None:
+        settings = settings_for(preset, particles, control)
+    else:
+        settings = replace(settings, **({"particles": particles} if particles else {}),
+                           **({"control": control} if control else {}))
+    ctl = settings.control
+    fill_time = FILL_TIME[ctl] if fill_time is None else fill_time
+    s_frame = frame_settings(settings, time_per_frame, fill_time)
+
+    # perception, all frames first (the budget may come from the largest hand)
+    t0 = time.perf_counter()
+    hands = [_hand_ok(im, work_side, min_confidence) for _, _, im in frames]
+    t_vision = time.perf_counter() - t0
+    good = [i for i, h in enumerate(hands) if h is not None]
+    if not good:
+        raise NoHandFound(f"{source if not isinstance(source, (list, tuple)) else 'the frames'}: "
+                          f"no hand found in any of {len(frames)} frames")
+    first = hands[good[0]]
+    ref = first if size_from == "first" else max((hands[i] for i in good), key=lambda h: np.count_nonzero(h.mask))
+    scene_s = settings
+    plan_ref = build_plan(ref, settings, seed)
+    # one scene for the whole run, with the attractors term on where the controller may need it (OK/O frames)
+    scene = scene_for(scene_s, ref.mask.shape, plan_ref.dx, converge=True)
+    plan_ref.scene = scene
+    n, dx = plan_ref.n, plan_ref.dx
+    start = start_disc(n, first.palm_center / dx, first.mask.shape, dx, seed)
+    plan_ref.start = start
+    plan = retarget(plan_ref, first, positions=start, settings=settings) if ref is not first or ctl == "targets" \
+        else plan_ref
+    notes = list(plan_ref.notes)
+    ctrl = controller_for(plan)
+    steer = Steer(ctrl)
+    sim = Simulation(scene, ParticleState.from_positions(start, scene.rho0),
+                     body_force=steer.body_force if scene.has("body_force") else None,
+                     attractors=steer.attractors if scene.has("attractors") else None)
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(frames), unit="frame", desc="following", leave=False)
+    rows, positions, masks = [], [], []
+    ceilings: dict[bytes, float] = {}
+    t_retarget, t_score, t_sim = [], 0.0, 0.0
+    current = None  # the hand being followed
+    ratios = [np.count_nonzero(first.mask) / (n * dx * dx)]  # each hand's area over the colony's
+    try:
+        for k, ((src_i, name, image), hand) in enumerate(zip(frames, hands)):
+            tf = time.perf_counter()
+            held = hand is None
+            steps0 = sim.steps
+            if k == 0:
+                current = hand if hand is not None else first
+                # the colony forms from its start disc under the still-image schedule
+                advance(sim, plan, plan.t_end, t0=0.0, settle_tol=SETTLE_TOL, land=True)
+            elif held:  # keep following the last good hand: its hold goes on
+                advance(sim, plan, sim.t - steer.t0 + time_per_frame, t0=steer.t0, land=True)
+            else:
+                current = hand
+                tr = time.perf_counter()
+                plan = retarget(plan_ref, hand, positions=sim.state.positions, settings=s_frame)
+                retarget_controller(ctrl, plan, sim.state)
+                t_retarget.append(time.perf_counter() - tr)
+                ratios.append(np.count_nonzero(hand.mask) / (n * dx * dx))
+                steer.t0 = sim.t
+                advance(sim, plan, plan.t_end, t0=steer.t0, land=True)
+            t_sim += time.perf_counter() - tf
+            ts = time.perf_counter()
+            st = sim.state
+            colony = Colony(st.positions, st.velocities, st.rho.copy(), st.m.copy(), scene.h, dx, scene.kernel)
+            sc = score(current, colony, ceiling=False)
+            ceil = None
+            if ceiling:
+                key = current.mask.tobytes()
+                if key not in ceilings:
+                    ceilings[key] = score(current, colony, ceiling=True)["iou_ceiling"]
+                ceil = ceilings[key]
+            t_score += time.perf_counter() - ts
+            positions.append(st.positions.astype(np.float32))
+            masks.append(current.mask)
+            rows.append({"index": k, "source_index": src_i, "time_s": round(k / pace, 4), "file": name,
+                         "held": int(held), "finger_count": current.finger_count, "preshape": current.preshape,
+                         "confidence": round(hand.confidence, 3) if hand is not None else None,
+                         "iou": round(sc["iou"], 4), "iou_ceiling": None if ceil is None else round(ceil, 4),
+                         "finger_count_colony": sc["finger_count_colony"], "steps": sim.steps - steps0,
+                         "wall_s": round(time.perf_counter() - tf, 4)})
+            if bar is not None:
+                bar.update(1)
+    finally:
+        if bar is not None:
+            bar.close()
+    lo, hi = min(ratios), max(ratios)
+    if lo < 1 / AREA_NOTE or hi > AREA_NOTE:
+        notes.append(f"the hand's area runs from {lo:.2f} to {hi:.2f} times the colony's ({n} particles of "
+                     f"{dx:.2f} px): at a fixed budget the fluid crowds (below 1) or thins out (above 1) to fit")
+    lag, since = lags([r["finger_count"] for r in rows], [r["finger_count_colony"] for r in rows])
+    caught = [v for v in lag[1:] if v is not None and v >= 0]
+    med_lag = float(np.median(caught)) if caught else None
+    settle_after = max(1, math.ceil(med_lag)) if med_lag is not None else 1
+    for r, lg, sn in zip(rows, lag, since):
+        r["lag"] = lg
+        r["settled"] = int(r["index"] > 0 and sn >= settle_after)
+    settled = [r for r in rows if r["settled"]] or rows
+    wall = time.perf_counter() - t_start
+    later = rows[1:] or rows
+    summary = {
+        "frames": len(rows), "held": sum(r["held"] for r in rows), "particles": n, "dx_px": dx, "control": ctl,
+        "preset": preset, "fps_input": pace, "time_per_frame": time_per_frame, "fill_time": fill_time,
+        "changes": sum(1 for v in lag[1:] if v is not None),
+        "caught_up": len(caught), "median_lag": med_lag, "settle_after": settle_after,
+        "settled_frames": len([r for r in rows if r["settled"]]),
+        "median_iou_settled": float(np.median([r["iou"] for r in settled])),
+        "median_iou": float(np.median([r["iou"] for r in rows])),
+        "median_iou_ceiling": (float(np.median([r["iou_ceiling"] for r in rows])) if ceiling else None),
+        "count_follow_settled": float(np.mean([r["finger_count_colony"] == r["finger_count"] for r in settled])),
+        "escaped": sim.escaped, "finite": bool(np.isfinite(sim.state.positions).all()),
+        "steps": sim.steps, "t_simulated": round(sim.t, 3),
+        "retarget_ms_median": float(np.median(t_retarget) * 1e3) if t_retarget else None,
+        "frames_per_s": len(later) / max(sum(r["wall_s"] for r in later), 1e-9) if len(rows) > 1 else None,
+        "frames_per_s_with_vision": len(later) / max(sum(r["wall_s"] for r in later)
+                                                     + t_vision * len(later) / len(rows), 1e-9),
+        "area_ratio": [round(lo, 3), round(hi, 3)], "wall_s": round(wall, 3), "notes": notes,
+    }
+    import numba
+
+    params = {
+        "source": "<frames>" if isinstance(source, (list, tuple)) else str(source), "preset": preset,
+        "control": ctl, "every": every, "fps": pace, "time_per_frame": time_per_frame, "fill_time": fill_time,
+        "size_from": size_from, "seed": seed, "min_confidence": min_confidence, "work_side": work_side,
+        "ceiling": ceiling, "particles": n, "dx_px": dx, "settings": asdict(settings),
+        "frame_settings": asdict(s_frame), "scene": asdict(scene), "notes": notes,
+        "timings_s": {"vision": t_vision, "simulate": t_sim, "score": t_score, "total": wall,
+                      "retarget_median": float(np.median(t_retarget)) if t_retarget else None},
+        "versions": {"python": platform.python_version(), "numpy": np.__version__, "numba": numba.__version__},
+    }
+    result = Following(rows, summary, params, np.stack(positions), dx, [f[2] for f in frames], masks, pace)
+    if out is not None:
+        write_following(result, Path(out))
+    return result
+
+
+# ---------------------------------------------------------------------------------------------- files
+def panels(result: Following) -> list[np.ndarray]:
+    """Per frame, the input frame beside the colony drawn over that frame's (dimmed) mask."""
+    import cv2
+
+    from .outputs import _colony_frame, _display
+
+    out = []
+    for r, image, mask, pos in zip(result.rows, result.images, result.masks, result.positions):
+        disp, s = _display(image, 240)
+        sil = np.full_like(disp, 235)
+        m = cv2.resize(mask, (disp.shape[1], disp.shape[0]), interpolation=cv2.INTER_NEAREST) > 0
+        sil[m] = (200, 200, 200)
+        label = f"{r['finger_count']}{' held' if r['held'] else ''} -> {r['finger_count_colony']}  IoU {r['iou']:.2f}"
+        col = _colony_frame(sil, pos.astype(float), result.dx, s, label)
+        left = disp.copy()
+        cv2.putText(left, f"#{r['index']}  {r['preshape']}", (6, 18), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (255, 40, 40),
+                    1, cv2.LINE_AA)
+        out.append(np.hstack([left, col]))
+    return out
+
+
+def _mp4_bytes(frames: list[np.ndarray], fps: float) -> bytes | None:
+    """``mp4v`` MP4 bytes where this OpenCV can write them; None otherwise."""
+    import cv2
+
+    h, w = frames[0].shape[:2]
+    fd, tmp = tempfile.mkstemp(suffix=".mp4")
+    os.close(fd)
+    try:
+        vw = cv2.VideoWriter(tmp, cv2.VideoWriter_fourcc(*"mp4v"), float(fps), (w, h))
+        if not vw.isOpened():
+            return None
+        for f in frames:
+            vw.write(cv2.cvtColor(f, cv2.COLOR_RGB2BGR))
+        vw.release()
+        data = Path(tmp).read_bytes()
+        return data or None
+    except cv2.error:
+        return None
+    finally:
+        Path(tmp).unlink(missing_ok=True)
+
+
+def render_following(result: Following) -> dict[str, bytes]:
+    """The files of a :class:`Following` as ``{name: bytes}`` (nothing written)."""
+    from .render import encode_gif, json_bytes
+
+    pics = panels(result)
+    files = {"follow.gif": encode_gif(pics, fps=result.fps)}
+    mp4 = _mp4_bytes(pics, result.fps)
+    if mp4:
+        files["follow.mp4"] = mp4
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=CSV_FIELDS, extrasaction="ignore", lineterminator="\n")
+    w.writeheader()
+    for r in result.rows:
+        w.writerow({k: ("" if r.get(k) is None else r.get(k)) for k in CSV_FIELDS})
+    files["frames.csv"] = buf.getvalue().encode()
+    files["summary.json"] = json_bytes(result.summary)
+    files["run.json"] = json_bytes(result.params)
+    nb = io.BytesIO()
+    np.savez_compressed(nb, positions=result.positions, time_s=np.array([r["time_s"] for r in result.rows]),
+                        dx=np.float64(result.dx), held=np.array([r["held"] for r in result.rows], np.int8))
+    files["colony.npz"] = nb.getvalue()
+    return files
+
+
+def write_following(result: Following, out: Path) -> None:
+    """Write :data:`FOLLOW_FILES` into ``out`` atomically (wholly old or wholly new)."""
+    from . import outputs
+
+    files = render_following(result)
+    # the swap replaces the follow files too (an old follow.mp4 is not carried into a run that wrote none)
+    names = outputs.RESULT_NAMES
+    outputs.RESULT_NAMES = names | frozenset(FOLLOW_FILES)
+    try:
+        outputs.write_files(out, files)
+    finally:
+        outputs.RESULT_NAMES = names
+
+
+__all__ = ["Following", "follow", "read_frames", "render_following", "write_following"]
