@@ -3,6 +3,7 @@
 Usage::
 
     python benchmarks/eval_imitation.py FOLDER [--presets fast,balanced,accurate] [--limit K] [--out DIR]
+                                              [--control field|targets]
 
 FOLDER holds images, and optionally ``labels.csv`` (``file``, ``finger_count``);
 without it every image found (recursively) is used. Per preset it prints mean
@@ -56,6 +57,7 @@ def main() -> int:
     ap.add_argument("--presets", default="fast,balanced,accurate")
     ap.add_argument("--limit", type=int, default=None)
     ap.add_argument("--out", type=Path, default=Path("out/eval_imitation"))
+    ap.add_argument("--control", choices=("field", "targets"), help="override the presets' controller")
     a = ap.parse_args()
     if not a.folder.is_dir():
         print(f"eval_imitation: error: {a.folder} is not a folder", file=sys.stderr)
@@ -69,7 +71,7 @@ def main() -> int:
         for rel, label in items:
             t = time.perf_counter()
             try:
-                s = imitate(a.folder / rel, preset=preset).scores
+                s = imitate(a.folder / rel, preset=preset, control=a.control).scores
                 status = "ok"
             except SimulationDiverged as e:
                 s, status = {}, f"diverged: {e}"

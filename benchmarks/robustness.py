@@ -10,9 +10,9 @@ same share on one side of the colony (the particles furthest along a random
 direction, ``lose a side``), or as many new ones are injected in a disc at
 the palm (``gain``). The run goes on with the same
 particles, re-planned for the new count (a new spacing ``dx`` for the new N,
-positions kept in pixels): the field controller from one time unit before
-its hold phase (the fill drive on, then annealed), the targets controller
-from the start of hold (its targets final). Reported against the ceiling of the *new* N:
+positions kept in pixels), from the start of the hold phase (``--rewind T``:
+the field controller from ``T`` time units before it, its fill drive on for
+longer before the annealing). Reported against the ceiling of the *new* N:
 
 * ``field``: the field controller (nothing to re-assign: the fields are the same);
 * ``targets, re-assigned``: new lattice targets for the new N, matched to where the particles are;
@@ -48,10 +48,10 @@ from pipeline.vision import perceive  # noqa: E402
 from tables import write_csv  # noqa: E402
 
 WINDOW = 5.0  # simulated time after the event
-FIELD_REWIND = 1.0  # the field controller restarts this long before its hold phase
 SAMPLE = 0.25  # how often the footprint is scored
 RECOVERED = 0.97  # of the new ceiling
 EVENTS = ("lose", "lose a side", "gain")
+CASES = ("field", "targets, re-assigned", "targets, kept")
 
 
 def iou(mask: np.ndarray, foot: np.ndarray) -> float:
@@ -81,7 +81,7 @@ def ceiling(mask: np.ndarray, n: int, plan) -> float:
     return iou(mask, footprint(pts / dx, np.ones(len(pts)), plan.scene.h, mask.shape, dx, plan.scene.kernel))
 
 
-def one(hand, settings, event: str, fraction: float, case: str, seed: int) -> dict:
+def one(hand, settings, event: str, fraction: float, case: str, seed: int, rewind: float = 0.0) -> dict:
     plan = build_plan(hand, settings, seed)
     ctrl = controller_for(plan)
     hold = plan.phase("hold").start
@@ -117,9 +117,8 @@ def one(hand, settings, event: str, fraction: float, case: str, seed: int) -> di
     elif case == "targets, kept":
         new_plan = replace(new_plan, targets=old_targets / dx, region=old_region, n=len(px))
     new_ctrl = controller_for(new_plan)
-    # the field controller goes back to the end of its extend phase (a full fill drive, then the annealed hold);
-    # the targets controller's targets are final from the hold phase on
-    restart = new_plan.phase("hold").start - (FIELD_REWIND if case == "field" else 0.0)
+    # the targets controller's targets are final from the hold phase on; the field controller may rewind into extend
+    restart = new_plan.phase("hold").start - (rewind if case == "field" else 0.0)
     top = ceiling(hand.mask, len(px), new_plan)
     trace = []
 
@@ -143,25 +142,32 @@ def main() -> int:
     ap.add_argument("--fraction", type=float, default=0.25)
     ap.add_argument("--preset", default="balanced")
     ap.add_argument("--out", type=Path, default=Path("out/robustness"))
+    ap.add_argument("--rewind", type=float, default=0.0,
+                    help="the field controller restarts this long before its hold phase (default 0)")
+    ap.add_argument("--cases", default="field,reassigned,kept",
+                    help="comma list of: field, reassigned (targets, re-assigned), kept (targets, kept)")
     a = ap.parse_args()
     if not a.folder.is_dir():
         print(f"robustness: error: {a.folder} is not a folder", file=sys.stderr)
         return 2
     items = images(a.folder, a.limit)
+    global CASES
+    names = {"field": "field", "reassigned": "targets, re-assigned", "kept": "targets, kept"}
+    CASES = tuple(names[c] for c in a.cases.split(","))
     a.out.mkdir(parents=True, exist_ok=True)
     rows = []
     for i, (rel, _) in enumerate(items):
         hand = perceive(a.folder / rel)
-        for case in ("field", "targets, re-assigned", "targets, kept"):
+        for case in CASES:
             settings = settings_for(a.preset, control="field" if case == "field" else "targets")
             for event in EVENTS:
-                rows.append({"file": rel, **one(hand, settings, event, a.fraction, case, seed=i)})
+                rows.append({"file": rel, **one(hand, settings, event, a.fraction, case, seed=i, rewind=a.rewind)})
         print(f"{rel}: " + "; ".join(f"{r['case']}/{r['event']} {r['end']:.3f} t={r['recovery_t']}"
-                                     for r in rows[-3 * len(EVENTS):]), flush=True)
+                                     for r in rows[-len(CASES) * len(EVENTS):]), flush=True)
     write_csv(a.out / "robustness.csv", rows)
     md = ["| controller | event | images | IoU/ceiling after the event | at the end | recovered (>= 0.97) | "
           "median time to recover |", "|---|---|---|---|---|---|---|"]
-    for case in ("field", "targets, re-assigned", "targets, kept"):
+    for case in CASES:
         for event in EVENTS:
             rs = [r for r in rows if r["case"] == case and r["event"] == event]
             rec = [r["recovery_t"] for r in rs]

@@ -1,10 +1,14 @@
 """Named speed/accuracy presets: ``fast``, ``balanced``, ``accurate``.
 
 Each is a :class:`~pipeline.mapper.MapperSettings`, picked from the Pareto
-front that ``benchmarks/tradeoff.py`` measures (see the README): the CFL
-number is the cheapest knob (Courant 1.0 gives the IoU of 0.3 in a third of
-the steps), the particle count buys the rest. ``accurate`` keeps a safety
-margin (Courant 0.6) and the full schedule.
+front that ``benchmarks/tradeoff.py --subset controllers`` measures with both
+controllers (see the README): ``fast`` keeps the targets controller (at 400
+particles a finger is 2-3 spacings wide, too few for a free fluid to fill);
+``balanced`` and ``accurate`` use the field controller, which beats the
+lattice-pinned colony from 2000 particles on. The CFL number is the cheapest
+knob (Courant 1.0 gives the IoU of 0.3 in a third of the steps), the particle
+count buys the rest; ``accurate`` keeps a safety margin (Courant 0.6) and the
+long schedule.
 """
 
 from __future__ import annotations

@@ -53,7 +53,7 @@ THIN = 0.35
 #: ... the half-width being the deepest point within the inset plus this many spacings.
 THIN_REACH = 1.5
 
-_PHI, _NX, _NY, _FX, _FY, _DX, _DY, _GC, _G, _INSET = range(10)
+_PHI, _NX, _NY, _FX, _FY, _DX, _DY, _GC, _INSET = range(9)
 
 
 def wall_inset(phi: np.ndarray, inset: float) -> np.ndarray:
@@ -121,7 +121,7 @@ class FieldController:
         self._want = phi < -inset  # the cells the colony should cover
         gx, gy = grid.centres_px(1.0)
         self._palm_cells = np.hypot(gx - plan.palm_center[0], gy - plan.palm_center[1]) < GATHER_PALM * plan.palm_radius
-        fields = np.zeros((10,) + grid.shape)
+        fields = np.zeros((9,) + grid.shape)
         fields[_PHI], fields[_NX], fields[_NY], fields[_INSET] = phi, nx, ny, inset
         if s.drive > 0:
             fields[_DX], fields[_DY] = _finger_tangents(grid, plan.paths, plan.palm_center, plan.palm_radius,
@@ -135,8 +135,9 @@ class FieldController:
             fields[_GC] = geodesic_distance(seed, self._inside | seed, CELL)
         fields[_GC] = np.minimum(fields[_GC], 1e6)
         self._fields = np.ascontiguousarray(fields)
-        self._buf = np.zeros((0, 10))
+        self._buf = np.zeros((0, 9))
         self._calls = 0
+        self._fresh = False  # _buf holds this step's samples (set by body_force, used once by attractors)
         self._phase_of_fill = None
         self.fill_updates = 0
         self.last_uncovered = -1
@@ -179,13 +180,12 @@ class FieldController:
         fx, fy = np.zeros(self.grid.shape), np.zeros(self.grid.shape)
         descent(dist, fx, fy)
         self._fields[_FX], self._fields[_FY] = fx, fy
-        self._fields[_G] = np.minimum(dist, 1e6)
         self.fill_updates += 1
         self.last_uncovered = int(holes.sum())
         return self.last_uncovered
 
     def sampled(self, state: ParticleState) -> np.ndarray:
-        """All fields at the particles: ``(n, 8)`` (phi, normal, fill, drive, contact distance)."""
+        """All fields at the particles: ``(n, 9)`` (phi, normal, fill, drive, contact distance, wall inset)."""
         if self._buf.shape[0] != state.n:
             self._buf = np.zeros((state.n, self._fields.shape[0]))
         sample(self._fields, state.x, state.y, CELL, self._buf)
@@ -200,11 +200,10 @@ class FieldController:
             self._phase_of_fill = phase
         self._calls += 1
         f = self.sampled(state)
+        self._fresh = True
         w_fill, w_drive, c = self.weights(t)
         push = s.inward * np.clip(f[:, _PHI] + f[:, _INSET], 0.0, 3.0)
         fill = w_fill * s.fill
-        if s.fill_reach > 0:  # only the fluid's front, within fill_reach of a hole, is drawn; pressure moves the rest
-            fill = fill * np.clip(1.0 - f[:, _G] / s.fill_reach, 0.0, 1.0)
         ax = -push * f[:, _NX] + fill * f[:, _FX] + (w_drive * s.drive) * f[:, _DX] - c * state.u
         ay = -push * f[:, _NY] + fill * f[:, _FY] + (w_drive * s.drive) * f[:, _DY] - c * state.v
         return np.column_stack([ax, ay])
@@ -215,6 +214,9 @@ class FieldController:
         if p.contact is None:
             return Attractors(np.zeros((1, 2)), 0.0, 1.0, np.full(state.n, -1))
         on = p.phase_at(t) in ("converge", "hold")
-        near = self.sampled(state)[:, _GC] < self.g.contact_reach
+        # the SPH core asks for the body force first, at the same positions: reuse its samples
+        f = self._buf if self._buf.shape[0] == state.n and self._fresh else self.sampled(state)
+        self._fresh = False
+        near = f[:, _GC] < self.g.contact_reach
         target = np.where(on & near, 0, -1)
         return Attractors(p.contact[None, :], self.g.contact, 1.0, target)

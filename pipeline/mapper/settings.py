@@ -47,7 +47,6 @@ _BOUNDS = {
     "flow_damping": (0.0, 1e3, True),
     "fill": (0.0, 1e4, True),
     "fill_every": (1, 1000, True),
-    "fill_reach": (0.0, 1e4, True),
     "cover": (0.0, 2.0, False),
     "field_inset": (0.0, 10.0, True),
     "drive": (0.0, 1e4, True),
@@ -90,9 +89,6 @@ class MapperSettings:
         Field controller: acceleration toward the nearest uncovered part of the mask.
     fill_every : int
         Steps between updates of the fill field.
-    fill_reach : float
-        Only particles within this geodesic distance (spacings) of an uncovered
-        part feel the fill, tapering to 0 there (0: every particle feels it).
     cover : float
         A grid cell counts as covered where the SPH colour function reaches this.
     field_inset : float
@@ -130,7 +126,6 @@ class MapperSettings:
     flow_damping: float = 0.5
     fill: float = 6.0
     fill_every: int = 8
-    fill_reach: float = 0.0
     cover: float = 0.8
     field_inset: float = 1.3
     drive: float = 0.0
