@@ -121,7 +121,8 @@ def _follow(args: argparse.Namespace) -> int:
     try:
         r = follow(args.source, preset=args.preset, control=args.control, every=args.every, fps=args.fps,
                    time_per_frame=args.time_per_frame, particles=args.particles, size_from=args.size_from,
-                   seed=args.seed, ceiling=args.ceiling, out=out, progress=not args.quiet)
+                   move_with_hand=args.move_with_hand, seed=args.seed, ceiling=args.ceiling, out=out,
+                   progress=not args.quiet)
     except FluidhandError:
         raise
     except ValueError as e:  # a setting the mapper refuses
@@ -212,7 +213,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="follow symbolic links (default; links leaving FOLDER are counted in the summary)")
     b.set_defaults(func=_batch)
 
-    f = sub.add_parser("follow", help="one colony follows a moving hand: a video, an animated GIF or a folder of frames")
+    f = sub.add_parser("follow", help="one colony follows a moving hand: a video, an animated GIF or a frame folder")
     f.add_argument("source", type=str)
     _run_options(f, "output folder (default out/follow/<source name>/)", "seed of the random start")
     f.add_argument("--every", type=positive_int, default=1, help="take every K-th frame (default 1)")
@@ -221,8 +222,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     f.add_argument("--time-per-frame", type=positive_float, default=2.0,
                    help="simulated time the colony gets per frame (default 2.0)")
     f.add_argument("--particles", type=positive_int, default=None, help="particle budget (default: the preset's)")
-    f.add_argument("--size-from", choices=("first", "largest"), default="first",
-                   help="the hand that fixes the budget and world unit (default: the first)")
+    f.add_argument("--size-from", choices=("median", "first", "largest"), default="median",
+                   help="the hand that fixes the budget and world unit (default: the one of median area)")
+    f.add_argument("--move-with-hand", action=argparse.BooleanOptionalAction, default=True,
+                   help="move the colony with the palm between frames (default), or let the fluid flow there")
     f.add_argument("--ceiling", action=argparse.BooleanOptionalAction, default=True,
                    help="also score the ideal placement per frame (default on)")
     f.set_defaults(func=_follow)

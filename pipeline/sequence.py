@@ -6,8 +6,8 @@
 * **Perception**: each frame is perceived; a frame with no hand, or a confidence
   below ``min_confidence``, is *held*: the colony keeps following the last good
   hand (frames before the first good one follow that first one).
-* **One colony**: ``n`` and the world unit ``dx`` come from the first good hand
-  (``size_from="first"``) or the largest (``"largest"``) and never change; one
+* **One colony**: ``n`` and the world unit ``dx`` come from the good hand of median
+  area (``size_from="median"``, default), the first or the largest, and never change; one
   :class:`~pipeline.sph.Simulation` runs the whole sequence. The first frame gets
   the still-image schedule (the colony forms from its start disc); every later
   frame gets ``time_per_frame`` of simulated time under a plan re-targeted at the
@@ -15,7 +15,10 @@
   is a short *extend* (``fill_time``: the field controller's fill drive is on)
   and an annealed *hold*. The controller is pointed at the new plan
   (``retarget``), not rebuilt; the field controller assigns nothing, the targets
-  controller re-assigns every particle's place from where it is now.
+  controller re-assigns every particle's place from where it is now. With
+  ``move_with_hand`` (default) the colony is first moved rigidly by the palm's
+  displacement (positions only, clipped to the scene's box): it imitates the
+  gesture in the hand's frame instead of flowing across the picture.
 * **Scores** per frame: IoU of the colony against that frame's mask (the held
   hand's for a held frame), the ceiling, the colony's re-recognised finger count,
   and the lag: after a change of the hand's count, the frames until the colony's
@@ -54,6 +57,7 @@ DEFAULT_FPS = 10.0
 TIME_PER_FRAME = 2.0
 FILL_TIME = {"field": 1.0, "targets": 0.0}
 MIN_CONFIDENCE = 0.3
+SIZE_FROM = ("first", "largest", "median")
 FOLLOW_FILES = ("follow.gif", "follow.mp4", "frames.csv", "summary.json", "run.json", "colony.npz")
 CSV_FIELDS = ("index", "source_index", "time_s", "file", "held", "finger_count", "preshape", "confidence", "iou",
               "iou_ceiling", "finger_count_colony", "lag", "settled", "steps", "wall_s")
@@ -115,16 +119,20 @@ def read_frames(source, every: int = 1) -> tuple[list[tuple[int, str, np.ndarray
 
         try:
             with Image.open(path) as im:
-                durations = []
-                for i, fr in enumerate(ImageSequence.Iterator(im)):
-                    durations.append(fr.info.get("duration", 0) or 0)
-                    if i % every == 0:
-                        frames.append((i, f"{path.name}#{i}", np.asarray(fr.convert("RGB"))))
+                shown = [(np.asarray(fr.convert("RGB")), fr.info.get("duration", 0) or 0)
+                         for fr in ImageSequence.Iterator(im)]
         except (UnidentifiedImageError, OSError, ValueError) as e:
             raise FluidhandError(f"{path.name}: not a readable GIF ({str(e).splitlines()[0] if str(e) else e})") \
                 from None
-        d = float(np.median(durations)) if durations else 0.0
-        fps = 1000.0 / d if d > 0 else None
+        # a GIF shows a frame for its duration (encoders merge repeated frames): one frame per shortest duration
+        base = min((d for _, d in shown if d > 0), default=0)
+        fps = 1000.0 / base if base > 0 else None
+        i = 0
+        for image, d in shown:
+            for _ in range(max(1, round(d / base)) if base > 0 else 1):
+                if i % every == 0:
+                    frames.append((i, f"{path.name}#{i}", image))
+                i += 1
     else:
         import cv2
 
@@ -157,6 +165,19 @@ def read_frames(source, every: int = 1) -> tuple[list[tuple[int, str, np.ndarray
 
 
 # ---------------------------------------------------------------------------------------------- running
+def _translate(sim: Simulation, d: np.ndarray) -> None:
+    """Move every particle by ``d`` (world), no further than keeps the colony inside the scene's box."""
+    st, (x0, x1, y0, y1) = sim.state, sim.scene.box
+    a = st.active
+    if not a.any():
+        return
+    m = 0.5  # spacings kept from the walls
+    dx = float(np.clip(d[0], x0 + m - st.x[a].min(), x1 - m - st.x[a].max()))
+    dy = float(np.clip(d[1], y0 + m - st.y[a].min(), y1 - m - st.y[a].max()))
+    st.x[a] += dx
+    st.y[a] += dy
+
+
 class Steer:
     """The callables the one :class:`Simulation` holds for the whole sequence: the current controller, with the
     simulation's time shifted to the current plan's (``t - t0``)."""
@@ -203,20 +224,23 @@ def _hand_ok(image, work_side, min_confidence):
 
 def follow(source, preset: str = "balanced", control: str | None = None, every: int = 1, fps: float | None = None,
            time_per_frame: float = TIME_PER_FRAME, fill_time: float | None = None, particles: int | None = None,
-           size_from: str = "first", seed: int = 0, min_confidence: float = MIN_CONFIDENCE, ceiling: bool = True,
+           size_from: str = "median", seed: int = 0, min_confidence: float = MIN_CONFIDENCE, ceiling: bool = True,
            out: str | Path | None = None, progress: bool = False, work_side: int = WORK_SIDE,
-           settings: MapperSettings | None = None) -> Following:
+           settings: MapperSettings | None = None, move_with_hand: bool = True) -> Following:
     """Make one colony follow the hand through ``source`` (video, GIF, folder of frames, or a list of images).
 
     ``preset``/``control``/``particles``/``settings`` as for :func:`~pipeline.imitate`; ``every`` subsamples;
     ``fps`` overrides the input's pace; ``time_per_frame`` is each frame's simulated time, ``fill_time`` the
     part of it before the hold (default per controller: :data:`FILL_TIME`); ``size_from`` (``first`` or
-    ``largest``) picks the hand that fixes the budget; ``ceiling=False`` skips the ceiling (faster).
+    ``largest``, or ``median``: the hand of median area) picks the hand that fixes the budget;
+    ``ceiling=False`` skips the ceiling (faster). ``move_with_hand`` (default) moves the colony rigidly by the
+    palm's displacement when a new frame's hand is taken, so the fluid follows the gesture in the hand's own
+    frame; without it the fluid itself must flow to wherever the hand went (see the README's measurements).
     With ``out`` the files :data:`FOLLOW_FILES` are written there, atomically.
     """
     t_start = time.perf_counter()
-    if size_from not in ("first", "largest"):
-        raise FluidhandError(f"size_from must be 'first' or 'largest', got {size_from!r}")
+    if size_from not in SIZE_FROM:
+        raise FluidhandError(f"size_from must be one of {', '.join(SIZE_FROM)}, got {size_from!r}")
     if not (time_per_frame > 0 and math.isfinite(time_per_frame)):
         raise FluidhandError(f"--time-per-frame must be a positive number, got {time_per_frame}")
     if isinstance(source, (list, tuple)):
@@ -245,7 +269,8 @@ def follow(source, preset: str = "balanced", control: str | None = None, every: 
         raise NoHandFound(f"{source if not isinstance(source, (list, tuple)) else 'the frames'}: "
                           f"no hand found in any of {len(frames)} frames")
     first = hands[good[0]]
-    ref = first if size_from == "first" else max((hands[i] for i in good), key=lambda h: np.count_nonzero(h.mask))
+    by_area = sorted((hands[i] for i in good), key=lambda h: np.count_nonzero(h.mask))
+    ref = {"first": first, "largest": by_area[-1], "median": by_area[len(by_area) // 2]}[size_from]
     scene_s = settings
     plan_ref = build_plan(ref, settings, seed)
     # one scene for the whole run, with the attractors term on where the controller may need it (OK/O frames)
@@ -284,6 +309,8 @@ def follow(source, preset: str = "balanced", control: str | None = None, every: 
             elif held:  # keep following the last good hand: its hold goes on
                 advance(sim, plan, sim.t - steer.t0 + time_per_frame, t0=steer.t0, land=True)
             else:
+                if move_with_hand:
+                    _translate(sim, (hand.palm_center - current.palm_center) / dx)
                 current = hand
                 tr = time.perf_counter()
                 plan = retarget(plan_ref, hand, positions=sim.state.positions, settings=s_frame)
@@ -354,7 +381,8 @@ def follow(source, preset: str = "balanced", control: str | None = None, every: 
     params = {
         "source": "<frames>" if isinstance(source, (list, tuple)) else str(source), "preset": preset,
         "control": ctl, "every": every, "fps": pace, "time_per_frame": time_per_frame, "fill_time": fill_time,
-        "size_from": size_from, "seed": seed, "min_confidence": min_confidence, "work_side": work_side,
+        "size_from": size_from, "move_with_hand": move_with_hand, "seed": seed, "min_confidence": min_confidence,
+        "work_side": work_side,
         "ceiling": ceiling, "particles": n, "dx_px": dx, "settings": asdict(settings),
         "frame_settings": asdict(s_frame), "scene": asdict(scene), "notes": notes,
         "timings_s": {"vision": t_vision, "simulate": t_sim, "score": t_score, "total": wall,

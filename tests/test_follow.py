@@ -101,3 +101,25 @@ def test_unreadable_video_is_a_one_line_error(tmp_path, content):
     assert p.returncode == 2
     assert p.stderr.strip().count("\n") == 0 and p.stderr.startswith("fluidhand: error: clip.mp4")
     assert not (tmp_path / "o").exists()
+
+
+def test_video_and_gif_sources_read_in_order(tmp_path, morph_frames):
+    import cv2
+    from PIL import Image
+
+    gif = tmp_path / "morph.gif"
+    ims = [Image.fromarray(f) for f in morph_frames]
+    ims[0].save(gif, save_all=True, append_images=ims[1:], duration=100, loop=0)
+    frames, fps = read_frames(gif, every=2)
+    assert len(frames) == 12 and fps == pytest.approx(10.0) and frames[1][0] == 2
+    assert np.array_equal(frames[1][2] > 127, morph_frames[2] > 127)
+    avi = tmp_path / "morph.avi"
+    h, w = morph_frames[0].shape[:2]
+    vw = cv2.VideoWriter(str(avi), cv2.VideoWriter_fourcc(*"MJPG"), 10.0, (w, h))
+    if not vw.isOpened():
+        pytest.skip("this OpenCV writes no MJPG")
+    for f in morph_frames:
+        vw.write(cv2.cvtColor(f, cv2.COLOR_RGB2BGR))
+    vw.release()
+    frames, fps = read_frames(avi)
+    assert len(frames) == 23 and fps == pytest.approx(10.0) and frames[0][2].shape == (h, w, 3)

@@ -1,0 +1,111 @@
+"""Benchmark ``follow``: one colony following a sequence of frames, per preset and controller.
+
+    .venv/bin/python benchmarks/bench_follow.py FOLDER [--session S] [--presets fast,balanced]
+                                                [--controls field,targets] [--every K] [--limit N]
+
+FOLDER is a folder of frames (name order; e.g. ``data/sequences/morph``), or a
+data set with a ``labels.csv`` holding ``file`` and ``session`` columns (e.g.
+``../shared/data/hands/hands-indoor`` with ``--session 55``): that session's
+frames in file-name order. Prints, per preset and controller: frames, held
+frames, median per-frame IoU on settled frames (at least one median lag after a
+change of the hand's count), median lag (frames), the share of settled frames
+whose re-recognised colony count equals the hand's, frames/s without and with
+perception, and the median cost of a re-target (the targets controller's
+re-assignment included). Ceilings are skipped (they cost).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from pipeline.sequence import follow  # noqa: E402
+from pipeline.vision import load_image  # noqa: E402
+
+
+def frames_of(folder: Path, session: str | None, limit: int | None) -> tuple[list, str]:
+    labels = folder / "labels.csv"
+    if session is not None:
+        if not labels.is_file():
+            raise SystemExit(f"{folder}: no labels.csv for --session")
+        rows = [r for r in csv.DictReader(open(labels, newline="")) if r.get("session", "").strip() == session]
+        files = sorted(folder / r["file"] for r in rows)
+        if not files:
+            raise SystemExit(f"{folder}: no frames of session {session!r}")
+        name = f"{folder.name}/{session}"
+    else:
+        files = sorted(p for p in folder.iterdir() if p.suffix.lower() in (".png", ".jpg", ".jpeg"))
+        name = folder.name
+    files = files[:limit] if limit else files
+    return [load_image(p) for p in files], name
+
+
+def write_strip(r, path: Path, k: int = 6) -> None:
+    """Input frames (top) above the colony (bottom), ``k`` frames evenly spaced."""
+    import numpy as np
+
+    from pipeline.render import write_png
+    from pipeline.sequence import panels
+
+    pics = panels(r)
+    pick = np.linspace(0, len(pics) - 1, min(k, len(pics))).round().astype(int)
+    half = pics[0].shape[1] // 2
+    top = np.hstack([pics[i][:, :half] for i in pick])
+    bottom = np.hstack([pics[i][:, half:] for i in pick])
+    write_png(path, np.vstack([top, bottom]))
+    print(f"strip of frames {list(pick)} -> {path}")
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("folder", type=Path)
+    ap.add_argument("--session", default=None)
+    ap.add_argument("--presets", default="fast,balanced")
+    ap.add_argument("--controls", default="field,targets")
+    ap.add_argument("--every", type=int, default=1)
+    ap.add_argument("--limit", type=int, default=None, help="only the first N frames")
+    ap.add_argument("--time-per-frame", type=float, default=2.0)
+    ap.add_argument("--size-from", default="median", choices=("first", "largest", "median"))
+    ap.add_argument("--move-with-hand", action=argparse.BooleanOptionalAction, default=True)
+    ap.add_argument("--repeat", type=int, default=1, help="play the sequence this many times (a stability run)")
+    ap.add_argument("--strip", type=Path, default=None,
+                    help="also draw the first run's frames (6, evenly spaced) above its colony into this PNG")
+    ap.add_argument("--json", type=Path, default=None, help="also write the rows here")
+    a = ap.parse_args(argv)
+    images, name = frames_of(a.folder, a.session, a.limit)
+    images = images * a.repeat
+    print(f"{name}: {len(images)} frames, every {a.every}, {a.time_per_frame:g} time units per frame, budget from the "
+          f"{a.size_from} hand{', colony moved with the palm' if a.move_with_hand else ''}")
+    head = (f"{'preset':<9}{'control':<8}{'frames':>7}{'held':>5}{'N':>6}{'IoU settled':>12}{'lag':>5}"
+            f"{'count follow':>13}{'frames/s':>9}{'+vision':>8}{'retarget ms':>12}{'wall s':>7}")
+    print(head)
+    out = []
+    for preset in a.presets.split(","):
+        for control in a.controls.split(","):
+            t0 = time.perf_counter()
+            r = follow(images[::a.every], preset=preset, control=control, ceiling=False,
+                       time_per_frame=a.time_per_frame, size_from=a.size_from, move_with_hand=a.move_with_hand)
+            s = r.summary
+            if a.strip is not None and not out:
+                write_strip(r, a.strip)
+            s.update(source=name, wall=time.perf_counter() - t0)
+            out.append(s)
+            lag = "-" if s["median_lag"] is None else f"{s['median_lag']:g}"
+            print(f"{preset:<9}{control:<8}{s['frames']:>7}{s['held']:>5}{s['particles']:>6}"
+                  f"{s['median_iou_settled']:>12.3f}{lag:>5}{100 * s['count_follow_settled']:>12.0f}%"
+                  f"{s['frames_per_s'] or 0:>9.1f}{s['frames_per_s_with_vision'] or 0:>8.1f}"
+                  f"{s['retarget_ms_median'] or 0:>12.1f}{s['wall']:>7.1f}", flush=True)
+            for note in s["notes"]:
+                print(f"    note: {note}")
+    if a.json:
+        a.json.write_text(json.dumps(out, indent=2, default=str))
+
+
+if __name__ == "__main__":
+    main()
