@@ -25,6 +25,8 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+import numpy as np  # noqa: E402
+
 from pipeline.sequence import follow  # noqa: E402
 from pipeline.vision import load_image  # noqa: E402
 
@@ -103,6 +105,14 @@ def main(argv=None) -> None:
                   f"{s['retarget_ms_median'] or 0:>12.1f}{s['wall']:>7.1f}", flush=True)
             for note in s["notes"]:
                 print(f"    note: {note}")
+            if a.repeat > 1:  # a stability run: the last repetition against the first
+                k = len(r.rows) // a.repeat
+                first, last = r.rows[:k], r.rows[-k:]
+                spread = [float(np.ptp(r.positions[-1][:, j])) for j in (0, 1)]
+                print(f"    {a.repeat} repetitions: median IoU first {np.median([x['iou'] for x in first]):.3f}, "
+                      f"last {np.median([x['iou'] for x in last]):.3f}; escaped {s['escaped']}, "
+                      f"finite {s['finite']}, particles {r.positions.shape[1]} in every frame, "
+                      f"{s['steps']} steps, final extent {spread[0]:.1f} x {spread[1]:.1f} spacings")
     if a.json:
         a.json.write_text(json.dumps(out, indent=2, default=str))
 

@@ -55,7 +55,7 @@ IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".webp")
 DEFAULT_FPS = 10.0
 #: Per-frame simulated time, and the share of it with the fill/leaders on (extend) before the annealed hold.
 TIME_PER_FRAME = 2.0
-FILL_TIME = {"field": 1.0, "targets": 0.0}
+FILL_TIME = {"field": 0.5, "targets": 0.5}  # by measurement (README: Follow a moving hand)
 MIN_CONFIDENCE = 0.3
 SIZE_FROM = ("first", "largest", "median")
 FOLLOW_FILES = ("follow.gif", "follow.mp4", "frames.csv", "summary.json", "run.json", "colony.npz")
@@ -155,13 +155,18 @@ def read_frames(source, every: int = 1) -> tuple[list[tuple[int, str, np.ndarray
             cap.release()
         if not frames:
             raise FluidhandError(f"{path.name}: not a video OpenCV can read (no frame decoded)")
-    if frames:
-        import cv2
+    return _same_size(frames), fps
 
-        h, w = frames[0][2].shape[:2]
-        frames = [(i, n, im if im.shape[:2] == (h, w) else cv2.resize(im, (w, h), interpolation=cv2.INTER_AREA))
-                  for i, n, im in frames]
-    return frames, fps
+
+def _same_size(frames: list[tuple[int, str, np.ndarray]]) -> list[tuple[int, str, np.ndarray]]:
+    """Every frame at the first frame's size (the colony's world and walls are the first frame's)."""
+    if not frames:
+        return frames
+    import cv2
+
+    h, w = frames[0][2].shape[:2]
+    return [(i, n, im if im.shape[:2] == (h, w) else cv2.resize(im, (w, h), interpolation=cv2.INTER_AREA))
+            for i, n, im in frames]
 
 
 # ---------------------------------------------------------------------------------------------- running
@@ -231,8 +236,8 @@ def follow(source, preset: str = "balanced", control: str | None = None, every: 
 
     ``preset``/``control``/``particles``/``settings`` as for :func:`~pipeline.imitate`; ``every`` subsamples;
     ``fps`` overrides the input's pace; ``time_per_frame`` is each frame's simulated time, ``fill_time`` the
-    part of it before the hold (default per controller: :data:`FILL_TIME`); ``size_from`` (``first`` or
-    ``largest``, or ``median``: the hand of median area) picks the hand that fixes the budget;
+    part of it before the hold (default per controller: :data:`FILL_TIME`); ``size_from`` (``median``: the
+    hand of median area, default; ``first``; ``largest``) picks the hand that fixes the budget;
     ``ceiling=False`` skips the ceiling (faster). ``move_with_hand`` (default) moves the colony rigidly by the
     palm's displacement when a new frame's hand is taken, so the fluid follows the gesture in the hand's own
     frame; without it the fluid itself must flow to wherever the hand went (see the README's measurements).
@@ -244,7 +249,9 @@ def follow(source, preset: str = "balanced", control: str | None = None, every: 
     if not (time_per_frame > 0 and math.isfinite(time_per_frame)):
         raise FluidhandError(f"--time-per-frame must be a positive number, got {time_per_frame}")
     if isinstance(source, (list, tuple)):
-        frames = [(i, f"#{i}", load_image(im)) for i, im in enumerate(source) if i % every == 0]
+        if every < 1:
+            raise FluidhandError(f"--every must be at least 1, got {every}")
+        frames = _same_size([(i, f"#{i}", load_image(im)) for i, im in enumerate(source) if i % every == 0])
         src_fps = None
         if not frames:
             raise FluidhandError("no frames given")
@@ -262,7 +269,12 @@ def follow(source, preset: str = "balanced", control: str | None = None, every: 
 
     # perception, all frames first (the budget may come from the largest hand)
     t0 = time.perf_counter()
-    hands = [_hand_ok(im, work_side, min_confidence) for _, _, im in frames]
+    todo = frames
+    if progress:
+        from tqdm import tqdm
+
+        todo = tqdm(frames, unit="frame", desc="perceiving", leave=False)
+    hands = [_hand_ok(im, work_side, min_confidence) for _, _, im in todo]
     t_vision = time.perf_counter() - t0
     good = [i for i, h in enumerate(hands) if h is not None]
     if not good:
