@@ -147,3 +147,11 @@ def test_the_fluid_does_the_filling():
 def test_absurd_settings_are_refused_by_name(field, value):
     with pytest.raises(SettingsError, match=field if field != "t_end" else "schedule"):
         MapperSettings(**{field: value})
+
+
+@pytest.mark.parametrize("h, dx", [(-1.0, 1.0), (0.0, 1.0), (float("nan"), 1.0), (1.3, 0.0)])
+def test_footprint_refuses_a_meaningless_kernel(h, dx):
+    from pipeline.scoring import footprint
+
+    with pytest.raises(ValueError, match="positive"):
+        footprint(np.zeros((3, 2)), np.ones(3), h, (10, 10), dx)

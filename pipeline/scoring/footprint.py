@@ -35,6 +35,8 @@ def colour_field(positions: np.ndarray, volumes: np.ndarray, h: float, shape: tu
     >>> round(float(c[25, 25]), 1)  # a unit-volume lattice covers its area once
     1.0
     """
+    if not (np.isfinite(dx) and dx > 0):
+        raise ValueError(f"the footprint needs a positive pixels-per-world-unit dx, got {dx}")
     # pixel (i, k) has its centre at world (k / dx, i / dx)
     return colour_on_grid(positions, volumes, h, shape, origin=(0.0, 0.0), step=1.0 / float(dx), kernel=kernel,
                           renormalise=renormalise)

@@ -63,6 +63,8 @@ def colour_on_grid(positions: np.ndarray, volumes, h: float, shape: tuple[int, i
     step : float
         Grid spacing (world units).
     """
+    if not (math.isfinite(h) and h > 0) or not (math.isfinite(step) and step > 0):
+        raise ValueError(f"the colour function needs a positive smoothing length and grid step, got h={h}, step={step}")
     out = np.zeros(shape, np.float64)
     pos = np.asarray(positions, float).reshape(-1, 2)
     vol = np.ascontiguousarray(np.broadcast_to(np.asarray(volumes, float), (len(pos),)))

@@ -77,7 +77,7 @@ def kernel_wf(kid, q, alpha, h, gscale=1.0):
 
     ``gscale`` multiplies ``F`` (see :func:`gradient_scale`).
     """
-    if q >= 2.0:
+    if q >= SUPPORT:
         return 0.0, 0.0
     if kid == 0:
         e = alpha * math.exp(-q * q)

@@ -21,7 +21,7 @@ import numba
 import numpy as np
 
 from ..errors import NeighbourOverflow
-from .kernels import kernel_wf
+from .kernels import SUPPORT, kernel_wf
 
 #: Refuse neighbour lists above this many entries (about 2 GB of memory).
 MAX_ENTRIES = 100_000_000
@@ -56,7 +56,7 @@ class Grid:
     @staticmethod
     def for_box(box: tuple[float, float, float, float], h: float, periodic: tuple[bool, bool]) -> "Grid":
         xmin, xmax, ymin, ymax = box
-        size = 2.0 * h
+        size = SUPPORT * h
         dims = []
         for lo, hi, per in ((xmin, xmax, periodic[0]), (ymin, ymax, periodic[1])):
             length = hi - lo
@@ -124,7 +124,7 @@ def _search_pass(kid: int, px: bool, py: bool):
     @numba.njit(cache=True, parallel=True, fastmath=True)
     def search(x, y, xs, ys, h, alpha, gscale, start, order, cell, nx, ny, lx, ly, index, wv, fv, count):
         k = index.shape[1]
-        r2max = 4.0 * h * h
+        r2max = (SUPPORT * h) ** 2
         inv_h = 1.0 / h
         for i in range(x.size):
             if cell[i] < 0:

@@ -36,7 +36,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import SceneError
-from .kernels import KERNELS
+from .kernels import KERNELS, SUPPORT
 
 TERMS = ("pressure", "artificial_viscosity", "viscous_stress", "body_force", "attractors")
 EOS = ("tait", "ideal_gas")
@@ -178,7 +178,7 @@ def _validate(s: Scene) -> None:
         raise SceneError(f"scene field 'boundary' needs one entry per axis, got {s.boundary!r}")
     for b in s.boundary:
         _choice(b, "boundary", BOUNDARIES)
-    cell = 2.0 * s.h
+    cell = SUPPORT * s.h
     for axis, length in (("x", xmax - xmin), ("y", ymax - ymin)):
         if s.boundary["xy".index(axis)] == "periodic" and length < 3 * cell:
             raise SceneError(f"periodic {axis} extent {length:g} must be at least 6h = {3 * cell:g}")

@@ -43,9 +43,9 @@ def lattice_density(kernel: str, h: float, spacing: float, mass: float, renormal
     >>> round(lattice_density("gaussian", 1.3, 1.0, 1.0, renormalise=False), 3)
     0.985
     """
-    from .kernels import kernel_value
+    from .kernels import SUPPORT, kernel_value
 
-    reach = int(np.ceil(2.0 * h / spacing)) + 1
+    reach = int(np.ceil(SUPPORT * h / spacing)) + 1
     g = np.arange(-reach, reach + 1) * spacing
     gx, gy = np.meshgrid(g, g)
     return float(mass * kernel_value(kernel, np.hypot(gx, gy), h, renormalise).sum())

@@ -90,14 +90,13 @@ class Simulation:
         nl = self.search.build(st.x, st.y, st.active)
         self.neighbours_mean = nl.mean
         eq.summation_density(st.m, self._w0, nl.index, nl.w, nl.count, st.rho)
-        uses_p = s.has("pressure") or s.has("artificial_viscosity")
         if s.has("pressure"):
             floor = 0.0 if s.pressure_floor is None else s.pressure_floor
             if s.eos == "tait":
                 eq.tait_pressure(st.rho, s.rho0, s.B, s.gamma, floor, s.pressure_floor is not None, st.p)
             else:
                 eq.ideal_gas_pressure(st.rho, s.RT, floor, s.pressure_floor is not None, st.p)
-        if uses_p and s.has("artificial_viscosity") and s.alpha_pi > 0:
+        if s.has("artificial_viscosity") and s.alpha_pi > 0:
             if s.eos == "tait":
                 eq.tait_sound_speed(st.rho, s.rho0, s.B, s.gamma, self.c)
             else:
@@ -147,10 +146,9 @@ class Simulation:
         c = 0.0
         # the sound speed limits the step only where a term uses it: pressure, or Monaghan's linear viscosity
         if s.has("pressure") or (s.has("artificial_viscosity") and s.alpha_pi > 0):
+            c = s.sound_speed  # c0; Tait's rises with the density: c = c0 (rho/rho0)^((gamma - 1)/2)
             if s.eos == "tait":
-                c = math.sqrt(s.gamma * s.B / s.rho0 * max(rho_max / s.rho0, 1.0) ** (s.gamma - 1.0))
-            else:
-                c = math.sqrt(s.RT)
+                c *= max(rho_max / s.rho0, 1.0) ** (0.5 * (s.gamma - 1.0))
         nu = s.mu / s.rho0 if s.has("viscous_stress") else 0.0
         return stable_dt(s.h, c, vmax, amax, nu, s.cfl)
 
