@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import FluidhandError
+from .errors import FluidhandError, SimulationDiverged
 from .mapper import ControlPlan, MapperSettings, build_plan, controller_for
 from .presets import SETTLE_TOL, SETTLE_WINDOW, settings_for
 from .scoring import Colony, score
@@ -30,8 +30,12 @@ class Imitation:
     params: dict = field(default_factory=dict)
 
 
+#: A run whose time step falls so low that it would need more steps than this stops with a named error.
+MAX_STEPS = 1_000_000
+
+
 def advance(sim: Simulation, plan: ControlPlan, until: float, t0: float = 0.0, steps: int | None = None,
-            settle_tol: float = 0.0, on_step=None, land: bool = False) -> Simulation:
+            settle_tol: float = 0.0, on_step=None, land: bool = False, max_steps: int = MAX_STEPS) -> Simulation:
     """Step ``sim`` under ``plan`` until the plan's time ``sim.t - t0`` reaches ``until``: the one runner loop.
 
     :func:`simulate` (one still image, ``t0 = 0``) and :func:`pipeline.sequence.follow`
@@ -40,12 +44,20 @@ def advance(sim: Simulation, plan: ControlPlan, until: float, t0: float = 0.0, s
     once the colony has settled (see :func:`simulate`; only without ``steps``);
     ``on_step(sim, t, phase)`` is called after every step with the plan's time
     and phase; ``land`` shortens the last step to end exactly on ``until``.
+    Without ``steps``, a run whose step has fallen so low that the rest would
+    take more than ``max_steps`` steps raises :class:`SimulationDiverged`
+    naming the step, instead of seeming to hang.
     """
     check_t, check_pos = None, None
     end = t0 + until
     while sim.t - t0 < until and (not land or end - sim.t > 1e-9 * max(1.0, abs(end))) \
             and (steps is None or sim.steps < steps):
         sim.step(max_dt=end - sim.t if land else None)
+        if steps is None and sim.dt > 0 and sim.steps + (end - sim.t) / sim.dt > max_steps:
+            raise SimulationDiverged(sim.steps, "time step",
+                                     f"fell to {sim.dt:.3g} at t = {sim.t - t0:.3g}: the remaining {end - sim.t:.3g} "
+                                     f"time units would take over {max_steps} steps (forces or gains too stiff "
+                                     "for the scene)")
         t = sim.t - t0
         phase = plan.phase_at(t)
         if on_step is not None:

@@ -155,3 +155,17 @@ def test_footprint_refuses_a_meaningless_kernel(h, dx):
 
     with pytest.raises(ValueError, match="positive"):
         footprint(np.zeros((3, 2)), np.ones(3), h, (10, 10), dx)
+
+
+def test_a_run_whose_step_collapses_stops_with_a_named_error(hand):
+    from pipeline.errors import SimulationDiverged
+    from pipeline.imitation import advance
+    from pipeline.mapper import controller_for
+    from pipeline.sph import Simulation
+
+    plan = build_plan(hand, MapperSettings(particles=300, inward=1e4, cfl=1.0))
+    ctrl = controller_for(plan)
+    sim = Simulation(plan.scene, ParticleState.from_positions(plan.start, plan.scene.rho0), body_force=ctrl.body_force)
+    with pytest.raises(SimulationDiverged, match="time step fell to .* would take over 2000 steps"):
+        advance(sim, plan, plan.t_end, max_steps=2000)  # a stiff wall: its step needs more than 2000 steps for t_end
+    assert sim.steps < 10  # said at once, not after the work
