@@ -27,11 +27,25 @@ def signed_distance(mask: np.ndarray) -> np.ndarray:
     return ndimage.distance_transform_edt(~inside) - ndimage.distance_transform_edt(inside)
 
 
-def ideal_lattice(mask: np.ndarray, n: int, inset: float = 0.0) -> tuple[np.ndarray, float]:
+def fast_signed_distance(mask: np.ndarray) -> np.ndarray:
+    """:func:`signed_distance` by OpenCV's exact Euclidean transform (float32 precision, within 1e-5 px of
+    SciPy's; a re-target per video frame needs it several times faster)."""
+    import cv2
+
+    inside = (np.asarray(mask) > 0).astype(np.uint8)
+    if not inside.any() or inside.all():
+        return signed_distance(mask)
+    out = cv2.distanceTransform(1 - inside, cv2.DIST_L2, cv2.DIST_MASK_PRECISE).astype(float)
+    return out - cv2.distanceTransform(inside, cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
+
+
+def ideal_lattice(mask: np.ndarray, n: int, inset: float = 0.0,
+                  sdf: np.ndarray | None = None) -> tuple[np.ndarray, float]:
     """About ``n`` lattice points (pixels) inside ``mask``: the best any ``n`` particles can place.
 
     The spacing is tuned so that the clipped lattice holds ``n`` points
     (within a few); ``inset`` keeps points that many spacings inside the edge.
+    ``sdf`` is the mask's signed distance in pixels, if already known.
     Returns ``(points, spacing)``. Raises :class:`~pipeline.errors.BudgetError`
     for an empty mask or ``n < 1``.
     """
@@ -40,7 +54,8 @@ def ideal_lattice(mask: np.ndarray, n: int, inset: float = 0.0) -> tuple[np.ndar
     area = float(np.count_nonzero(mask))
     if area == 0:
         raise BudgetError("the hand mask is empty")
-    sdf = signed_distance(mask)
+    if sdf is None:
+        sdf = signed_distance(mask)
     h, w = mask.shape
     dx = math.sqrt(area / n)
     pts = np.zeros((0, 2))

@@ -23,6 +23,7 @@ import math
 import numpy as np
 
 from ..errors import BudgetError
+from ..geometry import fast_signed_distance
 from ..sph import Scene
 from ..vision import HandShape
 from .plan import ControlPlan, Phase, finger_width, ideal_lattice, rest_density, signed_distance
@@ -169,39 +170,12 @@ def build_plan(hand: HandShape, settings: MapperSettings = MapperSettings(), see
 AREA_NOTE = 1.25
 
 
-def fast_signed_distance(mask: np.ndarray) -> np.ndarray:
-    """:func:`~pipeline.geometry.signed_distance` by OpenCV's exact Euclidean transform (float32 precision,
-    within 1e-5 px of SciPy's; a re-target per video frame needs it several times faster)."""
-    import cv2
-
-    inside = (np.asarray(mask) > 0).astype(np.uint8)
-    if not inside.any() or inside.all():
-        return signed_distance(mask)
-    out = cv2.distanceTransform(1 - inside, cv2.DIST_L2, cv2.DIST_MASK_PRECISE).astype(float)
-    return out - cv2.distanceTransform(inside, cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
-
-
 def lattice_of(mask: np.ndarray, n: int, inset: float = 0.0, seed: int = 0,
                sdf: np.ndarray | None = None) -> np.ndarray:
     """Exactly ``n`` lattice points (pixels) inside ``mask``, as :func:`~pipeline.geometry.ideal_lattice` places
     them (``sdf``: the mask's signed distance in pixels, if known), its few extra dropped or missing ones filled
     by seeded, jittered copies."""
-    if sdf is None:
-        pts, d = ideal_lattice(mask, n, inset=inset)
-    else:  # ideal_lattice's search for the spacing, on the given signed distance
-        from scipy import ndimage
-
-        h, w = mask.shape
-        d = math.sqrt(max(float(np.count_nonzero(mask)), 1.0) / n)
-        pts = np.zeros((0, 2))
-        for _ in range(12):
-            gx, gy = np.meshgrid(np.arange(0.5 * d - 0.5, w - 0.5, d), np.arange(0.5 * d - 0.5, h - 0.5, d))
-            cand = np.column_stack([gx.ravel(), gy.ravel()])
-            v = ndimage.map_coordinates(sdf, [cand[:, 1], cand[:, 0]], order=1, mode="nearest")
-            pts = cand[v < -inset * d]
-            if abs(len(pts) - n) <= max(2, n // 200):
-                break
-            d *= math.sqrt(len(pts) / n) if len(pts) else 0.8
+    pts, d = ideal_lattice(mask, n, inset=inset, sdf=sdf)
     if len(pts) < 1:
         raise BudgetError("the hand mask holds no lattice point")
     rng = np.random.default_rng(seed)
