@@ -21,7 +21,7 @@ from PIL import Image
 from hands import synthetic_hand
 from pipeline import batch as batch_module
 from pipeline.batch import batch, result_dir
-from pipeline.errors import FluidhandError, InvalidColony
+from pipeline.errors import InvalidColony
 from pipeline.outputs import OUTPUT_FILES, write_files
 from pipeline.scoring import Colony
 

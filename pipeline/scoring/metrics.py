@@ -12,7 +12,6 @@ from scipy.spatial import cKDTree
 
 from ..errors import FluidhandError
 from ..vision import perceive
-from .footprint import footprint
 
 
 def _contour(mask: np.ndarray) -> np.ndarray:

@@ -17,7 +17,6 @@ import math
 from functools import lru_cache
 
 import numba
-import numpy as np
 
 # --------------------------------------------------------------------------- density and state
 
