@@ -1,6 +1,6 @@
 """Follow a moving hand: one colony that flows from each frame's gesture to the next (``fluidhand follow``).
 
-* **Frames** (:func:`read_frames`): a video OpenCV reads, an animated GIF, or a
+* **Frames** (:func:`pipeline.frames.read_frames`): a video OpenCV reads, an animated GIF, or a
   folder of images in name order; every ``every``-th frame, resized to the first
   frame's size. An unreadable source is a one-line :class:`FluidhandError`.
 * **Perception**: each frame is perceived; a frame with no hand, or a confidence
@@ -40,6 +40,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import FluidhandError, NoHandFound
+from .frames import read_frames, same_size
 from .imitation import advance
 from .mapper import MapperSettings, build_plan, controller_for
 from .mapper.build import AREA_NOTE, retarget, scene_for, start_disc
@@ -50,7 +51,6 @@ from .sph import ParticleState, Simulation
 from .vision import load_image, perceive
 from .vision.perceive import WORK_SIDE
 
-IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".webp")
 #: Input pace of a folder of frames (or a video/GIF that does not say), frames per second.
 DEFAULT_FPS = 10.0
 #: Per-frame simulated time, and the share of it with the fill/leaders on (extend) before the annealed hold.
@@ -75,98 +75,6 @@ class Following:
     images: list = field(default_factory=list, repr=False)
     masks: list = field(default_factory=list, repr=False)
     fps: float = DEFAULT_FPS
-
-
-# ---------------------------------------------------------------------------------------------- frames
-class _quiet_stderr:
-    """Silence file descriptor 2 (native libraries' messages) for the block."""
-
-    def __enter__(self):
-        try:
-            self._saved = os.dup(2)
-            null = os.open(os.devnull, os.O_WRONLY)
-            os.dup2(null, 2)
-            os.close(null)
-        except OSError:
-            self._saved = None
-        return self
-
-    def __exit__(self, *exc):
-        if self._saved is not None:
-            os.dup2(self._saved, 2)
-            os.close(self._saved)
-        return False
-
-
-def read_frames(source, every: int = 1) -> tuple[list[tuple[int, str, np.ndarray]], float | None]:
-    """``([(source index, name, RGB image)], fps or None)`` of every ``every``-th frame of ``source``."""
-    if every < 1:
-        raise FluidhandError(f"--every must be at least 1, got {every}")
-    path = Path(source)
-    if not path.exists():
-        raise FluidhandError(f"{path}: no such file or folder")
-    fps = None
-    frames: list[tuple[int, str, np.ndarray]] = []
-    if path.is_dir():
-        names = sorted(p for p in path.iterdir() if p.suffix.lower() in IMAGE_SUFFIXES and p.is_file())
-        if not names:
-            raise FluidhandError(f"{path}: no image files ({', '.join(IMAGE_SUFFIXES)}) in this folder")
-        for i, p in enumerate(names):
-            if i % every == 0:
-                frames.append((i, p.name, load_image(p)))
-    elif path.suffix.lower() == ".gif":
-        from PIL import Image, ImageSequence, UnidentifiedImageError
-
-        try:
-            with Image.open(path) as im:
-                shown = [(np.asarray(fr.convert("RGB")), fr.info.get("duration", 0) or 0)
-                         for fr in ImageSequence.Iterator(im)]
-        except (UnidentifiedImageError, OSError, ValueError) as e:
-            raise FluidhandError(f"{path.name}: not a readable GIF ({str(e).splitlines()[0] if str(e) else e})") \
-                from None
-        # a GIF shows a frame for its duration (encoders merge repeated frames): one frame per shortest duration
-        base = min((d for _, d in shown if d > 0), default=0)
-        fps = 1000.0 / base if base > 0 else None
-        i = 0
-        for image, d in shown:
-            for _ in range(max(1, round(d / base)) if base > 0 else 1):
-                if i % every == 0:
-                    frames.append((i, f"{path.name}#{i}", image))
-                i += 1
-    else:
-        import cv2
-
-        with _quiet_stderr():  # FFmpeg's own complaints ("moov atom not found") would break the one-line error
-            cap = cv2.VideoCapture(str(path))
-        try:
-            if not cap.isOpened():
-                raise FluidhandError(f"{path.name}: not a video OpenCV can read")
-            f = cap.get(cv2.CAP_PROP_FPS)
-            fps = float(f) if f and math.isfinite(f) and 0 < f < 1000 else None
-            i = 0
-            while True:
-                ok, bgr = cap.read()
-                if not ok:
-                    break
-                if i % every == 0 and bgr is not None and bgr.size:
-                    frames.append((i, f"{path.name}#{i}", cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB)))
-                i += 1
-        finally:
-            cap.release()
-        if not frames:
-            raise FluidhandError(f"{path.name}: not a video OpenCV can read (no frame decoded)")
-    return _same_size(frames), fps
-
-
-def _same_size(frames: list[tuple[int, str, np.ndarray]]) -> list[tuple[int, str, np.ndarray]]:
-    """Every frame at the first frame's size (the colony's world and walls are the first frame's)."""
-    if not frames:
-        return frames
-    import cv2
-
-    h, w = frames[0][2].shape[:2]
-    return [(i, n, im if im.shape[:2] == (h, w) else cv2.resize(im, (w, h), interpolation=cv2.INTER_AREA))
-            for i, n, im in frames]
 
 
 # ---------------------------------------------------------------------------------------------- running
@@ -251,7 +159,7 @@ def follow(source, preset: str = "balanced", control: str | None = None, every: 
     if isinstance(source, (list, tuple)):
         if every < 1:
             raise FluidhandError(f"--every must be at least 1, got {every}")
-        frames = _same_size([(i, f"#{i}", load_image(im)) for i, im in enumerate(source) if i % every == 0])
+        frames = same_size([(i, f"#{i}", load_image(im)) for i, im in enumerate(source) if i % every == 0])
         src_fps = None
         if not frames:
             raise FluidhandError("no frames given")
