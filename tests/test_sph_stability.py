@@ -45,8 +45,9 @@ def test_coincident_particles():
 
 
 def test_all_particles_in_one_cell():
+    # 300 particles in a 0.05-wide square: pressure blows them apart, and the CFL step shrinks to follow
     pos = random_in_box(300, (0, 0.05, 0, 0.05), 2)
-    assert outcome(scene(), pos, steps=30) in ("finite", "SimulationDiverged")
+    assert outcome(scene(), pos, steps=30) == "finite"
 
 
 def test_collapse_beyond_memory_is_a_named_error(monkeypatch):
@@ -63,16 +64,25 @@ def test_smoothing_length_from_tiny_to_huge(hfac):
     assert outcome(scene(h=hfac), pos, steps=40, force=(2.0, 0.0)) == "finite"
 
 
-@pytest.mark.parametrize("factor", [10.0, 100.0, 1e4])
-def test_dt_far_above_the_cfl_bound(factor):
+@pytest.mark.parametrize("factor, expected", [
+    (2.0, "finite"),  # half the bound at Courant number 1 (the bound here includes cfl = 0.25): stable
+    (10.0, "later"),  # 2.5x: accepted up front (below UNSTABLE_FACTOR); stopped once the motion tightens the bound
+    (100.0, "at once"),  # 25x: refused before the first step
+    (1e4, "at once"),
+])
+def test_dt_far_above_the_cfl_bound(factor, expected):
     pos = lattice((0, 10, 0, 10), 1.0) + random_in_box(100, (0, 0.3, 0, 0.3), 5)
     sc = scene(B=100.0)
     probe = Simulation(sc, ParticleState.from_positions(pos, 1.0), body_force=np.zeros(2))
     bound = probe._bounds(probe._vmax, probe._amax, probe._rmax)
-    result = outcome(sc.replace(dt_policy="fixed", dt=factor * bound), pos, steps=200)
-    assert result in ("finite", "SimulationDiverged")
-    if factor >= 100:
-        assert result == "SimulationDiverged"
+    fixed = sc.replace(dt_policy="fixed", dt=factor * bound)
+    if expected == "finite":
+        assert outcome(fixed, pos, steps=200) == "finite"
+        return
+    with pytest.raises(SimulationDiverged) as e:
+        Simulation(fixed, ParticleState.from_positions(pos, 1.0), body_force=np.zeros(2)).run(200)
+    assert e.value.quantity == "time step" and "cannot stay stable" in e.value.cause, str(e.value)
+    assert (e.value.step == 0) == (expected == "at once"), str(e.value)
 
 
 def test_divergence_names_the_step_quantity_and_cause():
@@ -93,10 +103,8 @@ def test_body_forces_from_zero_to_huge(f):
 def test_density_far_from_rest_with_gamma_7(ratio):
     pos = lattice((0, 10, 0, 10), 1.0)
     # mass sets rho/rho0 of the lattice; gamma = 7 makes p ~ ratio**7
-    result = outcome(scene(gamma=7.0), pos, steps=30, mass=ratio)
-    assert result in ("finite", "SimulationDiverged")
-    if ratio <= 10:
-        assert result == "finite"
+    # even p ~ 1e14 B at ratio 100 stays finite: the acoustic bound follows the densest particle
+    assert outcome(scene(gamma=7.0), pos, steps=30, mass=ratio) == "finite"
 
 
 def test_particles_leaving_an_open_domain():

@@ -3,9 +3,10 @@
 Each physical term is one small inline function; :func:`force_pass` composes
 only the terms a scene switches on into one numba loop. The switches are
 closure constants, so numba removes the code of a term that is off: no
-per-pair branch is left for it (``tests/test_sph_terms.py`` checks that an
-off term changes nothing, ``benchmarks/bench_sph.py --terms`` that it costs
-nothing).
+per-pair branch is left for it (``tests/test_sph_physics.py`` checks that an
+off term changes nothing, ``benchmarks/bench_sph.py`` that it costs nothing).
+Which pass each term runs, and what it asks of the time step, is declared
+once in :mod:`.terms`.
 
 Notation: ``x_ij = x_i - x_j``, ``v_ij = v_i - v_j``, ``grad_i W_ij = F_ij x_ij``
 with ``F = W'(r)/r`` from the neighbour list.
@@ -114,18 +115,40 @@ def strain_rate(x, y, u, v, m, rho, nl, lx, ly, px, py, exx, exy, eyy):
 # --------------------------------------------------------------------------- momentum
 
 
-@lru_cache(maxsize=None)
-def force_pass(pressure: bool, art_visc: bool, viscous: bool, px: bool, py: bool):
-    """Compile Eq. 6 with only the switched-on terms.
+#: The pair shares :func:`force_pass` can compose, by term name (see :mod:`.terms`).
+PAIR_TERMS = ("pressure", "artificial_viscosity", "viscous_stress")
 
-    Returns a function
-    ``(x, y, u, v, m, rho, p, c, exx, exy, eyy, mu, h, alpha, beta, lx, ly, index, f, count, ax, ay)``
-    that overwrites ``ax, ay`` with the internal (particle-particle) acceleration.
+
+@lru_cache(maxsize=None)
+def force_pass(terms: tuple[str, ...], px: bool, py: bool):
+    """Compile Eq. 6 with only the pair shares of ``terms``.
+
+    Parameters
+    ----------
+    terms : tuple of str
+        The switched-on pair terms, any of :data:`PAIR_TERMS`.
+    px, py : bool
+        Periodic along x, y (minimum-image separations).
+
+    Returns
+    -------
+    callable
+        ``forces(kin, fields, params, index, f, count, ax, ay)`` with
+        ``kin = (x, y, u, v, m, rho)``, ``fields = (p, c, exx, exy, eyy)`` and
+        ``params = (mu, h, alpha_pi, beta_pi, lx, ly)``; it overwrites ``ax, ay``
+        with the internal (particle-particle) acceleration.
     """
-    P, AV, VS, PX, PY = pressure, art_visc, viscous, px, py
+    unknown = sorted(set(terms) - set(PAIR_TERMS))
+    if unknown:
+        raise ValueError(f"no pair share for term(s) {', '.join(unknown)}; pair terms are {', '.join(PAIR_TERMS)}")
+    P, AV, VS = "pressure" in terms, "artificial_viscosity" in terms, "viscous_stress" in terms
+    PX, PY = px, py
 
     @numba.njit(cache=True, parallel=True, fastmath=True)
-    def forces(x, y, u, v, m, rho, p, c, exx, exy, eyy, mu, h, alpha, beta, lx, ly, index, f, count, ax, ay):
+    def forces(kin, fields, params, index, f, count, ax, ay):
+        x, y, u, v, m, rho = kin
+        p, c, exx, exy, eyy = fields
+        mu, h, alpha, beta, lx, ly = params
         for i in numba.prange(x.size):
             axi = 0.0
             ayi = 0.0

@@ -97,8 +97,17 @@ def kernel_wf(kid, q, alpha, h, gscale=1.0):
         return alpha * t3 * t * (2.0 * q + 1.0), -5.0 * alpha * t3 / (h * h)
 
 
+@numba.njit(cache=True)
+def _kernel_values(kid, q, alpha, h, out):
+    for i in range(q.size):
+        out[i] = kernel_wf(kid, q[i], alpha, h)[0]
+
+
 def kernel_value(name: str, r: np.ndarray, h: float, renormalise: bool = True) -> np.ndarray:
-    """Vectorised kernel value ``W(r, h)`` (numpy, for analysis and scoring).
+    """Kernel value ``W(r, h)`` over an array of distances (for analysis and scoring).
+
+    The same compiled formula as the simulation's (:func:`kernel_wf`), so the
+    two can never disagree.
 
     Parameters
     ----------
@@ -107,24 +116,24 @@ def kernel_value(name: str, r: np.ndarray, h: float, renormalise: bool = True) -
         Distances (>= 0).
     h : float
         Smoothing length.
+    renormalise : bool
+        Renormalise the truncated Gaussian (see the module docstring).
 
     Returns
     -------
     ndarray
         ``W`` with the shape of ``r``; zero beyond ``2h``.
+
+    Examples
+    --------
+    >>> float(kernel_value("wendland_c2", 2.0, h=1.0))
+    0.0
     """
     k = kernel_id(name)
     q = np.asarray(r, dtype=float) / h
-    a = kernel_alpha(name, h, renormalise)
-    inside = q < SUPPORT
-    if k == GAUSSIAN:
-        w = a * np.exp(-q * q)
-    elif k == CUBIC_SPLINE:
-        w = np.where(q < 1.0, a * (1 - 1.5 * q**2 + 0.75 * q**3), a * 0.25 * np.clip(2 - q, 0, None) ** 3)
-    else:
-        t = np.clip(1 - 0.5 * q, 0, None)
-        w = a * t**4 * (2 * q + 1)
-    return np.where(inside, w, 0.0)
+    out = np.empty(q.size)
+    _kernel_values(k, np.ascontiguousarray(q.reshape(-1)), kernel_alpha(name, h, renormalise), h, out)
+    return out.reshape(q.shape)
 
 
 def kernel_integral(name: str, h: float = 1.0, renormalise: bool = True, n: int = 20001) -> float:

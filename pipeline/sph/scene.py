@@ -37,8 +37,8 @@ from typing import Any
 
 from ..errors import SceneError
 from .kernels import KERNELS, SUPPORT
-
-TERMS = ("pressure", "artificial_viscosity", "viscous_stress", "body_force", "attractors")
+from .terms import NAMES as TERMS
+from .terms import REGISTRY
 EOS = ("tait", "ideal_gas")
 BOUNDARIES = ("open", "wall", "periodic")
 DT_POLICIES = ("cfl", "fixed")
@@ -66,7 +66,8 @@ class Scene:
         pressure that makes particles clump), or ``None`` for none.
     terms : tuple of str
         Switched-on terms, any of ``pressure``, ``artificial_viscosity``,
-        ``viscous_stress``, ``body_force``, ``attractors``.
+        ``viscous_stress``, ``body_force``, ``attractors`` (declared in
+        :mod:`pipeline.sph.terms`).
     beta_pi, alpha_pi : float
         Artificial-viscosity coefficients (Eq. 7 uses ``beta_pi``; ``alpha_pi``
         adds Monaghan's linear term ``-alpha c phi``).
@@ -167,8 +168,10 @@ def _validate(s: Scene) -> None:
             raise SceneError(f"unknown term {t!r}; terms are {', '.join(TERMS)}")
     if len(set(s.terms)) != len(s.terms):
         raise SceneError(f"scene terms repeat a term: {list(s.terms)}")
-    if "viscous_stress" in s.terms and s.mu == 0.0:
-        raise SceneError("term 'viscous_stress' is on but mu = 0; set mu > 0 or switch the term off")
+    for term in REGISTRY:
+        problem = term.check(s) if term.name in s.terms else None
+        if problem:
+            raise SceneError(problem)
     if len(s.box) != 4 or not all(math.isfinite(v) for v in s.box):
         raise SceneError(f"scene field 'box' must be four finite numbers, got {s.box!r}")
     xmin, xmax, ymin, ymax = s.box

@@ -26,6 +26,7 @@ from .kernels import gradient_scale, kernel_alpha, kernel_id, kernel_wf
 from .neighbours import NeighbourSearch
 from .scene import Scene
 from .state import AttractorInput, Attractors, BodyForce, ParticleState
+from .terms import REGISTRY
 
 _BOUNDARY_CODE = {"open": 0, "wall": 1, "periodic": 2}
 #: A fixed step this many times above the stability bound (at Courant number 1) is refused.
@@ -50,11 +51,17 @@ class Simulation:
     def __init__(self, scene: Scene, state: ParticleState, body_force: BodyForce | None = None,
                  attractors: AttractorInput = None):
         self.scene = scene
-        for term, given in (("body_force", body_force), ("attractors", attractors)):
-            if scene.has(term) and given is None:
-                raise SceneError(f"term {term!r} is on but no {term} was given")
-            if not scene.has(term) and given is not None:
-                raise SceneError(f"a {term} was given but the scene's term {term!r} is off")
+        inputs = {"body_force": body_force, "attractors": attractors}
+        for term in REGISTRY:
+            if term.input is None:
+                continue
+            given = inputs[term.input]
+            if scene.has(term.name) and given is None:
+                raise SceneError(f"term {term.name!r} is on but no {term.input} was given")
+            if not scene.has(term.name) and given is not None:
+                raise SceneError(f"a {term.input} was given but the scene's term {term.name!r} is off")
+        #: the switched-on terms, in the order a step computes them
+        self.terms = tuple(t for t in REGISTRY if scene.has(t.name))
         self.state = ParticleState(state.x, state.y, state.u, state.v, state.m, state.rho, state.p, state.active,
                                    state.mobile)
         self.body_force = body_force
@@ -63,12 +70,13 @@ class Simulation:
         self._kid = kernel_id(s.kernel)
         self._alpha = kernel_alpha(s.kernel, s.h, s.renormalise_kernel)
         self._w0 = kernel_wf(self._kid, 0.0, self._alpha, s.h)[0]
-        self._periodic = tuple(b == "periodic" for b in s.boundary)
-        self._lx, self._ly = s.box[1] - s.box[0], s.box[3] - s.box[2]
-        self.search = NeighbourSearch(self._kid, s.h, self._alpha, s.box, self._periodic,
+        self.periodic = tuple(b == "periodic" for b in s.boundary)
+        self.lengths = (s.box[1] - s.box[0], s.box[3] - s.box[2])
+        self.search = NeighbourSearch(self._kid, s.h, self._alpha, s.box, self.periodic,
                                       gradient_scale(s.kernel, s.renormalise_kernel))
-        self._forces = eq.force_pass(s.has("pressure"), s.has("artificial_viscosity"), s.has("viscous_stress"),
-                                     *self._periodic)
+        pair = tuple(t.name for t in self.terms if t.pair)
+        self._forces = eq.force_pass(pair, *self.periodic) if pair else None
+        self._params = (s.mu, s.h, s.alpha_pi, s.beta_pi, *self.lengths)
         n = self.state.n
         self.ax, self.ay = np.zeros(n), np.zeros(n)
         self.c = np.zeros(n)
@@ -86,50 +94,31 @@ class Simulation:
 
     # ------------------------------------------------------------------ physics
     def _accelerate(self) -> None:
-        s, st = self.scene, self.state
+        """Density, then each switched-on term: its per-particle pass, the pair loop, the added forces."""
+        st = self.state
         nl = self.search.build(st.x, st.y, st.active)
         self.neighbours_mean = nl.mean
         eq.summation_density(st.m, self._w0, nl.index, nl.w, nl.count, st.rho)
-        if s.has("pressure"):
-            floor = 0.0 if s.pressure_floor is None else s.pressure_floor
-            if s.eos == "tait":
-                eq.tait_pressure(st.rho, s.rho0, s.B, s.gamma, floor, s.pressure_floor is not None, st.p)
-            else:
-                eq.ideal_gas_pressure(st.rho, s.RT, floor, s.pressure_floor is not None, st.p)
-        if s.has("artificial_viscosity") and s.alpha_pi > 0:
-            if s.eos == "tait":
-                eq.tait_sound_speed(st.rho, s.rho0, s.B, s.gamma, self.c)
-            else:
-                self.c.fill(math.sqrt(s.RT))
-        u, v = st.u, st.v
-        if s.has("viscous_stress"):
-            if not st.mobile.all():  # walls: no-slip velocities for the viscous sums
-                u, v = np.empty_like(st.u), np.empty_like(st.v)
-                eq.wall_velocity(st.u, st.v, st.mobile, nl.index, nl.w, nl.count, u, v)
-            eq.strain_rate(st.x, st.y, u, v, st.m, st.rho, nl, self._lx, self._ly, *self._periodic,
-                           self.exx, self.exy, self.eyy)
-        if s.has("pressure") or s.has("artificial_viscosity") or s.has("viscous_stress"):
-            self._forces(st.x, st.y, u, v, st.m, st.rho, st.p, self.c, self.exx, self.exy, self.eyy,
-                         s.mu, s.h, s.alpha_pi, s.beta_pi, self._lx, self._ly, nl.index, nl.f, nl.count,
-                         self.ax, self.ay)
+        self.pair_velocity = (st.u, st.v)  # a term's pass may replace it (no-slip walls)
+        for term in self.terms:
+            if term.prepare is not None:
+                term.prepare(self, nl)
+        if self._forces is not None:
+            u, v = self.pair_velocity
+            self._forces((st.x, st.y, u, v, st.m, st.rho), (st.p, self.c, self.exx, self.exy, self.eyy),
+                         self._params, nl.index, nl.f, nl.count, self.ax, self.ay)
         else:
             self.ax.fill(0.0)
             self.ay.fill(0.0)
-        if s.has("body_force"):
-            f = self._body_force()
-            self.ax += f[:, 0]
-            self.ay += f[:, 1]
-        if s.has("attractors"):
-            a = self.attractors(st, self.t) if callable(self.attractors) else self.attractors
-            if not isinstance(a, Attractors) or a.target.size != st.n:
-                raise SceneError(f"attractors must be an Attractors with one target per particle ({st.n})")
-            eq.attractor_accel(st.x, st.y, a.target, a.points[:, 0].copy(), a.points[:, 1].copy(),
-                               a.strength, a.radius, self.ax, self.ay)
+        for term in self.terms:
+            if term.add is not None:
+                term.add(self)
         inactive = ~st.active
         self.ax[inactive] = 0.0
         self.ay[inactive] = 0.0
 
-    def _body_force(self) -> np.ndarray:
+    def body_force_now(self) -> np.ndarray:
+        """The body force per particle at the current time, shape ``(n, 2)``."""
         bf = self.body_force
         f = bf(self.state, self.t) if callable(bf) else bf
         f = np.asarray(f, dtype=float)
@@ -140,16 +129,24 @@ class Simulation:
             raise SceneError(f"body force must have shape (2,) or ({n}, 2), got {f.shape}")
         return f
 
+    def attractors_now(self) -> Attractors:
+        """The attractors at the current time, checked against the particle count."""
+        st = self.state
+        a = self.attractors(st, self.t) if callable(self.attractors) else self.attractors
+        if not isinstance(a, Attractors) or a.target.size != st.n:
+            raise SceneError(f"attractors must be an Attractors with one target per particle ({st.n})")
+        return a
+
     # ------------------------------------------------------------------ time stepping
     def _bounds(self, vmax: float, amax: float, rho_max: float) -> float:
         s = self.scene
         c = 0.0
-        # the sound speed limits the step only where a term uses it: pressure, or Monaghan's linear viscosity
-        if s.has("pressure") or (s.has("artificial_viscosity") and s.alpha_pi > 0):
+        # the sound speed limits the step only where a switched-on term uses it (see terms.py)
+        if any(t.uses_sound_speed(s) for t in self.terms):
             c = s.sound_speed  # c0; Tait's rises with the density: c = c0 (rho/rho0)^((gamma - 1)/2)
             if s.eos == "tait":
                 c *= max(rho_max / s.rho0, 1.0) ** (0.5 * (s.gamma - 1.0))
-        nu = s.mu / s.rho0 if s.has("viscous_stress") else 0.0
+        nu = sum(t.viscosity(s) for t in self.terms)
         return stable_dt(s.h, c, vmax, amax, nu, s.cfl)
 
     def _check(self) -> None:

@@ -1,0 +1,156 @@
+"""The physics terms a scene can switch on, each declared once.
+
+A :class:`Term` says everything the core needs to know about one term: the
+per-particle pass it runs before the pair loop (an equation of state, a strain
+rate), whether it adds a share to the compiled pair loop
+(:func:`~pipeline.sph.equations.force_pass`), the acceleration it adds after it
+(a body force, attractors), the input a :class:`~pipeline.sph.simulation.Simulation`
+must be given for it, and what it asks of the time step. :data:`REGISTRY` is the
+one list; :data:`~pipeline.sph.scene.TERMS`, the simulation's step, its input
+checks and its step bound are all read from it, so a term that is off is never
+computed and costs nothing.
+
+Adding a term touches two files: its equation in :mod:`.equations` (a pair share
+is one inline function and one line of :func:`~pipeline.sph.equations.force_pass`)
+and its :class:`Term` here.
+
+Examples
+--------
+>>> [t.name for t in REGISTRY if t.pair]
+['pressure', 'artificial_viscosity', 'viscous_stress']
+>>> REGISTRY_BY_NAME["body_force"].input
+'body_force'
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Callable
+
+import numpy as np
+
+from . import equations as eq
+
+if TYPE_CHECKING:  # pragma: no cover
+    from .neighbours import NeighbourList
+    from .scene import Scene
+    from .simulation import Simulation
+
+
+def _never(scene: "Scene") -> bool:
+    return False
+
+
+def _no_viscosity(scene: "Scene") -> float:
+    return 0.0
+
+
+def _no_check(scene: "Scene") -> str | None:
+    return None
+
+
+@dataclass(frozen=True)
+class Term:
+    """One switchable physics term.
+
+    Attributes
+    ----------
+    name : str
+        The name a scene switches it on by.
+    equation : str
+        Where it comes from (the paper's equation numbers).
+    pair : bool
+        It adds a share to the compiled pair loop.
+    prepare : callable ``(sim, neighbours)`` or None
+        A per-particle pass run before the pair loop.
+    add : callable ``(sim)`` or None
+        Adds an acceleration to ``sim.ax, sim.ay`` after the pair loop.
+    input : str or None
+        The :class:`~pipeline.sph.simulation.Simulation` argument it needs.
+    uses_sound_speed : callable ``(scene) -> bool``
+        Whether it makes the acoustic limit bind the time step.
+    viscosity : callable ``(scene) -> float``
+        The kinematic viscosity it adds to the step's viscous limit.
+    check : callable ``(scene) -> str or None``
+        Why a scene cannot switch it on as configured, or None.
+    """
+
+    name: str
+    equation: str
+    pair: bool = False
+    prepare: Callable[["Simulation", "NeighbourList"], None] | None = None
+    add: Callable[["Simulation"], None] | None = None
+    input: str | None = None
+    uses_sound_speed: Callable[["Scene"], bool] = _never
+    viscosity: Callable[["Scene"], float] = _no_viscosity
+    check: Callable[["Scene"], str | None] = _no_check
+
+
+# --------------------------------------------------------------------------- the passes
+
+
+def _equation_of_state(sim: "Simulation", nl: "NeighbourList") -> None:
+    s, st = sim.scene, sim.state
+    floor = 0.0 if s.pressure_floor is None else s.pressure_floor
+    if s.eos == "tait":
+        eq.tait_pressure(st.rho, s.rho0, s.B, s.gamma, floor, s.pressure_floor is not None, st.p)
+    else:
+        eq.ideal_gas_pressure(st.rho, s.RT, floor, s.pressure_floor is not None, st.p)
+
+
+def _sound_speed(sim: "Simulation", nl: "NeighbourList") -> None:
+    s, st = sim.scene, sim.state
+    if s.alpha_pi <= 0:  # only Monaghan's linear part uses c
+        return
+    if s.eos == "tait":
+        eq.tait_sound_speed(st.rho, s.rho0, s.B, s.gamma, sim.c)
+    else:
+        sim.c.fill(math.sqrt(s.RT))
+
+
+def _strain_rate(sim: "Simulation", nl: "NeighbourList") -> None:
+    s, st = sim.scene, sim.state
+    u, v = st.u, st.v
+    if not st.mobile.all():  # walls: no-slip velocities for the viscous sums
+        u, v = np.empty_like(st.u), np.empty_like(st.v)
+        eq.wall_velocity(st.u, st.v, st.mobile, nl.index, nl.w, nl.count, u, v)
+        sim.pair_velocity = (u, v)
+    eq.strain_rate(st.x, st.y, u, v, st.m, st.rho, nl, sim.lengths[0], sim.lengths[1], *sim.periodic,
+                   sim.exx, sim.exy, sim.eyy)
+
+
+def _add_body_force(sim: "Simulation") -> None:
+    f = sim.body_force_now()
+    sim.ax += f[:, 0]
+    sim.ay += f[:, 1]
+
+
+def _add_attractors(sim: "Simulation") -> None:
+    a, st = sim.attractors_now(), sim.state
+    eq.attractor_accel(st.x, st.y, a.target, a.points[:, 0].copy(), a.points[:, 1].copy(), a.strength, a.radius,
+                       sim.ax, sim.ay)
+
+
+def _needs_mu(scene: "Scene") -> str | None:
+    if scene.mu == 0.0:
+        return "term 'viscous_stress' is on but mu = 0; set mu > 0 or switch the term off"
+    return None
+
+
+REGISTRY: tuple[Term, ...] = (
+    Term("pressure", "Eqs. 6, 9, 10", pair=True, prepare=_equation_of_state,
+         uses_sound_speed=lambda s: True),
+    Term("artificial_viscosity", "Eq. 7", pair=True, prepare=_sound_speed,
+         uses_sound_speed=lambda s: s.alpha_pi > 0),
+    Term("viscous_stress", "Eqs. 6, 8", pair=True, prepare=_strain_rate,
+         viscosity=lambda s: s.mu / s.rho0, check=_needs_mu),
+    Term("body_force", "Eq. 6 (F)", add=_add_body_force, input="body_force"),
+    Term("attractors", "formation control", add=_add_attractors, input="attractors"),
+)
+"""Every term, in the order a step computes them."""
+
+REGISTRY_BY_NAME: dict[str, Term] = {t.name: t for t in REGISTRY}
+NAMES: tuple[str, ...] = tuple(t.name for t in REGISTRY)
+
+__all__ = ["NAMES", "REGISTRY", "REGISTRY_BY_NAME", "Term"]

@@ -1,0 +1,77 @@
+"""Each physics term is declared once (pipeline/sph/terms.py): the scene, the step and the step bound read it."""
+
+import itertools
+import math
+
+import numpy as np
+import pytest
+
+from pipeline.errors import SceneError
+from pipeline.sph import ParticleState, Scene, Simulation, lattice
+from pipeline.sph import terms as T
+from pipeline.sph.equations import PAIR_TERMS, force_pass
+from pipeline.sph.integrator import stable_dt
+
+FLUID = ("pressure", "artificial_viscosity", "viscous_stress")
+
+
+def test_scene_terms_are_the_registry():
+    assert T.NAMES == tuple(t.name for t in T.REGISTRY)
+    from pipeline.sph import TERMS
+
+    assert TERMS == T.NAMES
+    assert tuple(t.name for t in T.REGISTRY if t.pair) == PAIR_TERMS
+    # a term with an input names a Simulation argument
+    assert {t.input for t in T.REGISTRY if t.input} == {"body_force", "attractors"}
+
+
+def test_a_term_check_is_the_scene_error():
+    with pytest.raises(SceneError, match="mu = 0"):
+        Scene(h=1.0, terms=("viscous_stress",), mu=0.0)
+
+
+def test_force_pass_refuses_a_term_without_a_pair_share():
+    with pytest.raises(ValueError, match="no pair share for term"):
+        force_pass(("pressure", "body_force"), False, False)
+
+
+def _sim(terms, **kw):
+    pos = lattice((0, 8, 0, 8), 1.0) + 0.05 * np.sin(np.arange(128)).reshape(-1, 2)
+    scene = Scene(h=1.3, terms=terms, mu=0.3, alpha_pi=0.5, B=50.0, box=(-50, 50, -50, 50), **kw)
+    force = np.array([0.0, -3.0]) if "body_force" in terms else None
+    return Simulation(scene, ParticleState.from_positions(pos, 1.0), body_force=force)
+
+
+@pytest.mark.parametrize("fluid", [c for r in range(4) for c in itertools.combinations(FLUID, r)],
+                         ids=lambda c: "+".join(c) or "none")
+def test_step_bound_follows_the_switched_on_terms(fluid):
+    """For every combination: c only with pressure or linear AV, the viscous limit only with viscous stress."""
+    sim = _sim(fluid + ("body_force",))
+    s = sim.scene
+    uses_c = "pressure" in fluid or "artificial_viscosity" in fluid  # alpha_pi > 0 here
+    c = s.sound_speed * max(sim._rmax / s.rho0, 1.0) ** (0.5 * (s.gamma - 1.0)) if uses_c else 0.0
+    nu = s.mu / s.rho0 if "viscous_stress" in fluid else 0.0
+    expected = stable_dt(s.h, c, sim._vmax, sim._amax, nu, s.cfl)
+    assert sim.next_dt() == pytest.approx(min(s.dt, expected), rel=1e-12)
+    if not fluid:  # force and body force alone: sqrt(h / a) with a = |g| = 3
+        assert sim.next_dt() == pytest.approx(min(s.dt, s.cfl * math.sqrt(s.h / 3.0)), rel=1e-12)
+
+
+def test_linear_viscosity_off_leaves_the_sound_speed_out():
+    # alpha_pi = 0: artificial viscosity alone does not use c, so a stiffer fluid does not shorten the step
+    soft = _sim(("artificial_viscosity", "body_force"), dt=10.0)
+    stiff = Simulation(soft.scene.replace(alpha_pi=0.0, B=1e6), soft.state, body_force=np.array([0.0, -3.0]))
+    soft0 = Simulation(soft.scene.replace(alpha_pi=0.0), soft.state, body_force=np.array([0.0, -3.0]))
+    assert stiff.next_dt() == soft0.next_dt()
+    assert soft.next_dt() < soft0.next_dt()  # with alpha_pi > 0 the acoustic limit binds
+
+
+def test_an_off_term_runs_no_pass():
+    """Pressure off: the equation of state never runs, so the pressure array stays as given."""
+    sim = _sim(("artificial_viscosity", "body_force"))
+    sim.state.p[:] = 7.0
+    sim.run(3)
+    assert np.all(sim.state.p == 7.0) and np.all(sim.exx == 0.0)
+    on = _sim(("pressure", "viscous_stress", "body_force"))
+    on.run(3)
+    assert np.ptp(on.state.p) > 0 and np.abs(on.exx).max() > 0
