@@ -97,29 +97,34 @@ def bin_particles(x, y, active, xmin, ymin, cx, cy, nx, ny):
     return start, order, cell
 
 
+@numba.njit(cache=True, inline="always", fastmath=True)
+def _scan(kid, i, xi, yi, sx, sy, s0, s1, xs, ys, order, r2max, inv_h, alpha, h, gscale, index, wv, fv, c, k):
+    """Append the neighbours of particle ``i`` among sorted slots ``s0:s1``; returns the new count.
+
+    Module level, not a closure: a compiled function in a closure cell changes the cache key in every
+    process, so the search would be compiled anew each time (2-3 s of every cold start).
+    """
+    for s in range(s0, s1):
+        dx = xi - xs[s] + sx
+        dy = yi - ys[s] + sy
+        r2 = dx * dx + dy * dy
+        if r2 < r2max:
+            j = order[s]
+            if j == i:
+                continue
+            if c < k:
+                w, f = kernel_wf(kid, math.sqrt(r2) * inv_h, alpha, h, gscale)
+                index[i, c] = j
+                wv[i, c] = w
+                fv[i, c] = f
+            c += 1
+    return c
+
+
 @lru_cache(maxsize=None)
 def _search_pass(kid: int, px: bool, py: bool):
     """Compile the neighbour search for one kernel and periodicity (constants)."""
     KID, PX, PY = kid, px, py
-
-    @numba.njit(cache=True, inline="always", fastmath=True)
-    def _scan(i, xi, yi, sx, sy, s0, s1, xs, ys, order, r2max, inv_h, alpha, h, gscale, index, wv, fv, c, k):
-        """Append the neighbours of particle ``i`` among sorted slots ``s0:s1``; returns the new count."""
-        for s in range(s0, s1):
-            dx = xi - xs[s] + sx
-            dy = yi - ys[s] + sy
-            r2 = dx * dx + dy * dy
-            if r2 < r2max:
-                j = order[s]
-                if j == i:
-                    continue
-                if c < k:
-                    w, f = kernel_wf(KID, math.sqrt(r2) * inv_h, alpha, h, gscale)
-                    index[i, c] = j
-                    wv[i, c] = w
-                    fv[i, c] = f
-                c += 1
-        return c
 
     @numba.njit(cache=True, parallel=True, fastmath=True)
     def search(x, y, xs, ys, h, alpha, gscale, start, order, cell, nx, ny, lx, ly, index, wv, fv, count):
@@ -162,13 +167,13 @@ def _search_pass(kid: int, px: bool, py: bool):
                         elif jx >= nx:
                             jx -= nx
                             sx = -lx
-                        c = _scan(i, xi, yi, sx, sy, start[row + jx], start[row + jx + 1], xs, ys, order,
+                        c = _scan(KID, i, xi, yi, sx, sy, start[row + jx], start[row + jx + 1], xs, ys, order,
                                   r2max, inv_h, alpha, h, gscale, index, wv, fv, c, k)
                 else:
                     # the (up to) three cells of a row are contiguous in cell order: one scan
                     lo = max(ix - 1, 0)
                     hi = min(ix + 1, nx - 1)
-                    c = _scan(i, xi, yi, 0.0, sy, start[row + lo], start[row + hi + 1], xs, ys, order,
+                    c = _scan(KID, i, xi, yi, 0.0, sy, start[row + lo], start[row + hi + 1], xs, ys, order,
                               r2max, inv_h, alpha, h, gscale, index, wv, fv, c, k)
             count[i] = c
 
