@@ -9,9 +9,14 @@ import os
 
 __version__ = "0.1.0"
 
-# numba's OpenMP threads wait passively: with the default (spinning) policy every parallel kernel of a step
-# costs ~15 ms on a loaded 2-core machine instead of microseconds (a 4x slower imitation beside other work).
-# Set before numba loads its threading layer; a user's own setting wins.
+# numba's threading layer, chosen here and not left to the environment (a user's own setting still wins;
+# both must be set before numba loads a layer):
+# - OpenMP first: it is safe when several threads (a Dask worker's) launch parallel kernels at once, which
+#   the workqueue layer is not, and numba's Linux wheels always ship it; then TBB, then workqueue.
+# - its threads wait passively: with the default (spinning) policy every parallel kernel of a step costs
+#   ~15 ms on a loaded 2-core machine instead of microseconds (a 4x slower imitation beside other work;
+#   benchmarks/bench_cold.py measures it).
+os.environ.setdefault("NUMBA_THREADING_LAYER_PRIORITY", "omp tbb workqueue")
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
 

@@ -75,3 +75,19 @@ def test_an_off_term_runs_no_pass():
     on = _sim(("pressure", "viscous_stress", "body_force"))
     on.run(3)
     assert np.ptp(on.state.p) > 0 and np.abs(on.exx).max() > 0
+
+
+def test_the_program_chooses_a_passive_threadsafe_threading_layer():
+    import subprocess
+    import sys
+
+    code = ("import os; os.environ.pop('NUMBA_THREADING_LAYER', None); import pipeline, numba, numpy as np; "
+            "from pipeline.sph.equations import summation_density as f; "
+            "n = 64; f(np.ones(n), 1.0, np.zeros((n, 1), np.int32), np.zeros((n, 1)), np.zeros(n, np.int32), "
+            "np.zeros(n)); print(numba.threading_layer(), os.environ['OMP_WAIT_POLICY'])")
+    env = {k: v for k, v in __import__("os").environ.items()
+           if k not in ("NUMBA_THREADING_LAYER_PRIORITY", "OMP_WAIT_POLICY", "NUMBA_THREADING_LAYER")}
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, env=env)
+    layer, policy = out.stdout.split()
+    assert policy == "PASSIVE"
+    assert layer in ("omp", "tbb")  # never workqueue where OpenMP exists: it is not thread-safe
