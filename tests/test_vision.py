@@ -1,3 +1,5 @@
+import dataclasses
+import json
 from pathlib import Path
 
 import cv2
@@ -7,7 +9,7 @@ from PIL import Image
 
 from hands import synthetic_hand
 from pipeline.errors import InvalidImage, NoHandFound
-from pipeline.vision import perceive
+from pipeline.vision import PRESHAPES, Preshape, perceive
 from pipeline.vision.features import EXTENDED
 
 DATA = Path(__file__).resolve().parents[1] / "data" / "hands"
@@ -32,6 +34,22 @@ def test_fist_has_no_fingers():
 def test_ring_is_kept_open_and_labelled():
     hand = perceive(synthetic_hand(3, ring=True))
     assert len(hand.holes) == 1 and hand.preshape == "ok"
+
+
+def test_preshape_labels_are_checked_and_written_as_plain_strings():
+    hand = perceive(synthetic_hand(3, ring=True))
+    assert hand.preshape is Preshape.OK and hand.preshape == "ok"
+    assert PRESHAPES == tuple(p.value for p in Preshape) and "O_ring" in PRESHAPES
+    # a plain string of a known label is taken and stored as the enum member
+    assert dataclasses.replace(hand, preshape="V").preshape is Preshape.V
+    with pytest.raises(ValueError, match="unknown preshape 'peace'.*open_palm"):
+        dataclasses.replace(hand, preshape="peace")
+    # hand.json: the plain string, and back again to the same label
+    assert type(hand.to_json()["preshape"]) is str
+    written = json.dumps(hand.to_json())
+    read = json.loads(written)["preshape"]
+    assert '"preshape": "ok"' in written and type(read) is str and read == "ok"
+    assert Preshape(read) is hand.preshape
 
 
 def test_a_silhouette_is_used_as_given():

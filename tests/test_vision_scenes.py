@@ -94,30 +94,35 @@ SKIN_TONES = {"very light": (240, 205, 185), "light": (225, 180, 150), "medium":
               "tan": (160, 110, 80), "brown": (120, 80, 55), "dark": (85, 55, 40), "very dark": (60, 40, 30)}
 
 
-@pytest.mark.parametrize("tone", list(SKIN_TONES))
-@pytest.mark.parametrize("background", [(235, 235, 235), (40, 40, 45), (215, 195, 170)], ids=["white", "black", "beige"])
-def test_every_skin_tone_on_light_and_dark_backgrounds(tone, background):
+BACKGROUNDS = {"white": (235, 235, 235), "black": (40, 40, 45), "beige": (215, 195, 170)}
+
+
+def _scenes(rooms: dict, fingers: tuple[int, ...]) -> list:
+    """Every (room, skin tone, finger count) as one pytest case named ``room-tone-Nfingers``."""
+    return [pytest.param(room, tone, n, id=f"{room}-{tone}-{n}fingers") for room in rooms for tone in SKIN_TONES
+            for n in fingers]
+
+
+@pytest.mark.parametrize("background, tone, fingers", _scenes(BACKGROUNDS, (0, 3)))
+def test_every_skin_tone_on_light_and_dark_backgrounds(background, tone, fingers):
     # the skin model is refitted per image, so no tone is "the" skin colour
-    for fingers in (0, 3):
-        hand, _ = _scene(fingers, width=300)
-        img = skin_photo(hand, skin=SKIN_TONES[tone], background=background)
-        found = perceive(img)
-        assert found.finger_count == fingers and _is_the_hand(found.mask, hand)
+    hand, _ = _scene(fingers, width=300)
+    img = skin_photo(hand, skin=SKIN_TONES[tone], background=BACKGROUNDS[background])
+    found = perceive(img)
+    assert found.finger_count == fingers and _is_the_hand(found.mask, hand)
 
 
 WALLS = {"green": (70, 140, 80), "blue": (60, 90, 170), "orange": (220, 140, 60), "red": (170, 50, 50),
          "teal": (40, 130, 130), "yellow": (220, 200, 90), "purple": (120, 70, 140)}
 
 
-@pytest.mark.parametrize("wall", list(WALLS))
-def test_every_skin_tone_on_coloured_walls(wall):
+@pytest.mark.parametrize("wall, tone, fingers", _scenes(WALLS, (0, 3, 5)))
+def test_every_skin_tone_on_coloured_walls(wall, tone, fingers):
     # a coloured wall is not a colour cast: nothing may "white-balance" it to grey (that shifts the
     # skin to the wall's opposite hue; measured: 43 of these 147 scenes left)
-    for tone in SKIN_TONES.values():
-        for fingers in (0, 3, 5):
-            hand, _ = _scene(fingers, width=300)
-            found = perceive(skin_photo(hand, skin=tone, background=WALLS[wall]))
-            assert found.finger_count == fingers and _is_the_hand(found.mask, hand)
+    hand, _ = _scene(fingers, width=300)
+    found = perceive(skin_photo(hand, skin=SKIN_TONES[tone], background=WALLS[wall]))
+    assert found.finger_count == fingers and _is_the_hand(found.mask, hand)
 
 
 def test_a_knuckle_beside_a_finger_is_not_a_finger(monkeypatch):

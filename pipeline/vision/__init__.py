@@ -2,6 +2,6 @@
 
 from .io import load_image
 from .perceive import perceive
-from .shape import PRESHAPES, Finger, HandShape
+from .shape import PRESHAPES, Finger, HandShape, Preshape
 
-__all__ = ["Finger", "HandShape", "PRESHAPES", "load_image", "perceive"]
+__all__ = ["Finger", "HandShape", "PRESHAPES", "Preshape", "load_image", "perceive"]

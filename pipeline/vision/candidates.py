@@ -41,6 +41,37 @@ OPEN_FRACTION = 1 / 22
 #: ... and at most this many pixels (the fingers of a hand small in the frame survive it).
 MAX_OPEN = 7
 
+# Hand-likeness (:func:`assess`): ``size * (palm, solidity, finger terms, weighted) * rectangle
+# penalty * colour penalty``; each term a bell ``exp(-((x - centre) / width) ** 2)`` or a step.
+#: A region under this fraction of the image is too small to be a hand (not scored, not a candidate).
+MIN_AREA = 0.005
+#: A region touching at least this many image sides ...
+SCENE_SIDES = 3
+#: ... and covering more than this fraction of the image is the scene (a wall, a table), not a hand in it.
+SCENE_AREA = 0.6
+#: A palm disc of a smaller radius (pixels) is no palm: the region scores 0.
+MIN_PALM_RADIUS = 2
+#: A region of this fraction of the image is full size; a smaller one's score shrinks in proportion.
+FULL_SIZE = 0.03
+#: The palm disc's share of the hand (cut at the wrist) scores best at this ...
+PALM_SHARE = 0.45
+#: ... and falls to 1/e this far either side (20-70 % keep about half or more).
+PALM_SHARE_WIDTH = 0.3
+#: Solidity (area over the convex hull's) scores best at this (fingers leave gaps in the hull) ...
+SOLIDITY = 0.8
+#: ... and falls to 1/e this far either side (a disc, 1.0, still scores 0.53).
+SOLIDITY_WIDTH = 0.25
+#: A region with no finger-like protrusion, or more than five, keeps this share of the finger term.
+NO_FINGERS = 0.5
+#: Weights of the palm, solidity and finger terms (summing to 1: the fingers say most).
+WEIGHT_PALM, WEIGHT_SOLIDITY, WEIGHT_FINGERS = 0.3, 0.25, 0.45
+#: Rectangularity (area over the minimum-area rectangle's) above this is penalised (furniture, books) ...
+RECTANGULAR = 0.85
+#: ... falling to 1/e this much above it (a full rectangle, 1.0, keeps 1 % of its score).
+RECTANGULAR_WIDTH = 0.07
+#: A chroma spread above :data:`ONE_COLOUR` is penalised, falling to 1/e this much (Lab) above it.
+COLOUR_WIDTH = 6.0
+
 
 def fill_small_holes(blob: np.ndarray, fraction: float = HOLE_FILL) -> np.ndarray:
     """Fill the holes smaller than ``fraction`` of the blob's area (creases, highlights); keep real rings."""
@@ -114,32 +145,39 @@ def assess(blob: np.ndarray, image_area: int, lab: np.ndarray | None = None
     was rejected before the wrist cut (too small, the whole scene).
     """
     area = float(np.count_nonzero(blob))
-    if area < 0.005 * image_area:
+    if area < MIN_AREA * image_area:
         return 0.0, None, None
     sides = int(blob[0].any()) + int(blob[-1].any()) + int(blob[:, 0].any()) + int(blob[:, -1].any())
-    if sides >= 3 and area > 0.6 * image_area:  # a wall, a table: the scene, not a hand in it
+    if sides >= SCENE_SIDES and area > SCENE_AREA * image_area:  # a wall, a table: the scene, not a hand in it
         return 0.0, None, None
     outer = features.outer_contour(features.crop_to_blob(blob)[0])
     (_, (rw, rh), _) = cv2.minAreaRect(outer)
     rectangularity = cv2.contourArea(outer) / max(rw * rh, 1.0)
     hand, p = features.hand_and_palm(blob)
-    if p.radius < 2:
+    if p.radius < MIN_PALM_RADIUS:
         return 0.0, hand, p
     contour = features.outer_contour(hand)
     tips = features.fingertips(contour, p, mask=hand)
     hand_area = float(np.count_nonzero(hand))
     solidity = cv2.contourArea(contour) / max(cv2.contourArea(cv2.convexHull(contour)), 1.0)
-    size = min(1.0, area / (0.03 * image_area))
-    s_palm = np.exp(-((np.pi * p.radius ** 2 / hand_area - 0.45) / 0.3) ** 2)
-    s_sol = np.exp(-((solidity - 0.8) / 0.25) ** 2)
-    s_fingers = 1.0 if 1 <= len(tips) <= 5 else 0.5
-    p_rect = 1.0 if rectangularity < 0.85 else float(np.exp(-((rectangularity - 0.85) / 0.07) ** 2))
+    size = min(1.0, area / (FULL_SIZE * image_area))
+    s_palm = _bell(np.pi * p.radius ** 2 / hand_area, PALM_SHARE, PALM_SHARE_WIDTH)
+    s_sol = _bell(solidity, SOLIDITY, SOLIDITY_WIDTH)
+    s_fingers = 1.0 if 1 <= len(tips) <= 5 else NO_FINGERS
+    p_rect = 1.0 if rectangularity < RECTANGULAR else float(_bell(rectangularity, RECTANGULAR, RECTANGULAR_WIDTH))
     spread = colour_spread(blob, lab) if lab is not None else 0.0
-    p_colour = 1.0 if spread <= ONE_COLOUR else float(np.exp(-((spread - ONE_COLOUR) / 6.0) ** 2))
-    return float(size * (0.3 * s_palm + 0.25 * s_sol + 0.45 * s_fingers) * p_rect * p_colour), hand, p
+    p_colour = 1.0 if spread <= ONE_COLOUR else float(_bell(spread, ONE_COLOUR, COLOUR_WIDTH))
+    shape = WEIGHT_PALM * s_palm + WEIGHT_SOLIDITY * s_sol + WEIGHT_FINGERS * s_fingers
+    return float(size * shape * p_rect * p_colour), hand, p
+
+
+def _bell(x: float, centre: float, width: float) -> float:
+    """``exp(-((x - centre) / width) ** 2)``: 1 at ``centre``, 1/e at ``width`` from it."""
+    return np.exp(-((x - centre) / width) ** 2)
 
 
 def _disc(size: int) -> np.ndarray:
+    """An elliptic structuring element ``size`` pixels across."""
     return cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (size, size))
 
 
@@ -173,14 +211,12 @@ def components(mask: np.ndarray, keep: int, min_area: float) -> list[np.ndarray]
 
 @dataclass(frozen=True)
 class Choice:
-    """The most hand-like region of a foreground mask, and how contested the choice was."""
+    """The most hand-like region of a foreground mask."""
 
     score: float  # its hand-likeness, 0..1 (0 when no region was large enough)
     blob: np.ndarray | None  # the region, 0/1
     hand: np.ndarray | None  # the region without its forearm, 0/1
     palm: features.Palm | None  # the hand's palm
-    hand_like: int  # regions scoring at least MIN_SCORE
-    runner_up: float  # the second-best score, 0 if none
     largest_area: int  # pixels of the largest region (for the "no hand" message)
 
 
@@ -198,23 +234,21 @@ def best_candidate(mask: np.ndarray, rgb: np.ndarray | None, prior: np.ndarray |
     """
     h, w = mask.shape
     mask = clean(mask, photo=rgb is not None)
-    blobs = components(mask, MAX_CANDIDATES, 0.005 * h * w)
+    blobs = components(mask, MAX_CANDIDATES, MIN_AREA * h * w)
     if not blobs:
         n, _, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
-        return Choice(0.0, None, None, None, 0, 0.0, int(stats[1:, cv2.CC_STAT_AREA].max()) if n > 1 else 0)
+        return Choice(0.0, None, None, None, int(stats[1:, cv2.CC_STAT_AREA].max()) if n > 1 else 0)
     lab = None if rgb is None else \
         cv2.cvtColor(cv2.GaussianBlur(rgb, (5, 5), 0), cv2.COLOR_RGB2LAB).astype(np.float32)
     found = [assess(b, h * w, lab) for b in blobs]
 
     def rank(i: int) -> float:
+        """Region ``i``'s score, times :data:`OUTSIDE_PRIOR` when its palm lies outside ``prior``."""
         p = found[i][2]
         if prior is None or p is None:
             return found[i][0]
         x, y = int(min(max(p.center[0], 0), w - 1)), int(min(max(p.center[1], 0), h - 1))
         return found[i][0] * (1.0 if prior[y, x] else OUTSIDE_PRIOR)
 
-    order = sorted(range(len(blobs)), key=lambda i: (rank(i), i), reverse=True)
-    best = order[0]
-    return Choice(found[best][0], blobs[best], found[best][1], found[best][2],
-                  sum(1 for f in found if f[0] >= MIN_SCORE),
-                  found[order[1]][0] if len(order) > 1 else 0.0, int(np.count_nonzero(blobs[0])))
+    best = sorted(range(len(blobs)), key=lambda i: (rank(i), i), reverse=True)[0]  # ties: the later region
+    return Choice(found[best][0], blobs[best], found[best][1], found[best][2], int(np.count_nonzero(blobs[0])))

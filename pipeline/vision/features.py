@@ -32,19 +32,43 @@ PRESSED_REACH = 0.6
 MAX_WIDTH = 1.1
 #: A finger sticks out beyond the palm disc at least this many times its own width.
 MIN_ASPECT = 1.3
-#: Split a peak twice a finger wide into two pressed fingers.
-SPLIT_PRESSED = True
 #: Typical finger width (palm radii) when no single finger shows it.
 FINGER_WIDTH = 0.5
+#: A tip narrower than this (palm radii) is clearly one finger (it sets the typical width) ...
+SINGLE_WIDTH = 0.7
+#: ... and one at least this many typical widths wide is two pressed fingers (:func:`split_pressed`) ...
+PRESSED_WIDTHS = 1.7
+#: ... whose tips go this fraction of its width to either side (the middle of each half).
+PRESSED_OFFSET = 0.25
 #: A finger sticks out beyond the palm at least this fraction of the longest one's length;
 #: a shorter peak beside long fingers is a knuckle or the side of a curled finger.
 MIN_RELATIVE_LENGTH = 0.4
 #: Contour points within this angle of the arm direction are the wrist, not fingers.
 ARM_HALF_ANGLE = np.deg2rad(55)
+#: Inner contours under this fraction of the hand's area are creases, not a ring (:func:`holes`).
+MIN_HOLE = 0.01
+# A tip curls round a hole (:func:`closed_by_hole`) when the hole's centre lies, in palm radii,
+#: beyond this along the line palm -> tip (outside the palm disc) ...
+RING_FROM = 0.6
+#: ... at most this beyond the tip ...
+RING_BEYOND_TIP = 0.5
+#: ... and within this across the line.
+RING_ACROSS = 1.0
+# The thumb (:func:`thumb_index`), angles from "up" (away from the arm):
+#: a lone finger is the thumb when it points further aside than this ...
+THUMB_ALONE = np.deg2rad(55)
+#: ... an outermost finger when its gap to the next is wider than this ...
+THUMB_GAP = np.deg2rad(28)
+#: ... and this many times the widest gap among the others ...
+THUMB_GAP_RATIO = 1.3
+#: ... and it points further aside than this.
+THUMB_ASIDE = np.deg2rad(30)
 
 
 @dataclass(frozen=True)
 class Palm:
+    """The palm: its largest inscribed disc and the direction of the arm."""
+
     center: np.ndarray  # (x, y)
     radius: float
     arm: np.ndarray  # unit vector from the palm towards the wrist/arm
@@ -152,6 +176,8 @@ def outer_contour(mask: np.ndarray) -> np.ndarray:
 
 @dataclass(frozen=True)
 class Tip:
+    """A fingertip: where it is and the measurements that made it one."""
+
     point: np.ndarray  # (x, y)
     reach: float  # distance from the palm centre, in palm radii
     prominence: float  # in palm radii
@@ -201,6 +227,7 @@ def finger_widths(mask: np.ndarray, p: Palm, tips: list["Tip"]) -> list[float]:
 
 
 def _in_arc(angle: float, start: float, span: float) -> bool:
+    """Whether ``angle`` lies on the arc from ``start`` over ``span`` towards larger angles (radians)."""
     return (angle - start) % (2 * np.pi) <= span + 1e-9
 
 
@@ -249,26 +276,27 @@ def fingertips(contour: np.ndarray, p: Palm, extended: float | None = None,
         # a finger is elongated; a knuckle or a fist's corner is about as wide as it sticks out
         # (tested before splitting, so a wide knuckle is not rescued as two thin fingers)
         keep = [(t, wd) for t, wd in keep if not t.reach - 1.0 < MIN_ASPECT * wd]
-        tips = split_pressed(keep, p) if SPLIT_PRESSED else [t for t, _ in keep]
+        tips = split_pressed(keep, p)
     return tips
 
 
 def split_pressed(tips_widths: list[tuple["Tip", float]], p: Palm) -> list["Tip"]:
     """Two fingers pressed together show one peak of twice a finger's width: split it in two.
 
-    The typical width is the median of the clearly single fingers (else
-    ``FINGER_WIDTH``); a tip at least ``1.7x`` as wide is two fingers, whose
-    tips are placed a quarter of the width to either side.
+    The typical width is the median of the clearly single fingers (under
+    :data:`SINGLE_WIDTH`, else :data:`FINGER_WIDTH`); a tip at least
+    :data:`PRESSED_WIDTHS` times as wide is two fingers, whose tips are placed
+    :data:`PRESSED_OFFSET` of the width to either side.
     """
-    singles = [wd for _, wd in tips_widths if np.isfinite(wd) and wd < 0.7]
+    singles = [wd for _, wd in tips_widths if np.isfinite(wd) and wd < SINGLE_WIDTH]
     typical = float(np.median(singles)) if singles else FINGER_WIDTH
     out = []
     for t, wd in tips_widths:
-        if np.isfinite(wd) and wd >= 1.7 * typical:
+        if np.isfinite(wd) and wd >= PRESSED_WIDTHS * typical:
             # across the finger: perpendicular to its direction from the palm centre
             d = (t.point - p.center) / max(np.hypot(*(t.point - p.center)), 1e-9)
-            off = 0.25 * wd * p.radius * np.array([-d[1], d[0]])
-            da = 0.25 * wd / max(t.reach, 1e-9)
+            off = PRESSED_OFFSET * wd * p.radius * np.array([-d[1], d[0]])
+            da = PRESSED_OFFSET * wd / max(t.reach, 1e-9)
             out.append(Tip(t.point - off, t.reach, t.prominence, t.angle - da))
             out.append(Tip(t.point + off, t.reach, t.prominence, t.angle + da))
         else:
@@ -295,8 +323,12 @@ def drop_short(tips: list[Tip], fraction: float | None = None) -> list[Tip]:
     return [t for t in tips if t.reach - 1.0 >= fraction * top]
 
 
-def holes(mask: np.ndarray, min_fraction: float = 0.01) -> list[np.ndarray]:
-    """Inner contours (real holes such as the ring of an OK sign) above ``min_fraction`` of the area."""
+def holes(mask: np.ndarray, min_fraction: float | None = None) -> list[np.ndarray]:
+    """Inner contours (real holes such as the ring of an OK sign) above ``min_fraction`` of the area.
+
+    ``min_fraction`` defaults to :data:`MIN_HOLE`.
+    """
+    min_fraction = MIN_HOLE if min_fraction is None else min_fraction
     cnts, hier = cv2.findContours(mask, cv2.RETR_CCOMP, cv2.CHAIN_APPROX_NONE)
     if hier is None:
         return []
@@ -308,7 +340,8 @@ def holes(mask: np.ndarray, min_fraction: float = 0.01) -> list[np.ndarray]:
 def closed_by_hole(tip: Tip, p: Palm, hole_list: list[np.ndarray]) -> bool:
     """Whether a tip curls round a hole (a finger closing a ring with the thumb, not extended).
 
-    True when a hole's centre lies near the segment palm -> tip, beyond the palm.
+    True when a hole's centre lies near the segment palm -> tip, beyond the palm
+    (:data:`RING_FROM`, :data:`RING_BEYOND_TIP`, :data:`RING_ACROSS`).
     """
     seg = tip.point - p.center
     length = max(np.hypot(*seg), 1e-9)
@@ -317,22 +350,28 @@ def closed_by_hole(tip: Tip, p: Palm, hole_list: list[np.ndarray]) -> bool:
         c = h.mean(axis=0) - p.center
         along = c @ u
         across = abs(c[0] * u[1] - c[1] * u[0])
-        if 0.6 * p.radius < along < length + 0.5 * p.radius and across < 1.0 * p.radius:
+        if RING_FROM * p.radius < along < length + RING_BEYOND_TIP * p.radius and across < RING_ACROSS * p.radius:
             return True
     return False
 
 
 def thumb_index(tips: list[Tip]) -> int | None:
-    """Which tip is the thumb, when the geometry says so (an outermost finger set well apart)."""
+    """Which tip is the thumb, when the geometry says so (an outermost finger set well apart).
+
+    A lone tip is the thumb when it points aside by :data:`THUMB_ALONE`; of several, the
+    outermost one beside the widest end gap, when that gap is wider than :data:`THUMB_GAP`
+    and :data:`THUMB_GAP_RATIO` times any gap among the others, and it points aside by
+    :data:`THUMB_ASIDE`. ``None`` when the geometry does not say.
+    """
     if not tips:
         return None
     if len(tips) == 1:
-        return 0 if abs(tips[0].angle) > np.deg2rad(55) else None
+        return 0 if abs(tips[0].angle) > THUMB_ALONE else None
     gaps = [tips[1].angle - tips[0].angle, tips[-1].angle - tips[-2].angle]
     side = int(np.argmax(gaps))
     k = 0 if side == 0 else len(tips) - 1
     others = [t for i, t in enumerate(tips) if i != k]
     inner = np.diff([t.angle for t in others]).max(initial=0.0) if len(others) > 1 else 0.0
-    if gaps[side] > np.deg2rad(28) and gaps[side] > 1.3 * inner and abs(tips[k].angle) > np.deg2rad(30):
+    if gaps[side] > THUMB_GAP and gaps[side] > THUMB_GAP_RATIO * inner and abs(tips[k].angle) > THUMB_ASIDE:
         return k
     return None

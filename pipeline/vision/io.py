@@ -26,6 +26,7 @@ LOAD_MAX_SIDE = 2048
 
 
 def _check_size(w: int, h: int, what: str) -> None:
+    """Raise :class:`InvalidImage` for a zero, too large or too small size (``what``: the file, for the message)."""
     if w <= 0 or h <= 0:
         raise InvalidImage(f"{what} has zero size ({w}x{h})")
     if w * h > MAX_PIXELS:
@@ -139,6 +140,7 @@ def _shrink(rgb: np.ndarray) -> np.ndarray:
 
 
 def _pil_to_rgb8(im: Image.Image, name: str) -> np.ndarray:
+    """A Pillow image of any mode (16-bit, float, palette, alpha) as RGB uint8."""
     mode = im.mode
     if mode in ("I;16", "I;16B", "I;16L", "I"):
         a = np.asarray(im, dtype=np.int64)

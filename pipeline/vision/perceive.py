@@ -6,20 +6,28 @@ cuts it out of a crop around it) for photos, the classical path (the
 colour/shape stage over the whole photo at a bounded working size, with a
 closer look at a small hand) for binary silhouettes and as the fallback.
 Every result is mapped back to input pixel coordinates.
+
+:func:`perceive` is the list of steps, each a function here: :func:`find_hand`
+(the segmenter), :func:`finger_features` (holes, fingertips, thumb, skeleton at
+working pixels), :func:`mask_at_input` (the mask pasted back at input size),
+:func:`outline` (contour, hull, convexity defects) and :func:`hand_shape`
+(everything mapped back and labelled).
 """
 
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import cv2
 import numpy as np
 
 from . import classify, features
+from .features import Tip
 from .io import load_image
-from .segment import is_binary
-from .segmenters import Segmenter, choose
+from .segment import Segmentation, is_binary
+from .segmenters import Found, Segmenter, choose
 from .shape import Finger, HandShape
 from .skeleton import finger_polylines
 
@@ -60,76 +68,159 @@ def perceive(source: str | Path | np.ndarray, work_side: int = WORK_SIDE,
     >>> _ = cv2.rectangle(img, (38, 95), (62, 119), 255, -1)     # wrist
     >>> hand = perceive(img)
     >>> hand.finger_count, hand.preshape
-    (1, 'point')
+    (1, <Preshape.POINT: 'point'>)
+    >>> hand.preshape == "point"
+    True
     """
-    t0 = time.perf_counter()
+    watch = Stopwatch()
     rgb = load_image(source)
-    t_load = time.perf_counter()
-    H, W = rgb.shape[:2]
+    watch.lap("load")
+    found = find_hand(rgb, work_side, segmenter)
+    watch.lap("segment")
+    feats = finger_features(found.seg)
+    watch.lap("features")
+    mask = mask_at_input(found, rgb.shape[:2])
+    return hand_shape(found, feats, mask, outline(mask), rgb.shape[:2], watch)
+
+
+class Stopwatch:
+    """Seconds spent in each named step, and in all of them since it was made."""
+
+    def __init__(self) -> None:
+        """Start the watch now."""
+        self.start = self.last = time.perf_counter()
+        self.laps: dict[str, float] = {}
+
+    def lap(self, name: str) -> None:
+        """Record the time since the previous lap (or the start) as step ``name``."""
+        now = time.perf_counter()
+        self.laps[name] = now - self.last
+        self.last = now
+
+    def timings(self) -> dict[str, float]:
+        """The laps and ``'total'``, the time since the start."""
+        return {**self.laps, "total": time.perf_counter() - self.start}
+
+
+def find_hand(rgb: np.ndarray, work_side: int, segmenter: str | Segmenter) -> Found:
+    """Cut the hand out with the segmenter chosen for this image (:func:`.segmenters.choose`)."""
     binary = is_binary(rgb)
     chosen = choose(binary, segmenter) if isinstance(segmenter, str) else segmenter
-    found = chosen.find(rgb, binary, work_side)
-    seg, box, scale = found.seg, found.box, found.scale
-    t_seg = time.perf_counter()
-    hand, p = seg.hand, seg.palm
-    contour = features.outer_contour(hand)
-    hole_list = features.holes(hand)
-    tips = features.fingertips(contour, p, mask=hand)
+    return chosen.find(rgb, binary, work_side)
+
+
+@dataclass(frozen=True)
+class Features:
+    """What :func:`finger_features` finds, in working pixels."""
+
+    holes: list[np.ndarray]  # real holes (a ring), inner contours
+    tips: list[Tip]  # extended fingertips, ordered by angle
+    thumb: int | None  # which of ``tips`` is the thumb
+    lines: list[np.ndarray]  # one skeleton polyline per tip, palm -> tip
+
+
+def finger_features(seg: Segmentation) -> Features:
+    """Holes, extended fingertips, the thumb and each finger's skeleton on the segmented hand."""
+    hole_list = features.holes(seg.hand)
+    tips = extended_tips(seg.hand, seg.palm, hole_list)
+    lines = finger_polylines(seg.hand, seg.palm.center, [t.point for t in tips])
+    return Features(hole_list, tips, features.thumb_index(tips), lines)
+
+
+def extended_tips(hand: np.ndarray, p: features.Palm, hole_list: list[np.ndarray]) -> list[Tip]:
+    """Fingertips, less those curling round a hole, at most five, less those short beside the longest."""
+    tips = features.fingertips(features.outer_contour(hand), p, mask=hand)
     tips = [t for t in tips if not features.closed_by_hole(t, p, hole_list)][:5]
-    tips = features.drop_short(tips)
-    thumb = features.thumb_index(tips)
-    lines = finger_polylines(hand, p.center, [t.point for t in tips])
-    t_feat = time.perf_counter()
+    return features.drop_short(tips)
 
-    inv = 1.0 / scale
-    x0, y0, x1, y1 = box
 
-    def to_input(pts: np.ndarray) -> np.ndarray:
-        return pts * inv + (x0, y0)
-
-    # the hand mask at input pixels (a closer look's crop pasted back where it was cut)
-    cw, ch = x1 - x0, y1 - y0
-    if scale < 1.0:
-        crop = cv2.resize(hand, (cw, ch), interpolation=cv2.INTER_NEAREST)
-    elif scale > 1.0:  # majority vote of the working pixels under each input pixel
-        crop = (cv2.resize(hand.astype(np.float32), (cw, ch), interpolation=cv2.INTER_AREA) >= 0.5).astype(np.uint8)
-    else:
-        crop = hand
+def mask_at_input(found: Found, size: tuple[int, int]) -> np.ndarray:
+    """The hand mask at input pixels ``size`` (h, w): the segmented image resized and pasted where it was cut."""
+    H, W = size
+    x0, y0, x1, y1 = found.box
+    crop = resize_mask(found.seg.hand, (x1 - x0, y1 - y0), found.scale)
     if (x0, y0, x1, y1) == (0, 0, W, H):
-        mask = crop
-    else:
-        mask = np.zeros((H, W), np.uint8)
-        mask[y0:y1, x0:x1] = crop
-    contour_in = features.outer_contour(mask)
-    hull_idx = cv2.convexHull(contour_in.reshape(-1, 1, 2), returnPoints=False)
+        return crop
+    mask = np.zeros((H, W), np.uint8)
+    mask[y0:y1, x0:x1] = crop
+    return mask
+
+
+def resize_mask(hand: np.ndarray, size: tuple[int, int], scale: float) -> np.ndarray:
+    """A 0/1 mask resized to ``size`` (w, h): nearest when enlarging, a majority vote when shrinking."""
+    if scale < 1.0:
+        return cv2.resize(hand, size, interpolation=cv2.INTER_NEAREST)
+    if scale > 1.0:  # majority vote of the working pixels under each input pixel
+        return (cv2.resize(hand.astype(np.float32), size, interpolation=cv2.INTER_AREA) >= 0.5).astype(np.uint8)
+    return hand
+
+
+@dataclass(frozen=True)
+class Outline:
+    """The outer contour of a mask, its convex hull and convexity defects (see :class:`HandShape`)."""
+
+    contour: np.ndarray  # (n, 2) int
+    hull: np.ndarray  # (m, 2) int, points of the contour
+    defects: np.ndarray  # (k, 4) int
+
+
+def outline(mask: np.ndarray) -> Outline:
+    """Outer contour, convex hull and convexity defects of ``mask``."""
+    contour = features.outer_contour(mask)
+    hull_idx = cv2.convexHull(contour.reshape(-1, 1, 2), returnPoints=False)
+    return Outline(contour, contour[hull_idx.reshape(-1)], convexity_defects(contour, hull_idx))
+
+
+def convexity_defects(contour: np.ndarray, hull_idx: np.ndarray) -> np.ndarray:
+    """``cv2.convexityDefects`` as a ``(k, 4)`` int array, empty when there are none or OpenCV refuses."""
     try:
-        defects = cv2.convexityDefects(contour_in.reshape(-1, 1, 2), hull_idx)
+        defects = cv2.convexityDefects(contour.reshape(-1, 1, 2), hull_idx)
     except cv2.error:  # self-intersecting contour (rare, tiny masks)
         defects = None
-    defects = np.zeros((0, 4), int) if defects is None else np.asarray(defects).reshape(-1, 4)
-    fingers = tuple(Finger(to_input(t.point), to_input(line), t.reach, i == thumb) for i, (t, line) in
-                    enumerate(zip(tips, lines)))
-    count = len(fingers)
+    return np.zeros((0, 4), int) if defects is None else np.asarray(defects).reshape(-1, 4)
+
+
+def orientation_deg(p: features.Palm) -> float:
+    """Direction from the wrist to the fingers in degrees: 0 = up, clockwise positive."""
     up = -p.arm
-    orientation = float(np.degrees(np.arctan2(up[0], -up[1])))
+    return float(np.degrees(np.arctan2(up[0], -up[1])))
+
+
+def hand_shape(found: Found, feats: Features, mask: np.ndarray, out: Outline, size: tuple[int, int],
+               watch: Stopwatch) -> HandShape:
+    """The :class:`HandShape`: working-pixel features mapped to input pixels, counted and labelled.
+
+    ``mask`` is the hand at the input's ``size`` (h, w) (:func:`mask_at_input`), ``out`` its :func:`outline`;
+    ``watch`` gives the timings, read last, so that ``'total'`` covers every step.
+    """
+    seg, p = found.seg, found.seg.palm
+    inv = 1.0 / found.scale
+    offset = (found.box[0], found.box[1])
+
+    def to_input(pts: np.ndarray) -> np.ndarray:
+        """Working pixels -> input pixels."""
+        return pts * inv + offset
+
+    fingers = tuple(Finger(to_input(t.point), to_input(line), t.reach, i == feats.thumb)
+                    for i, (t, line) in enumerate(zip(feats.tips, feats.lines)))
+    det = found.detection
     return HandShape(
         mask=mask,
-        contour=contour_in,
-        hull=contour_in[hull_idx.reshape(-1)],
-        defects=defects,
+        contour=out.contour,
+        hull=out.hull,
+        defects=out.defects,
         palm_center=to_input(p.center),
         palm_radius=p.radius * inv,
-        orientation=orientation,
+        orientation=orientation_deg(p),
         fingers=fingers,
-        holes=tuple(to_input(h) for h in hole_list),
-        finger_count=count,
-        preshape=classify.preshape(count, ring=bool(hole_list)),
-        confidence=classify.confidence(tips, seg.score),
-        image_size=(W, H),
+        holes=tuple(to_input(h) for h in feats.holes),
+        finger_count=len(fingers),
+        preshape=classify.preshape(len(fingers), ring=bool(feats.holes)),
+        confidence=classify.confidence(feats.tips, seg.score),
+        image_size=(size[1], size[0]),
         segmentation=seg.method,
         path=found.path,
-        detection=None if found.detection is None else found.detection.score,
-        detection_box=None if found.detection is None else tuple(round(v, 1) for v in found.detection.box),
-        timings={"load": t_load - t0, "segment": t_seg - t_load, "features": t_feat - t_seg,
-                 "total": time.perf_counter() - t0},
+        detection=None if det is None else det.score,
+        detection_box=None if det is None else tuple(round(v, 1) for v in det.box),
+        timings=watch.timings(),
     )

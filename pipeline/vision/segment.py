@@ -38,6 +38,32 @@ RETRY_ACCEPT = 0.4
 _SKIN_MEAN = np.array([152.0, 110.0])
 _SKIN_COV = np.array([[110.0, -60.0], [-60.0, 110.0]])
 
+# The score map (:func:`skin_score`).
+#: Image quantiles and the silhouette test are taken on a regular sample of about this many pixels.
+SAMPLE_PIXELS = 20_000
+#: The background model is fitted to a border ring 1/BORDER_DIVISOR of the short side wide (at least 2 px) ...
+BORDER_DIVISOR = 20
+#: ... keeping the sides whose median colour lies within this Lab distance of the whole border's
+#: (the arm entering through one side leaves that side out).
+BORDER_AGREE = 25.0
+#: Added to the background's Lab covariance (L, a, b): tolerant of brightness (vignetting, shade),
+#: hardly of chroma.
+BG_COV_FLOOR = (900.0, 4.0, 4.0)
+#: The skin model is refitted to pixels above this percentile of the generic skin likelihood ...
+SKIN_SEED_PERCENTILE = 80
+#: ... and above this percentile of the distance from the background model ...
+BG_SEED_PERCENTILE = 60
+#: ... when more than this many pixels are both (else the generic model stays).
+MIN_SEED_PIXELS = 50
+#: Added to the refitted skin covariance (Cr, Cb): a uniform patch of skin still gives a usable model.
+SKIN_COV_FLOOR = (9.0, 9.0)
+#: Skin log-likelihoods this far below the image's best map linearly to 0 (the best to 1).
+SKIN_LOGLIK_RANGE = 30.0
+#: A background (Mahalanobis) distance of this or more is surely not background (maps to 1).
+BG_DIST_FULL = 6.0
+#: The score's weight of the skin term; the background term has the rest.
+SKIN_WEIGHT = 0.5
+
 
 @dataclass(frozen=True)
 class Segmentation:
@@ -48,17 +74,15 @@ class Segmentation:
     palm: Palm  # the hand's palm disc and the arm's direction
     method: str  # 'binary' or 'colour'
     score: float  # hand-likeness of the chosen blob, 0..1
-    candidates: int  # hand-like candidate blobs considered
-    runner_up: float  # score of the second-best candidate (ambiguity), 0 if none
 
 
 def is_binary(rgb: np.ndarray) -> bool:
     """Whether the image is a silhouette: grey, and nearly all pixels near black or white.
 
-    Decided on a regular sample of about 20 000 pixels: a pixel is grey when no
+    Decided on a regular sample of about :data:`SAMPLE_PIXELS` pixels: a pixel is grey when no
     channel is more than 24 from the pixel's mean.
     """
-    step = max(1, int(np.sqrt(rgb.shape[0] * rgb.shape[1] / 20_000)))
+    step = max(1, int(np.sqrt(rgb.shape[0] * rgb.shape[1] / SAMPLE_PIXELS)))
     s = np.ascontiguousarray(rgb[::step, ::step]).astype(np.int16)
     total = s.sum(axis=2, dtype=np.int16)
     for i in range(s.shape[2]):  # |c - mean| > 24  <=>  |3c - sum| > 72, in integers
@@ -84,6 +108,7 @@ def _mahalanobis_sq(x: np.ndarray, mean: np.ndarray, cov: np.ndarray) -> np.ndar
 
 
 def _gauss_loglik(x: np.ndarray, mean: np.ndarray, cov: np.ndarray) -> np.ndarray:
+    """Gaussian log-likelihood per pixel, up to the constant ``-k/2 log(2 pi)``."""
     return -0.5 * _mahalanobis_sq(x, mean, cov) - np.float32(0.5 * np.log(np.linalg.det(cov) + 1e-12))
 
 
@@ -95,26 +120,27 @@ def skin_score(rgb: np.ndarray) -> np.ndarray:
     # background: the border ring; the hand may enter through one side, so keep the
     # sides whose colour agrees with the majority of the border
     h, w = rgb.shape[:2]
-    b = max(2, min(h, w) // 20)
+    b = max(2, min(h, w) // BORDER_DIVISOR)
     sides = [lab[:b].reshape(-1, 3), lab[-b:].reshape(-1, 3), lab[:, :b].reshape(-1, 3), lab[:, -b:].reshape(-1, 3)]
     med = np.median(np.vstack(sides), axis=0)
-    keep = [s for s in sides if np.linalg.norm(np.median(s, axis=0) - med) < 25] or sides
+    keep = [s for s in sides if np.linalg.norm(np.median(s, axis=0) - med) < BORDER_AGREE] or sides
     bg = np.vstack(keep)
     bg_mean = bg.mean(axis=0)
-    bg_cov = np.cov(bg.T) + np.diag([900.0, 4.0, 4.0])  # tolerant of brightness (vignetting, shade)
+    bg_cov = np.cov(bg.T) + np.diag(BG_COV_FLOOR)
     bg_dist = np.sqrt(_mahalanobis_sq(lab, bg_mean, bg_cov))
     # skin: generic model, refitted to this image's most skin-like, non-background pixels
     ll = _gauss_loglik(crcb, _SKIN_MEAN, _SKIN_COV)
-    step = max(1, int(np.sqrt(ll.size / 20_000)))  # quantiles from a regular sample
-    seed = (ll > np.percentile(ll[::step, ::step], 80)) & (bg_dist > np.percentile(bg_dist[::step, ::step], 60))
-    if np.count_nonzero(seed) > 50:
+    step = max(1, int(np.sqrt(ll.size / SAMPLE_PIXELS)))  # quantiles from a regular sample
+    seed = (ll > np.percentile(ll[::step, ::step], SKIN_SEED_PERCENTILE)) & \
+        (bg_dist > np.percentile(bg_dist[::step, ::step], BG_SEED_PERCENTILE))
+    if np.count_nonzero(seed) > MIN_SEED_PIXELS:
         px = crcb[seed]
-        mean = 0.5 * (px.mean(axis=0) + _SKIN_MEAN)
-        cov = np.cov(px.T) + np.diag([9.0, 9.0])
+        mean = 0.5 * (px.mean(axis=0) + _SKIN_MEAN)  # half-way between this image's skin and the generic
+        cov = np.cov(px.T) + np.diag(SKIN_COV_FLOOR)
         ll = _gauss_loglik(crcb, mean, cov)
-    skin = np.clip(ll - ll.max(), -30, 0) / 30.0 + 1.0  # 0 .. 1
-    bgs = np.clip(bg_dist / 6.0, 0, 1)
-    return (0.5 * skin + 0.5 * bgs).astype(np.float32)
+    skin = np.clip(ll - ll.max(), -SKIN_LOGLIK_RANGE, 0) / SKIN_LOGLIK_RANGE + 1.0  # 0 .. 1
+    bgs = np.clip(bg_dist / BG_DIST_FULL, 0, 1)
+    return (SKIN_WEIGHT * skin + (1.0 - SKIN_WEIGHT) * bgs).astype(np.float32)
 
 
 def _grabcut(rgb: np.ndarray, passed: np.ndarray, roi: np.ndarray, iterations: int) -> np.ndarray:
@@ -185,5 +211,4 @@ def segment(rgb: np.ndarray, binary: bool | None = None, roi: np.ndarray | None 
     if choice.blob is None or choice.score < MIN_SCORE:
         raise NoHandFound(f"no hand-like region found (best candidate {choice.largest_area} px, "
                           f"{100.0 * choice.largest_area / (h * w):.1f} % of the image)")
-    return Segmentation(choice.blob, choice.hand, choice.palm, method, choice.score, choice.hand_like,
-                        choice.runner_up)
+    return Segmentation(choice.blob, choice.hand, choice.palm, method, choice.score)

@@ -84,7 +84,9 @@ class Segmenter(Protocol):
 
     name: str
 
-    def find(self, rgb: np.ndarray, binary: bool, work_side: int) -> Found: ...
+    def find(self, rgb: np.ndarray, binary: bool, work_side: int) -> Found:
+        """The hand in ``rgb`` (``binary``: a silhouette), segmented at about ``work_side`` pixels."""
+        ...
 
 
 def border_spread(rgb: np.ndarray) -> float:
@@ -141,6 +143,7 @@ class Classical:
     name = "classical"
 
     def find(self, rgb: np.ndarray, binary: bool, work_side: int) -> Found:
+        """Segment the whole image at the working size (twice it when nothing is found), then look closer."""
         H, W = rgb.shape[:2]
         scale = min(1.0, work_side / max(H, W))
         if max(H, W) < MIN_PHOTO_SIDE and not binary:
@@ -184,6 +187,7 @@ class Learned:
         self.fallback = fallback or Classical()
 
     def find(self, rgb: np.ndarray, binary: bool, work_side: int) -> Found:
+        """Detect, keep a plain photo's classical find, else segment the crop around the box."""
         H, W = rgb.shape[:2]
         det = self.detector.detect(rgb)
         plain_miss = None
@@ -210,6 +214,7 @@ class Learned:
         work = resample(rgb[cy0:cy1, cx0:cx1], scale)
 
         def grown(frac: float) -> np.ndarray:
+            """The detected box grown by ``frac`` of its side, as a 0/1 mask of the crop."""
             out = np.zeros(work.shape[:2], np.uint8)
             g = frac * max(bw, bh)
             rx0, ry0 = int((x0 - g - cx0) * scale), int((y0 - g - cy0) * scale)
@@ -225,6 +230,7 @@ class Learned:
         return Found(seg, (cx0, cy0, cx1, cy1), scale, self.name, det)
 
     def _fallback(self, rgb, binary, work_side, det) -> Found:
+        """The fallback segmenter's find, with the detector's ``det`` recorded on it."""
         f = self.fallback.find(rgb, binary, work_side)
         return Found(f.seg, f.box, f.scale, f.path, det)
 

@@ -1,12 +1,43 @@
-"""The contract between vision and mapper: :class:`HandShape`."""
+"""The contract between vision and mapper: :class:`HandShape`, and its preshape labels :class:`Preshape`.
+
+A new preshape label touches two files: a member of :class:`Preshape` here,
+and the rule that gives it in :func:`.classify.preshape`. (The mapper treats
+only the ring labels, ``ok`` and ``O_ring``, specially, in
+``pipeline/mapper/build.py``; a new ring label would be named there too.)
+"""
 
 from __future__ import annotations
 
+import enum
 from dataclasses import dataclass, field
 
 import numpy as np
 
-PRESHAPES = ("fist", "point", "V", "three", "four", "open_palm", "ok", "O_ring")
+
+class Preshape(enum.StrEnum):
+    """The preshape labels the vision stage gives a hand.
+
+    A ``str`` enum: a member equals, hashes, formats and JSON-encodes as its
+    plain string, so ``hand.preshape == "ok"`` and written results read as before.
+
+    Examples
+    --------
+    >>> Preshape("ok") is Preshape.OK, Preshape.OK == "ok", f"{Preshape.O_RING}"
+    (True, True, 'O_ring')
+    """
+
+    FIST = "fist"
+    POINT = "point"
+    V = "V"
+    THREE = "three"
+    FOUR = "four"
+    OPEN_PALM = "open_palm"
+    OK = "ok"  # thumb and index close a ring, other fingers extended
+    O_RING = "O_ring"  # a ring, no finger extended
+
+
+#: The preshape labels as plain strings (kept for callers that want the names).
+PRESHAPES = tuple(p.value for p in Preshape)
 
 
 @dataclass(frozen=True)
@@ -38,7 +69,8 @@ class HandShape:
     holes : tuple of (n, 2) int arrays
         Real holes (the ring of an OK / O sign).
     finger_count, preshape, confidence
-        0-5 extended fingers, a label from :data:`PRESHAPES`, and a 0..1 confidence.
+        0-5 extended fingers, a :class:`Preshape` (any of :data:`PRESHAPES` is accepted and
+        turned into one; anything else raises ``ValueError``), and a 0..1 confidence.
     path, detection, detection_box
         Which segmenter ran (``'learned'`` or ``'classical'``), the detector's confidence
         (0..1) and box, ``None`` when the detector did not run.
@@ -54,7 +86,7 @@ class HandShape:
     fingers: tuple[Finger, ...]
     holes: tuple[np.ndarray, ...]
     finger_count: int
-    preshape: str
+    preshape: Preshape
     confidence: float
     image_size: tuple[int, int]  # (width, height)
     segmentation: str = "colour"
@@ -62,6 +94,15 @@ class HandShape:
     detection: float | None = None  # the detector's confidence (heat-map peak, 0..1); None: it did not run
     detection_box: tuple[float, float, float, float] | None = None  # its box (x0, y0, x1, y1), input pixels
     timings: dict = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        """Refuse an unknown preshape label; store a known one as its :class:`Preshape`."""
+        try:
+            label = Preshape(self.preshape)
+        except ValueError:
+            raise ValueError(f"unknown preshape {self.preshape!r}: expected one of "
+                             f"{', '.join(PRESHAPES)}") from None
+        object.__setattr__(self, "preshape", label)
 
     @property
     def fingertips(self) -> np.ndarray:
@@ -83,13 +124,14 @@ class HandShape:
 
     @property
     def area(self) -> int:
+        """Pixels of the hand mask."""
         return int(np.count_nonzero(self.mask))
 
     def to_json(self) -> dict:
         """JSON-ready summary (what ``fluidhand perceive`` writes to ``hand.json``)."""
         return {
             "finger_count": self.finger_count,
-            "preshape": self.preshape,
+            "preshape": self.preshape.value,  # the plain string
             "confidence": round(self.confidence, 3),
             "fingertips": [[round(float(v), 1) for v in t] for t in self.fingertips],
             "thumb": self.thumb,

@@ -18,6 +18,7 @@ from .features import crop_to_blob
 
 
 def _graph(skel: np.ndarray):
+    """The skeleton's 8-connected pixel graph (sparse, edge weights 1 or sqrt 2) and its pixels' (x, y)."""
     ys, xs = np.nonzero(skel)
     idx = -np.ones(skel.shape, np.int64)
     idx[ys, xs] = np.arange(len(xs))
