@@ -16,7 +16,8 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 from scipy.ndimage import gaussian_filter1d
-from scipy.signal import find_peaks
+
+from .peaks import find_peaks  # scipy.signal's selection, without its 0.7 s import
 
 #: A fingertip reaches at least this many palm radii from the palm centre.
 EXTENDED = 1.6
@@ -259,10 +260,10 @@ def fingertips(contour: np.ndarray, p: Palm, extended: float | None = None,
     rolled = np.roll(prof, -start)
     padded = np.concatenate([[0.0], rolled, [0.0]])
     sep = max(3, int(PRESSED_SEPARATION * p.radius))
-    peaks, props = find_peaks(padded, height=extended, prominence=PRESSED_PROMINENCE, distance=sep)
+    peaks, prominences = find_peaks(padded, height=extended, prominence=PRESSED_PROMINENCE, distance=sep)
     up = -p.arm
     tips = []
-    for k, prom in zip(peaks, props["prominences"]):
+    for k, prom in zip(peaks, prominences):
         i = (k - 1 + start) % n
         if prom < prominence and d[i] < extended + PRESSED_REACH:
             continue
