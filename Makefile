@@ -4,7 +4,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test bench demos clean browser
+.PHONY: demo test bench demos clean browser bench-pysph
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -35,6 +35,16 @@ demos: $(STAMP)
 ## bench: SPH throughput table
 bench: $(STAMP)
 	$(PY) benchmarks/bench_sph.py
+
+## bench-pysph: PySPH 1.0b2 built from its sdist in .venv-pysph (once, about 3-6 minutes), then
+## fluidhand and PySPH side by side on the same scene (table 3 of benchmarks/bench_sph.py)
+bench-pysph: $(STAMP)
+	@test -f .venv-pysph/.installed || { \
+	  $(PYTHON) -m venv .venv-pysph && \
+	  .venv-pysph/bin/python -m pip install -q --upgrade pip && \
+	  .venv-pysph/bin/python -m pip install -q --no-binary pysph "pysph==1.0b2" && \
+	  touch .venv-pysph/.installed; }
+	$(PY) benchmarks/bench_sph.py --pysph-only
 
 clean:
 	rm -rf $(VENV) out .pytest_cache
