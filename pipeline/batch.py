@@ -29,10 +29,10 @@ import signal
 import sys
 import time
 import zlib
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
-from .batch_exec import BatchError, check_scheduler, run_dask, run_local
+from .batch_exec import BatchError, Outcome, check_scheduler, run_dask, run_local
 from .errors import FluidhandError
 from .outputs import is_complete, sweep_stale, write_files
 from .render import atomic_write_json, json_bytes
@@ -174,21 +174,19 @@ def seed_for(rel: str, base: int) -> int:
     return (zlib.crc32(rel.encode("utf-8", "surrogateescape")) ^ (base * 2654435761)) & 0x7FFFFFFF
 
 
-def decisive(preset: str, seed: int, control: str | None) -> dict:
+def decisive(preset: str, seed: int, control: str | None, particles: int | None = None,
+             steps: int | None = None) -> dict:
     """The settings that decide an image's result, as ``run.json`` records them (JSON-normalised)."""
-    import inspect
     from dataclasses import asdict
 
     from .presets import settings_for
 
-    takes_control = len(inspect.signature(settings_for).parameters) >= 3
-    settings = settings_for(preset, None, control) if takes_control else settings_for(preset)
-    return json.loads(json_bytes({"preset": preset, "seed": seed, "control": control, "particles": None,
-                                  "steps": None, "settings": asdict(settings)}))
+    return json.loads(json_bytes({"preset": preset, "seed": seed, "control": control, "particles": particles,
+                                  "steps": steps, "settings": asdict(settings_for(preset, particles, control))}))
 
 
-def run_job(job: Job, preset: str) -> dict:
-    """Imitate one image (in a worker); returns ``{'status', 'error', 'scores', 'files'}``."""
+def run_job(job: Job, preset: str, particles: int | None = None, steps: int | None = None) -> Outcome:
+    """Imitate one image (in a worker): its scores and result files, or the one-line reason it failed."""
     from .imitation import imitate
     from .outputs import render_files
     from .vision import load_image
@@ -198,28 +196,26 @@ def run_job(job: Job, preset: str) -> dict:
     try:
         image = load_image(job.src)
         kw = {"control": job.control} if job.control is not None else {}
-        result = imitate(image, preset=preset, seed=job.seed, **kw)
+        result = imitate(image, preset=preset, seed=job.seed, particles=particles, steps=steps, **kw)
         result.params["source"] = job.rel
         result.params["decisive"] = {**ran, "settings": result.params["settings"]}
         files = render_files(result, image)
-        return {"status": "ok", "error": "", "scores": result.scores, "files": files,
-                "wall_s": time.perf_counter() - t}
+        return Outcome("ok", scores=result.scores, files=files, wall_s=time.perf_counter() - t)
     except FluidhandError as e:
         error = str(e)
     except Exception as e:  # noqa: BLE001 - one bad image never stops the batch
         error = f"internal error: {type(e).__name__}: {e}"
-    return {"status": "failed", "error": error.splitlines()[0] if error else "failed", "scores": {}, "files": {},
-            "wall_s": time.perf_counter() - t, "decisive": ran}
+    return Outcome.failed(error, time.perf_counter() - t, decisive=ran)
 
 
-def record(job: Job, res: dict) -> None:
+def record(job: Job, res: Outcome) -> None:
     """Write a finished job's files (client side); failures leave ``error.json`` beside any older result."""
     out = Path(job.out)
-    if res["status"] == "ok":
-        write_files(out, res["files"])
+    if res.status == "ok":
+        write_files(out, res.files)
     else:
-        atomic_write_json(out / "error.json", {"file": job.rel, "status": "failed", "error": res["error"],
-                                               "wall_s": res["wall_s"], "decisive": res.get("decisive")})
+        atomic_write_json(out / "error.json", {"file": job.rel, "status": "failed", "error": res.error,
+                                               "wall_s": res.wall_s, "decisive": res.decisive})
 
 
 def _differs(recorded, expected: dict) -> list[str]:
@@ -228,7 +224,7 @@ def _differs(recorded, expected: dict) -> list[str]:
     return [k for k in expected if recorded.get(k) != expected[k]]
 
 
-def previous(job: Job) -> tuple[dict | None, str]:
+def previous(job: Job) -> tuple[Outcome | None, str]:
     """The recorded outcome of a job from an earlier run (or None if it must run) and why it reruns."""
     out = Path(job.out)
     want = {**json.loads(job.decisive), "seed": job.seed}
@@ -239,14 +235,14 @@ def previous(job: Job) -> tuple[dict | None, str]:
             e = json.loads(err.read_text())
             diff = ["image"] if e.get("file") != job.rel else _differs(e.get("decisive"), want)
             if not diff:
-                return {"status": "failed", "error": e["error"], "scores": {}, "wall_s": e.get("wall_s", 0.0)}, ""
+                return Outcome("failed", e["error"], wall_s=e.get("wall_s", 0.0)), ""
             why = ", ".join(diff)
         elif is_complete(out):
             run = json.loads((out / "run.json").read_text())
             diff = ["image"] if run.get("source") != job.rel else _differs(run.get("decisive"), want)
             if not diff:
                 scores = json.loads((out / "scores.json").read_text())
-                return {"status": "ok", "error": "", "scores": scores, "wall_s": run["timings_s"]["total"]}, ""
+                return Outcome("ok", scores=scores, wall_s=run["timings_s"]["total"]), ""
             why = ", ".join(diff)
     except (OSError, ValueError, KeyError, TypeError, AttributeError):
         why = "unreadable record"
@@ -282,10 +278,13 @@ class Rows(list):
 def batch(folder: str | Path, out: str | Path | None = None, preset: str = "balanced", workers: int | None = None,
           scheduler: str | None = None, resume: bool = True, pattern: str = "*", seed: int = 0,
           progress: bool = True, threads: int | None = None, control: str | None = None,
-          follow_links: bool = True, worker_wait_s: float | None = None) -> list[dict]:
-    """Imitate every image under ``folder``; returns one summary row per image (see :mod:`pipeline.summary`).
+          follow_links: bool = True, worker_wait_s: float | None = None, particles: int | None = None,
+          steps: int | None = None) -> list[dict]:
+    """Imitate every image under ``folder``; returns one row per image (see :class:`~pipeline.summary.BatchRow`).
 
-    ``threads`` sets the numba threads of each local worker (default: cores / workers).
+    ``threads`` sets the numba threads of each local worker (default: cores / workers);
+    ``particles`` and ``steps`` override the preset's budget and stop each run after
+    that many steps, as for ``fluidhand imitate``.
     """
     from .limits import check_memory, check_workers
     from .outputs import check_out
@@ -300,9 +299,10 @@ def batch(folder: str | Path, out: str | Path | None = None, preset: str = "bala
     else:
         workers = max(1, workers or os.cpu_count() or 1)
         check_workers(workers)
-        check_memory(settings_for(preset).particles, "imitate", processes=workers, label=f"--preset {preset}")
+        check_memory(settings_for(preset, particles).particles, "imitate", processes=workers,
+                     label=f"--particles {particles}" if particles else f"--preset {preset}")
     check_out(out, inside=True)
-    want = json.dumps(decisive(preset, 0, control), sort_keys=True)
+    want = json.dumps(decisive(preset, 0, control, particles, steps), sort_keys=True)
     out.mkdir(parents=True, exist_ok=True)
     lock = _lock(out)
     try:
@@ -311,15 +311,15 @@ def batch(folder: str | Path, out: str | Path | None = None, preset: str = "bala
         dirs = result_dirs(out, [p.relative_to(folder) for p in found.found])
         jobs = [Job(str(p), p.relative_to(folder).as_posix(), str(dirs[p.relative_to(folder).as_posix()]),
                     seed_for(p.relative_to(folder).as_posix(), seed), control, want) for p in found.found]
-        return _run(jobs, out, preset, workers, scheduler, resume, progress, threads, found, swept, folder,
-                    worker_wait_s, write_summaries)
+        return _run(jobs, out, (preset, particles, steps), workers, scheduler, resume, progress, threads, found,
+                    swept, folder, worker_wait_s, write_summaries)
     finally:
         os.close(lock)
 
 
-def _run(jobs, out, preset, workers, scheduler, resume, progress, threads, found, swept, folder, worker_wait_s,
+def _run(jobs, out, job_args, workers, scheduler, resume, progress, threads, found, swept, folder, worker_wait_s,
          write_summaries):
-    outcomes: dict[str, dict] = {}
+    outcomes: dict[str, Outcome] = {}
     todo, reruns = [], {}
     for j in jobs:
         prev, why = previous(j) if resume else (None, "")
@@ -328,7 +328,7 @@ def _run(jobs, out, preset, workers, scheduler, resume, progress, threads, found
             if why:
                 reruns[j.rel] = why
         else:
-            outcomes[j.rel] = {**prev, "skipped": True}
+            outcomes[j.rel] = replace(prev, skipped=True)
     notes = [f"swept {len(swept)} stale temporary files of an interrupted run"] if swept else []
     if found.links_outside:
         notes.append(f"followed {found.links_outside} links outside {folder}")
@@ -346,17 +346,14 @@ def _run(jobs, out, preset, workers, scheduler, resume, progress, threads, found
         bar = tqdm(total=len(jobs), initial=len(jobs) - len(todo), unit="img", desc="batch", dynamic_ncols=True)
     stop: list[str] = []
 
-    def done(job: Job, res: dict) -> None:
+    def done(job: Job, res: Outcome) -> None:
         try:
             record(job, res)
         except OSError as e:
-            outcomes[job.rel] = {"status": "failed", "error": f"results not written: {e.strerror or e}",
-                                 "scores": {}, "wall_s": res.get("wall_s", 0.0)}
+            outcomes[job.rel] = Outcome.failed(f"results not written: {e.strerror or e}", res.wall_s)
             stop.append(f"cannot write the results of {job.rel} in {e.filename or job.out}: {e.strerror or e}")
             raise
-        outcomes[job.rel] = {k: v for k, v in res.items() if k not in ("files", "decisive")}
-        if job.rel in reruns:
-            outcomes[job.rel]["rerun"] = reruns[job.rel]
+        outcomes[job.rel] = replace(res, files={}, decisive=None, rerun=reruns.get(job.rel, ""))
         if bar is not None:
             bar.update(1)
 
@@ -367,9 +364,9 @@ def _run(jobs, out, preset, workers, scheduler, resume, progress, threads, found
     try:
         if todo:
             if scheduler:
-                run_dask(todo, run_job, (preset,), scheduler, done, worker_wait_s)
+                run_dask(todo, run_job, job_args, scheduler, done, worker_wait_s)
             else:
-                run_local(todo, run_job, (preset,), workers, done, threads)
+                run_local(todo, run_job, job_args, workers, done, threads)
     except OSError as e:
         if not stop:
             stop.append(f"{e.filename or out}: {e.strerror or e}")
@@ -383,11 +380,11 @@ def _run(jobs, out, preset, workers, scheduler, resume, progress, threads, found
         stop.append(f"summary not written: {e.strerror or e}")
         rows = None
     if stop:
-        kept = sum(1 for o in outcomes.values() if o["status"] == "ok")
+        kept = sum(1 for o in outcomes.values() if o.status == "ok")
         raise BatchError(f"stopped: {stop[0]}; {kept} finished results are kept, free space and rerun to resume")
     rows.notes = notes
     return rows
 
 
-__all__ = ["BatchError", "Job", "batch", "decisive", "find_images", "result_dir", "result_dirs", "run_job", "scan",
-           "seed_for"]
+__all__ = ["BatchError", "Job", "Outcome", "batch", "decisive", "find_images", "result_dir", "result_dirs", "run_job",
+           "scan", "seed_for"]

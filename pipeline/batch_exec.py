@@ -16,6 +16,7 @@ import threading
 import time
 import zlib
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from dataclasses import dataclass, field
 
 from .errors import FluidhandError
 
@@ -25,6 +26,29 @@ WORKER_WAIT_S = 60.0
 
 class BatchError(FluidhandError):
     """The batch cannot start or go on (missing folder, bad scheduler address, full disk, ...)."""
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """What became of one image: a worker's result, an earlier run's record, or a failure.
+
+    ``files`` (``{name: bytes}``) travels from the worker until the client has
+    written them; ``decisive`` is a failure's settings, kept in ``error.json`` so
+    that a resume knows what failed; ``skipped`` and ``rerun`` are the client's.
+    """
+
+    status: str  # "ok" or "failed"
+    error: str = ""  # one line; "" when ok
+    scores: dict = field(default_factory=dict)
+    wall_s: float = 0.0
+    files: dict = field(default_factory=dict)
+    decisive: dict | None = None
+    skipped: bool = False
+    rerun: str = ""  # why an earlier result was not kept ("seed", "preset, settings", ...)
+
+    @classmethod
+    def failed(cls, error: str, wall_s: float = 0.0, decisive: dict | None = None) -> "Outcome":
+        return cls("failed", (error.splitlines() or [""])[0] or "failed", wall_s=wall_s, decisive=decisive)
 
 
 def check_scheduler(address: str) -> str:
@@ -63,13 +87,9 @@ def worker_init(threads: int, parent: int) -> None:
     _die_with_parent(parent)
 
 
-def _crashed(e: BaseException) -> dict:
-    return {"status": "failed", "error": f"worker crashed: {type(e).__name__}", "scores": {}, "files": {},
-            "wall_s": 0.0}
-
-
 def run_local(jobs: list, fn, args: tuple, workers: int, done, threads: int | None = None) -> None:
-    """Run ``fn(job, *args)`` for every job in a spawn process pool; ``done(job, result)`` in this process."""
+    """Run ``fn(job, *args)`` (an :class:`Outcome`) for every job in a spawn process pool; ``done(job, outcome)``
+    in this process."""
     import multiprocessing as mp
 
     threads = threads or max(1, (os.cpu_count() or 1) // workers)
@@ -84,7 +104,7 @@ def run_local(jobs: list, fn, args: tuple, workers: int, done, threads: int | No
                 try:
                     res = f.result()
                 except Exception as e:  # noqa: BLE001 - a worker crashed (killed, out of memory)
-                    res = _crashed(e)
+                    res = Outcome.failed(f"worker crashed: {type(e).__name__}")
                 done(job, res)
     finally:
         pool.shutdown(wait=True, cancel_futures=True)
@@ -120,8 +140,7 @@ def run_dask(jobs: list, fn, args: tuple, address: str, done, worker_wait_s: flo
                 try:
                     res = f.result()
                 except Exception as e:  # noqa: BLE001 - retries exhausted
-                    res = {"status": "failed", "error": f"task failed on the cluster: {type(e).__name__}: {e}",
-                           "scores": {}, "files": {}, "wall_s": 0.0}
+                    res = Outcome.failed(f"task failed on the cluster: {type(e).__name__}: {e}")
                 done(futures[f], res)
                 f.release()
             if finished:

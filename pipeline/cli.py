@@ -54,7 +54,7 @@ def build_parser() -> argparse.ArgumentParser:
     bs.add_argument("--steps", type=_positive_int, default=20)
     bs.add_argument("--threads", type=_positive_int, default=None, help="default: all cores")
     bs.add_argument("--terms", default=None, help="comma-separated terms (default: all)")
-    bs.add_argument("--kernel", default="gaussian", choices=("gaussian", "cubic_spline", "wendland_c2"))
+    commands.choice_option(bs, "--kernel", commands.KERNEL_NAMES, "SPH kernel (default gaussian)", default="gaussian")
     bs.add_argument("--json", action="store_true", help="print one JSON line")
     bs.set_defaults(func=_bench)
 

@@ -1,4 +1,4 @@
-"""Sub-commands of the CLI beyond ``bench``: perceive, imitate, batch, follow, score.
+"""Sub-commands of the CLI beyond ``bench``: perceive, imitate, batch, follow, score, tradeoff.
 
 Each handler receives the argparse namespace, calls the Python API and prints.
 """
@@ -6,19 +6,29 @@ Each handler receives the argparse namespace, calls the Python API and prints.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 from pathlib import Path
 
 from .errors import FluidhandError
 
-SCORE_ROWS = ("iou", "iou_ceiling", "coverage", "precision", "chamfer", "hausdorff95", "hu_distance", "uniformity",
-              "finger_count_target", "finger_count_colony", "preshape_target", "preshape_colony", "particles",
-              "steps", "wall_s")
+
+@contextlib.contextmanager
+def _one_line_refusals():
+    """A ``ValueError`` the pipeline raises for a setting it refuses (e.g. too few particles), as one line."""
+    try:
+        yield
+    except FluidhandError:
+        raise
+    except ValueError as e:
+        raise FluidhandError(str(e).splitlines()[0] if str(e) else type(e).__name__) from None
 
 
 def _table(scores: dict) -> str:
+    from .summary import SCORE_KEYS
+
     lines = []
-    for k in SCORE_ROWS:
+    for k in (*SCORE_KEYS, "wall_s"):
         if k in scores:
             v = scores[k]
             lines.append(f"  {k:<20} {v:.4f}" if isinstance(v, float) else f"  {k:<20} {v}")
@@ -66,13 +76,9 @@ def _imitate(args: argparse.Namespace) -> int:
     if args.particles is not None:
         check_memory(args.particles, "imitate")
     sweep_stale(out.parent, only=out.name)
-    try:
+    with _one_line_refusals():
         result = imitate(args.image, preset=args.preset, seed=args.seed, particles=args.particles,
                          steps=args.steps, out=out, progress=not args.quiet, **_control_kwargs(args.control))
-    except FluidhandError:
-        raise
-    except ValueError as e:  # a setting the mapper refuses (e.g. too few particles)
-        raise FluidhandError(str(e).splitlines()[0] if str(e) else type(e).__name__) from None
     for note in result.plan.notes:
         print(f"note: {note}")
     print(f"{Path(args.image).name}: {result.hand.preshape}, {result.hand.finger_count} fingers; "
@@ -100,7 +106,7 @@ def _batch(args: argparse.Namespace) -> int:
     _control_kwargs(args.control)  # refused up front where the pipeline has no control choice
     rows = batch(args.folder, out=out, preset=args.preset, workers=args.workers, scheduler=args.scheduler,
                  resume=args.resume, pattern=args.glob, seed=args.seed, progress=not args.quiet,
-                 control=args.control, follow_links=args.follow_links)
+                 control=args.control, follow_links=args.follow_links, particles=args.particles, steps=args.steps)
     print(table(rows))
     for r in rows:
         if r["status"] != "ok":
@@ -118,15 +124,11 @@ def _follow(args: argparse.Namespace) -> int:
 
     out = check_out(args.out if args.out is not None else Path("out") / "follow" / Path(args.source).stem)
     sweep_stale(out.parent, only=out.name)
-    try:
+    with _one_line_refusals():
         r = follow(args.source, preset=args.preset, control=args.control, every=args.every, fps=args.fps,
                    time_per_frame=args.time_per_frame, particles=args.particles, size_from=args.size_from,
                    move_with_hand=args.move_with_hand, seed=args.seed, ceiling=args.ceiling, out=out,
                    progress=not args.quiet)
-    except FluidhandError:
-        raise
-    except ValueError as e:  # a setting the mapper refuses
-        raise FluidhandError(str(e).splitlines()[0] if str(e) else type(e).__name__) from None
     s = r.summary
     for note in s["notes"]:
         print(f"note: {note}")
@@ -136,6 +138,20 @@ def _follow(args: argparse.Namespace) -> int:
           f"median lag {lag} frames, count followed on {100 * s['count_follow_settled']:.0f}% of settled frames, "
           f"{s['frames_per_s'] or 0:.1f} frames/s")
     print(f"results in {out}/ (follow.gif, follow.mp4, frames.csv, summary.json, run.json, colony.npz)")
+    return 0
+
+
+def _tradeoff(args: argparse.Namespace) -> int:
+    from .limits import check_memory
+    from .tradeoff import configs, particle_ladder, tradeoff
+
+    settings = particle_ladder(args.preset, args.particles) if args.particles else configs(args.sweep)
+    check_memory(max(s.settings.particles for s in settings), "imitate")
+    with _one_line_refusals():
+        r = tradeoff(args.folder, out=args.out, limit=args.limit, settings=settings, steps=args.steps,
+                     seed=args.seed, progress=not args.quiet)
+    print(r.markdown, end="")
+    print(f"results in {r.out}/ (tradeoff.csv, pareto.png, tradeoff.md)")
     return 0
 
 
@@ -150,7 +166,63 @@ def positive_float(text: str) -> float:
     return v
 
 
-PRESET_NAMES = ("fast", "balanced", "accurate")  # pipeline.presets.PRESETS, without importing OpenCV here
+class LazyChoices:
+    """argparse ``choices`` read from their one home only when argparse needs them.
+
+    argparse asks for them when a value is given (to check it) or to print help
+    and errors, never for a default; so a run without the option imports nothing
+    at parse time (the homes import OpenCV or numba). Give the option a
+    ``metavar`` (see :func:`choice_option`): argparse formats a metavar from the
+    choices when the option is added.
+
+    >>> c = LazyChoices(lambda: ("a", "b"))
+    >>> "a" in c, "z" in c, list(c)
+    (True, False, ['a', 'b'])
+    """
+
+    def __init__(self, load):
+        self._load = load
+
+    def __contains__(self, value) -> bool:
+        return value in self._load()
+
+    def __iter__(self):
+        return iter(self._load())
+
+
+def _preset_names() -> tuple[str, ...]:
+    from .presets import PRESETS
+
+    return tuple(PRESETS)
+
+
+def _control_names() -> tuple[str, ...]:
+    from .mapper.settings import CONTROLS
+
+    return CONTROLS
+
+
+def _sweep_names() -> tuple[str, ...]:
+    from .tradeoff import SWEEPS
+
+    return SWEEPS
+
+
+def _kernel_names() -> tuple[str, ...]:
+    from .sph.kernels import KERNELS
+
+    return KERNELS
+
+
+PRESET_NAMES = LazyChoices(_preset_names)  # pipeline.presets.PRESETS
+CONTROL_NAMES = LazyChoices(_control_names)  # pipeline.mapper.settings.CONTROLS
+KERNEL_NAMES = LazyChoices(_kernel_names)  # pipeline.sph.kernels.KERNELS
+SWEEP_NAMES = LazyChoices(_sweep_names)  # pipeline.tradeoff.SWEEPS
+
+
+def choice_option(p: argparse.ArgumentParser, flag: str, choices: LazyChoices, help: str, **kw) -> None:
+    """An option whose values are ``choices`` (listed in its help when the help is printed)."""
+    p.add_argument(flag, choices=choices, metavar=flag.lstrip("-").upper(), help=f"{help}: %(choices)s", **kw)
 
 
 def positive_int(text: str) -> int:
@@ -162,6 +234,17 @@ def positive_int(text: str) -> int:
     if v < 1:
         raise argparse.ArgumentTypeError(f"expected a positive integer, got {v}")
     return v
+
+
+def count_list(text: str) -> tuple[int, ...]:
+    """argparse type: comma-separated integers >= 1 (``400,1000,2000``), each once, in the order given."""
+    try:
+        values = tuple(dict.fromkeys(positive_int(t.strip()) for t in text.split(",") if t.strip()))
+    except argparse.ArgumentTypeError:
+        raise argparse.ArgumentTypeError(f"expected comma-separated positive integers, got {text!r}") from None
+    if not values:
+        raise argparse.ArgumentTypeError(f"expected comma-separated positive integers, got {text!r}")
+    return values
 
 
 def seed_int(text: str) -> int:
@@ -178,10 +261,10 @@ def seed_int(text: str) -> int:
 def _run_options(p: argparse.ArgumentParser, out_help: str, seed_help: str) -> None:
     """Options shared by ``imitate`` and ``batch``."""
     p.add_argument("--out", type=Path, default=None, help=out_help)
-    p.add_argument("--preset", choices=PRESET_NAMES, default="balanced")
+    choice_option(p, "--preset", PRESET_NAMES, "speed/accuracy preset (default balanced)", default="balanced")
     p.add_argument("--seed", type=seed_int, default=0, help=seed_help)
-    p.add_argument("--control", choices=("field", "targets"), default=None,
-                   help="how the colony is steered (default: the preset's choice)")
+    choice_option(p, "--control", CONTROL_NAMES, "how the colony is steered (default: the preset's choice)",
+                  default=None)
     p.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
@@ -204,6 +287,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     b.add_argument("folder", type=str)
     _run_options(b, "output folder (default out/batch/<folder name>/)",
                  "base seed (each image's derives from its path)")
+    b.add_argument("--particles", type=positive_int, default=None, help="particle budget (default: the preset's)")
+    b.add_argument("--steps", type=positive_int, default=None, help="stop each run after this many steps")
     b.add_argument("--workers", type=positive_int, default=None, help="local worker processes (default: cores)")
     b.add_argument("--scheduler", default=None, help="tcp://HOST:PORT of a running Dask scheduler")
     b.add_argument("--resume", action=argparse.BooleanOptionalAction, default=True,
@@ -229,6 +314,21 @@ def register(sub: argparse._SubParsersAction) -> None:
     f.add_argument("--ceiling", action=argparse.BooleanOptionalAction, default=True,
                    help="also score the ideal placement per frame (default on)")
     f.set_defaults(func=_follow)
+
+    t = sub.add_parser("tradeoff", help="the speed/accuracy trade on your images: tradeoff.csv, pareto.png, "
+                                        "tradeoff.md")
+    t.add_argument("folder", type=str)
+    t.add_argument("--out", type=Path, default=None, help="output folder (default out/tradeoff/<folder name>/)")
+    t.add_argument("--limit", type=positive_int, default=20, help="images used, evenly spaced (default 20)")
+    choice_option(t, "--sweep", SWEEP_NAMES, "the settings swept (default presets)", default="presets")
+    t.add_argument("--particles", type=count_list, default=None,
+                   help="sweep only these particle budgets (comma-separated) at --preset")
+    choice_option(t, "--preset", PRESET_NAMES, "the preset --particles varies (default balanced)", default="balanced")
+    t.add_argument("--steps", type=positive_int, default=None,
+                   help="stop each run after this many steps (a quick look: not the full schedule's times)")
+    t.add_argument("--seed", type=seed_int, default=0, help="seed of every run's random start")
+    t.add_argument("--quiet", action="store_true", help="no progress bar")
+    t.set_defaults(func=_tradeoff)
 
     s = sub.add_parser("score", help="score a saved colony.npz against an image or mask")
     s.add_argument("image", type=str)

@@ -26,7 +26,7 @@ class Imitation:
     plan: ControlPlan
     colony: Colony
     scores: dict
-    frames: list = field(default_factory=list)  # (t, positions world) samples for the animation
+    frames: list = field(default_factory=list)  # (t, positions world, phase) samples for the animation
     params: dict = field(default_factory=dict)
 
 

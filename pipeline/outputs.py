@@ -59,7 +59,7 @@ def draw_hand(image: np.ndarray, hand) -> np.ndarray:
 def _colony_frame(image_dim: np.ndarray, positions_world: np.ndarray, dx: float, s: float, label: str):
     h, w = image_dim.shape[:2]
     box = (0.0, w / s, 0.0, h / s)  # in input pixels
-    frame = draw_colony(positions_world * dx - 0.0, box, background=image_dim, radius=0.45 * dx)
+    frame = draw_colony(positions_world * dx, box, background=image_dim, radius=0.45 * dx)
     cv2.putText(frame, label, (6, 18), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (20, 20, 20), 1, cv2.LINE_AA)
     return frame
 

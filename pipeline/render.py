@@ -41,23 +41,28 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
 
 def json_bytes(obj) -> bytes:
     """Pretty, sorted JSON (numpy scalars and arrays allowed; NaN written as null)."""
-    return (json.dumps(_nan_to_none(obj), indent=2, sort_keys=True, default=_jsonable) + "\n").encode()
+    return (json.dumps(nan_to_none(obj), indent=2, sort_keys=True, default=_jsonable) + "\n").encode()
 
 
 def strict_json(obj) -> str:
     """One line of standard JSON: NaN and infinities written as null (``json.dumps`` would write ``NaN``)."""
-    return json.dumps(_nan_to_none(obj), default=_jsonable, allow_nan=False)
+    return json.dumps(nan_to_none(obj), default=_jsonable, allow_nan=False)
 
 
-def _nan_to_none(o):
+def nan_to_none(o):
+    """``o`` with every NaN and infinity, also inside dicts, lists and numpy values, replaced by None.
+
+    >>> nan_to_none({"a": float("nan"), "b": [1.0, float("inf")], "c": np.float32(2)})
+    {'a': None, 'b': [1.0, None], 'c': 2.0}
+    """
     if isinstance(o, (np.generic, np.ndarray)):
         o = o.tolist()
     if isinstance(o, float) and not np.isfinite(o):
         return None
     if isinstance(o, dict):
-        return {k: _nan_to_none(v) for k, v in o.items()}
+        return {k: nan_to_none(v) for k, v in o.items()}
     if isinstance(o, (list, tuple)):
-        return [_nan_to_none(v) for v in o]
+        return [nan_to_none(v) for v in o]
     return o
 
 

@@ -15,15 +15,19 @@ import html
 import io
 import math
 import os
+from dataclasses import dataclass
 from pathlib import Path
 from statistics import median
 from urllib.parse import quote
 
-from .render import atomic_write_bytes, json_bytes
+from .render import atomic_write_bytes, json_bytes, nan_to_none
 
+#: The score columns, in order: of ``summary.csv`` and of the CLI's score table (the one list of them).
 SCORE_KEYS = ("iou", "iou_ceiling", "coverage", "precision", "chamfer", "hausdorff95", "hu_distance", "uniformity",
               "fingertip_recall", "holes_open", "finger_count_target", "finger_count_colony", "preshape_target",
               "preshape_colony", "particles", "steps")
+#: The columns of ``summary.csv``.
+CSV_FIELDS = ("file", "status", "error", *SCORE_KEYS, "wall_s")
 
 
 def _num(v) -> float | None:
@@ -56,25 +60,59 @@ def _aggregate(rows: list[dict]) -> dict:
             "iou_worst": min(ious) if ious else None, "rerecognised": sum(rr) / len(rr) if rr else None}
 
 
+@dataclass(frozen=True)
+class BatchRow:
+    """One image's line of a batch summary: ``summary.csv``'s columns, and the console's and gallery's extras.
+
+    >>> r = BatchRow("a.png", "ok", "", {"iou": 0.9, "holes_open": float("nan")}, 1.23456)
+    >>> r.to_dict()["iou"], r.to_dict()["holes_open"], r.to_dict()["wall_s"]
+    (0.9, None, 1.235)
+    >>> r.csv_row()[:4]
+    ['a.png', 'ok', '', 0.9]
+    """
+
+    file: str
+    status: str  # "ok" or "failed"
+    error: str
+    scores: dict
+    wall_s: float
+    dir: str = "."  # the result folder, relative to the batch's output
+    skipped: bool = False
+    rerun: str = ""
+
+    @classmethod
+    def of(cls, job, outcome, out: Path) -> "BatchRow":
+        """The row of ``job`` (a :class:`~pipeline.batch.Job`) from its :class:`~pipeline.batch_exec.Outcome`."""
+        return cls(job.rel, outcome.status, outcome.error, outcome.scores, outcome.wall_s,
+                   os.path.relpath(job.out, out), outcome.skipped, outcome.rerun)
+
+    def to_dict(self) -> dict:
+        """The row as a dict: the CSV columns in order (non-finite scores as None), then ``_dir``, ``_skipped``,
+        ``_rerun``. A NaN (``holes_open`` of a hand without holes) reads back from JSON as None, so a resumed row
+        equals a fresh one."""
+        s = nan_to_none({k: self.scores.get(k) for k in SCORE_KEYS})
+        return {"file": self.file, "status": self.status, "error": self.error, **s,
+                "wall_s": round(float(self.wall_s), 3), "_dir": self.dir, "_skipped": self.skipped,
+                "_rerun": self.rerun}
+
+    def csv_row(self) -> list:
+        """The cells of ``summary.csv`` (:data:`CSV_FIELDS`), made safe for spreadsheets (:func:`csv_cell`)."""
+        d = self.to_dict()
+        return [csv_cell(d[k]) for k in CSV_FIELDS]
+
+
 def write_summaries(out: Path, jobs, outcomes: dict, problems: list[str]) -> list[dict]:
-    """Write the three summary files of a batch into ``out``; returns the CSV rows."""
-    rows = []
-    for j in jobs:
-        o = outcomes.get(j.rel, {"status": "failed", "error": "not processed (interrupted)", "scores": {},
-                                 "wall_s": 0.0})
-        # NaN (e.g. holes_open of a hand without holes) reads back from JSON as None: store None
-        s = {k: (None if isinstance(v, float) and v != v else v) for k, v in o.get("scores", {}).items()}
-        rows.append({"file": j.rel, "status": o["status"], "error": o.get("error", ""),
-                     **{k: s.get(k) for k in SCORE_KEYS}, "wall_s": round(float(o.get("wall_s", 0.0)), 3),
-                     "_dir": os.path.relpath(j.out, out), "_skipped": o.get("skipped", False),
-                     "_rerun": o.get("rerun", "")})
+    """Write the three summary files of a batch into ``out``; returns the rows (:meth:`BatchRow.to_dict`)."""
+    from .batch_exec import Outcome
+
+    lines = [BatchRow.of(j, outcomes.get(j.rel) or Outcome.failed("not processed (interrupted)"), out)
+             for j in jobs]
     buf = io.StringIO()
-    fields = ["file", "status", "error", *SCORE_KEYS, "wall_s"]
-    w = csv.DictWriter(buf, fieldnames=fields, extrasaction="ignore", lineterminator="\n")
-    w.writeheader()
-    for r in rows:
-        w.writerow({k: csv_cell(r.get(k)) for k in fields})
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(CSV_FIELDS)
+    w.writerows(r.csv_row() for r in lines)
     atomic_write_bytes(out / "summary.csv", buf.getvalue().encode("utf-8"))
+    rows = [r.to_dict() for r in lines]
     labels = sorted({r["preshape_target"] for r in rows if r.get("preshape_target")})
     summary = {"overall": _aggregate(rows),
                "by_preshape": {lab: _aggregate([r for r in rows if r.get("preshape_target") == lab])

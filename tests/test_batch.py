@@ -20,6 +20,10 @@ from pipeline.batch import batch, find_images, result_dir
 ROOT = Path(__file__).resolve().parents[1]
 DATA = ROOT / "data" / "hands"
 
+#: A budget below ``fast`` (400 particles): these tests are about running, killing and resuming, not the fluid.
+SMALL = {"preset": "fast", "particles": 150}
+SMALL_ARGS = ["--preset", "fast", "--particles", "150"]
+
 
 def _bomb_png(path):
     def chunk(kind, data):
@@ -72,7 +76,7 @@ def corpus(tmp_path_factory):
 @pytest.fixture(scope="module")
 def corpus_run(corpus, tmp_path_factory):
     out = tmp_path_factory.mktemp("out")
-    rows = batch(corpus, out=out, preset="fast", workers=2, progress=False)
+    rows = batch(corpus, out=out, workers=2, progress=False, **SMALL)
     return out, {r["file"]: r for r in rows}
 
 
@@ -127,27 +131,40 @@ def _small_corpus(d: Path, n: int = 6) -> Path:
     return d
 
 
+def _finished(out: Path) -> list[Path]:
+    """The results a resume keeps: visible result folders, and a whole set a kill caught before its last rename
+    (not ``.NAME.new-*``, a set still being written, which pathlib's ``*`` matches too)."""
+    return [p for p in out.glob("*/run.json") if not p.parent.name.startswith(".") or ".ready-" in p.parent.name]
+
+
 def _table(out: Path) -> list[dict]:
     with (out / "summary.csv").open() as f:
         return [{k: v for k, v in r.items() if k != "wall_s"} for r in csv.DictReader(f)]
 
 
-def test_kill_and_resume_equals_an_uninterrupted_run(tmp_path):
-    src = _small_corpus(tmp_path / "in", 8)
-    ref = tmp_path / "ref"
-    batch(src, out=ref, preset="fast", workers=1, progress=False)
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory):
+    """Eight synthetic hands and their batch run uninterrupted by one local worker: what every executor must equal."""
+    d = tmp_path_factory.mktemp("small")
+    src = _small_corpus(d / "in", 8)
+    batch(src, out=d / "ref", workers=1, progress=False, **SMALL)
+    return src, d / "ref"
+
+
+def test_kill_and_resume_equals_an_uninterrupted_run(reference, tmp_path):
+    src, ref = reference
     out = tmp_path / "out"
-    cmd = [sys.executable, "-m", "pipeline", "batch", str(src), "--out", str(out), "--preset", "fast",
-           "--workers", "1", "--quiet"]
+    cmd = [sys.executable, "-m", "pipeline", "batch", str(src), "--out", str(out), *SMALL_ARGS, "--workers", "1",
+           "--quiet"]
     env = dict(os.environ, PYTHONPATH=str(ROOT))
     proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                             start_new_session=True)
     deadline = time.time() + 120
-    while time.time() < deadline and len(list(out.glob("*/run.json"))) < 3:
-        time.sleep(0.05)
+    while time.time() < deadline and len(_finished(out)) < 3:
+        time.sleep(0.02)
     os.killpg(proc.pid, signal.SIGKILL)  # kill -9, workers included
     proc.wait()
-    done = len(list(out.glob("*/run.json")))
+    done = len(_finished(out))
     assert 3 <= done < 8, done
     assert not (out / "summary.csv").exists()
     r = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=300)
@@ -158,27 +175,25 @@ def test_kill_and_resume_equals_an_uninterrupted_run(tmp_path):
     assert not list(out.rglob("*.tmp"))  # no half-written file anywhere
 
 
-def test_results_do_not_depend_on_workers(tmp_path):
-    src = _small_corpus(tmp_path / "in", 4)
-    batch(src, out=tmp_path / "w1", preset="fast", workers=1, progress=False)
-    batch(src, out=tmp_path / "w2", preset="fast", workers=2, progress=False)
-    assert _table(tmp_path / "w1") == _table(tmp_path / "w2")
+def test_results_do_not_depend_on_workers(reference, tmp_path):
+    src, ref = reference
+    batch(src, out=tmp_path / "w2", workers=2, progress=False, **SMALL)
+    assert _table(tmp_path / "w2") == _table(ref)
 
 
-def test_dask_local_cluster_on_loopback(tmp_path):
+def test_dask_local_cluster_on_loopback(reference, tmp_path):
     distributed = pytest.importorskip("distributed")
-    src = _small_corpus(tmp_path / "in", 4)
-    batch(src, out=tmp_path / "local", preset="fast", workers=1, progress=False)
+    src, ref = reference
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, host="127.0.0.1",
                                   dashboard_address="127.0.0.1:0", processes=True) as cluster:
         assert cluster.scheduler_address.startswith("tcp://127.0.0.1:")
-        batch(src, out=tmp_path / "dask", preset="fast", scheduler=cluster.scheduler_address, progress=False)
-    assert _table(tmp_path / "dask") == _table(tmp_path / "local")
+        batch(src, out=tmp_path / "dask", scheduler=cluster.scheduler_address, progress=False, **SMALL)
+    assert _table(tmp_path / "dask") == _table(ref)
 
 
-def test_dask_worker_killed_mid_batch_is_retried(tmp_path):
+def test_dask_worker_killed_mid_batch_is_retried(reference, tmp_path):
     pytest.importorskip("distributed")
-    src = _small_corpus(tmp_path / "in", 6)
+    src, _ = reference
     env = dict(os.environ, PYTHONPATH=str(ROOT))
     dask = [sys.executable, "-m", "distributed.cli.dask_scheduler"]
     sched = subprocess.Popen(dask + ["--host", "127.0.0.1", "--port", "0", "--dashboard-address", "127.0.0.1:0",
@@ -200,7 +215,7 @@ def test_dask_worker_killed_mid_batch_is_retried(tmp_path):
                 env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True))
         out = tmp_path / "out"
         runner = subprocess.Popen([sys.executable, "-m", "pipeline", "batch", str(src), "--out", str(out),
-                                   "--preset", "fast", "--scheduler", address, "--quiet"], env=env,
+                                   *SMALL_ARGS, "--scheduler", address, "--quiet"], env=env,
                                   stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         deadline = time.time() + 120
         while time.time() < deadline and not list(out.glob("*/run.json")):
@@ -209,7 +224,7 @@ def test_dask_worker_killed_mid_batch_is_retried(tmp_path):
         stdout, stderr = runner.communicate(timeout=300)
         assert runner.returncode == 0, stderr
         rows = _table(out)
-        assert len(rows) == 6 and all(r["status"] == "ok" for r in rows), rows
+        assert len(rows) == 8 and all(r["status"] == "ok" for r in rows), rows
     finally:
         for p in procs:
             try:

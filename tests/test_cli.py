@@ -101,3 +101,29 @@ def test_python_api_names_stay_functions():
 
     assert callable(imitate) and callable(perceive) and callable(score)
     assert again is imitate and not isinstance(pipeline.imitate, type(pipeline))
+
+
+def test_choices_come_from_their_one_home_and_parsing_imports_neither():
+    from pipeline.cli import build_parser
+    from pipeline.mapper.settings import CONTROLS
+    from pipeline.presets import PRESETS
+    from pipeline.sph.kernels import KERNELS
+
+    p = build_parser()
+    for name in PRESETS:
+        assert p.parse_args(["imitate", "x.jpg", "--preset", name]).preset == name
+    for name in CONTROLS:
+        assert p.parse_args(["batch", "d", "--control", name]).control == name
+    for name in KERNELS:
+        assert p.parse_args(["bench", "sph", "--kernel", name]).kernel == name
+    code = ("import sys; from pipeline.cli import build_parser; build_parser().parse_args(['imitate', 'x.jpg']); "
+            "print(sorted(m for m in ('numba', 'cv2', 'pipeline.presets', 'pipeline.sph') if m in sys.modules))")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT,
+                       env=dict(os.environ, PYTHONPATH=str(ROOT)), timeout=60)
+    assert r.returncode == 0 and r.stdout.strip() == "[]", (r.stdout, r.stderr)
+
+
+def test_an_unknown_preset_is_one_line_naming_the_choices():
+    r = fluidhand("imitate", DATA / "asl_2_v.jpg", "--preset", "quick")
+    lines = [line for line in r.stderr.splitlines() if line.strip()]
+    assert r.returncode == 2 and len(lines) == 1 and "'quick'" in lines[0] and "'balanced'" in lines[0], lines

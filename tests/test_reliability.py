@@ -339,6 +339,11 @@ def _children(pid: int) -> set[int]:
     return kids
 
 
+def _finished(out: Path) -> list[Path]:
+    """The ``run.json`` of visible result folders (pathlib's ``*`` also matches ``.NAME.new-*`` being written)."""
+    return [p for p in out.glob("*/run.json") if not p.parent.name.startswith(".")]
+
+
 def _alive(pid: int) -> bool:
     try:
         state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
@@ -356,7 +361,7 @@ def test_kill_9_of_the_batch_leaves_no_worker_and_no_temp_file(tmp_path):
                              "--workers", "2", "--quiet"], env=env, stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL)
     deadline = time.time() + 180
-    while time.time() < deadline and not list(out.glob("*/run.json")):
+    while time.time() < deadline and not _finished(out):
         time.sleep(0.05)
     kids = _children(proc.pid)
     assert kids, "the batch started no worker"
@@ -369,7 +374,7 @@ def test_kill_9_of_the_batch_leaves_no_worker_and_no_temp_file(tmp_path):
     for k in left:
         os.kill(k, signal.SIGKILL)
     assert not left, f"orphans alive 30 s after kill -9: {left}"
-    done = next(out.glob("*/run.json")).parent
+    done = _finished(out)[0].parent
     (done / ".colony.png.x1y2.tmp").write_bytes(b"half")  # what a kill mid-write leaves
     (out / f".{done.name}.new-abc").mkdir()
     (out / f".{done.name}.new-abc" / "colony.png").write_bytes(b"half")
@@ -420,6 +425,19 @@ def test_resume_reruns_when_the_control_changed(tmp_path):
     assert json.loads((out / "h0" / "run.json").read_text())["decisive"]["control"] == "field"
 
 
+def test_resume_reruns_when_the_budget_changed(tmp_path):
+    src = corpus(tmp_path / "in", 1)
+    out = tmp_path / "out"
+    first = batch(src, out=out, preset="fast", particles=150, workers=1, progress=False)
+    run = json.loads((out / "h0" / "run.json").read_text())
+    assert run["decisive"]["particles"] == 150 and run["decisive"]["settings"]["particles"] == 150
+    assert abs(first[0]["particles"] - 150) < 20
+    again = batch(src, out=out, preset="fast", particles=150, steps=40, workers=1, progress=False)
+    assert again[0]["_rerun"] == "steps" and again[0]["steps"] == 40
+    fewer = batch(src, out=out, preset="fast", particles=120, steps=40, workers=1, progress=False)
+    assert "particles" in fewer[0]["_rerun"] and "settings" in fewer[0]["_rerun"]
+
+
 # --- defect 10: Dask with every worker dead waits forever -----------------------------------------------------------
 
 def test_dask_without_workers_stops_with_one_line(tmp_path):
@@ -454,13 +472,12 @@ def test_score_json_is_strict_json(saved_colony):
 # --- defect 12: summary.csv formula injection -----------------------------------------------------------------------
 
 def test_summary_csv_cells_never_start_a_formula(tmp_path):
-    from pipeline.batch import Job
+    from pipeline.batch import Job, Outcome
     from pipeline.summary import write_summaries
 
     names = ["=HYPERLINK(1).png", "+1.png", "-2.png", "@SUM(A1).png", "\tx.png", "plain.png"]
     jobs = [Job(str(tmp_path / n), n, str(tmp_path / f"d{k}"), 0) for k, n in enumerate(names)]
-    outcomes = {n: {"status": "failed", "error": f"=cmd|' /C calc'!A0 {n}", "scores": {}, "wall_s": 0.0}
-                for n in names}
+    outcomes = {n: Outcome.failed(f"=cmd|' /C calc'!A0 {n}") for n in names}
     write_summaries(tmp_path, jobs, outcomes, [])
     rows = rows_of(tmp_path)
     assert [r["file"] for r in rows] == ["'" + n for n in names[:-1]] + ["plain.png"]

@@ -1,7 +1,9 @@
-"""Shape-match scores of a colony against a hand mask.
+"""Shape-match scores of a colony against a hand mask: the parts :func:`pipeline.scoring.score` assembles.
 
-``score`` is usable on its own: give it a mask (or image) and particle
-positions in pixel coordinates.
+Each works on plain arrays: :func:`shape_scores` takes the mask, the colony's
+footprint and the particle positions in pixel coordinates; :func:`rerecognise`
+the footprint; :func:`fingertip_recall` and :func:`holes_open` the hand and the
+footprint.
 """
 
 from __future__ import annotations
