@@ -72,9 +72,11 @@ def main(argv=None) -> None:
     ap.add_argument("--controls", default="field,targets")
     ap.add_argument("--every", type=int, default=1)
     ap.add_argument("--limit", type=int, default=None, help="only the first N frames")
-    ap.add_argument("--time-per-frame", type=float, default=2.0)
+    ap.add_argument("--time-per-frame", type=float, default=None, help="default: per controller")
     ap.add_argument("--size-from", default="median", choices=("first", "largest", "median"))
     ap.add_argument("--move-with-hand", action=argparse.BooleanOptionalAction, default=True)
+    ap.add_argument("--rescale", action=argparse.BooleanOptionalAction, default=True,
+                    help="show the colony every hand at the budget hand's area (default)")
     ap.add_argument("--repeat", type=int, default=1, help="play the sequence this many times (a stability run)")
     ap.add_argument("--strip", type=Path, default=None,
                     help="also draw the first run's frames (6, evenly spaced) above its colony into this PNG")
@@ -82,8 +84,9 @@ def main(argv=None) -> None:
     a = ap.parse_args(argv)
     images, name = frames_of(a.folder, a.session, a.limit)
     images = images * a.repeat
-    print(f"{name}: {len(images)} frames, every {a.every}, {a.time_per_frame:g} time units per frame, budget from the "
-          f"{a.size_from} hand{', colony moved with the palm' if a.move_with_hand else ''}")
+    print(f"{name}: {len(images)} frames, every {a.every}, {a.time_per_frame or 'default'} time units per frame, budget from the "
+          f"{a.size_from} hand{', each hand rescaled to it' if a.rescale else ''}"
+          f"{', colony moved with the palm' if a.move_with_hand and not a.rescale else ''}")
     head = (f"{'preset':<9}{'control':<8}{'frames':>7}{'held':>5}{'N':>6}{'IoU settled':>12}{'lag':>5}"
             f"{'count follow':>13}{'frames/s':>9}{'+vision':>8}{'retarget ms':>12}{'wall s':>7}")
     print(head)
@@ -92,7 +95,8 @@ def main(argv=None) -> None:
         for control in a.controls.split(","):
             t0 = time.perf_counter()
             r = follow(images[::a.every], preset=preset, control=control, ceiling=False,
-                       time_per_frame=a.time_per_frame, size_from=a.size_from, move_with_hand=a.move_with_hand)
+                       time_per_frame=a.time_per_frame, size_from=a.size_from, move_with_hand=a.move_with_hand,
+                       rescale=a.rescale)
             s = r.summary
             if a.strip is not None and not out:
                 write_strip(r, a.strip)

@@ -127,7 +127,8 @@ def _follow(args: argparse.Namespace) -> int:
     with _one_line_refusals():
         r = follow(args.source, preset=args.preset, control=args.control, every=args.every, fps=args.fps,
                    time_per_frame=args.time_per_frame, particles=args.particles, size_from=args.size_from,
-                   move_with_hand=args.move_with_hand, seed=args.seed, ceiling=args.ceiling, out=out,
+                   move_with_hand=args.move_with_hand, rescale=args.rescale, seed=args.seed, ceiling=args.ceiling,
+                   out=out,
                    progress=not args.quiet)
     s = r.summary
     for note in s["notes"]:
@@ -304,13 +305,15 @@ def register(sub: argparse._SubParsersAction) -> None:
     f.add_argument("--every", type=positive_int, default=1, help="take every K-th frame (default 1)")
     f.add_argument("--fps", type=positive_float, default=None,
                    help="input frames per second (default: the video's or GIF's own, 10 for a folder)")
-    f.add_argument("--time-per-frame", type=positive_float, default=2.0,
-                   help="simulated time the colony gets per frame (default 2.0)")
+    f.add_argument("--time-per-frame", type=positive_float, default=None,
+                   help="simulated time the colony gets per frame (default 4 for the field controller, 3 for targets)")
     f.add_argument("--particles", type=positive_int, default=None, help="particle budget (default: the preset's)")
     f.add_argument("--size-from", choices=("median", "first", "largest"), default="median",
                    help="the hand that fixes the budget and world unit (default: the one of median area)")
     f.add_argument("--move-with-hand", action=argparse.BooleanOptionalAction, default=True,
                    help="move the colony with the palm between frames (default), or let the fluid flow there")
+    f.add_argument("--rescale", action=argparse.BooleanOptionalAction, default=True,
+                   help="show the colony every hand at the budget hand's area, palm on palm (default), or as filmed")
     f.add_argument("--ceiling", action=argparse.BooleanOptionalAction, default=True,
                    help="also score the ideal placement per frame (default on)")
     f.set_defaults(func=_follow)

@@ -27,12 +27,8 @@
 
 from __future__ import annotations
 
-import csv
-import io
 import math
-import os
 import platform
-import tempfile
 import time
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
@@ -47,6 +43,7 @@ from .mapper.build import AREA_NOTE, retarget, scene_for, start_disc
 from .mapper.control import retarget_controller
 from .presets import SETTLE_TOL, settings_for
 from .scoring import Colony, score
+from .sequence_files import CSV_FIELDS, FOLLOW_FILES, panels, render_following, write_following  # noqa: F401
 from .sph import ParticleState, Simulation
 from .vision import load_image, perceive
 from .vision.perceive import WORK_SIDE
@@ -54,13 +51,14 @@ from .vision.perceive import WORK_SIDE
 #: Input pace of a folder of frames (or a video/GIF that does not say), frames per second.
 DEFAULT_FPS = 10.0
 #: Per-frame simulated time, and the share of it with the fill/leaders on (extend) before the annealed hold.
-TIME_PER_FRAME = 2.0
+#: by measurement on hands-indoor session 55 (README: Follow a moving hand): the field controller's fluid needs
+#: about 4 time units to flow into a new gesture, the targets controller's springs 3
+TIME_PER_FRAME = {"field": 4.0, "targets": 3.0}
 FILL_TIME = {"field": 0.5, "targets": 0.5}  # by measurement (README: Follow a moving hand)
 MIN_CONFIDENCE = 0.3
+#: Margin (pixels) kept round a rescaled hand that would otherwise leave the frame.
+RESCALE_MARGIN = 2
 SIZE_FROM = ("first", "largest", "median")
-FOLLOW_FILES = ("follow.gif", "follow.mp4", "frames.csv", "summary.json", "run.json", "colony.npz")
-CSV_FIELDS = ("index", "source_index", "time_s", "file", "held", "finger_count", "preshape", "confidence", "iou",
-              "iou_ceiling", "finger_count_colony", "lag", "settled", "steps", "wall_s")
 
 
 @dataclass
@@ -127,6 +125,22 @@ def lags(target: list[int], colony: list[int]) -> tuple[list[int | None], list[i
     return lag, since
 
 
+def _rescale_pad(hands, scales, ref) -> int:
+    """Pixels to grow the frame by all round so that no hand, scaled about its palm onto ``ref``'s, leaves it.
+
+    A fingertip cut by the border would read as a forearm; a larger frame than needed would cost the
+    re-recognition pixels (vision works at a fixed size), so the pad is just what the hands need.
+    """
+    w, h = ref.image_size
+    need = 0.0
+    for hand, k in zip(hands, scales):
+        ys, xs = np.nonzero(hand.mask)
+        x = k * (np.array([xs.min(), xs.max()]) - hand.palm_center[0]) + ref.palm_center[0]
+        y = k * (np.array([ys.min(), ys.max()]) - hand.palm_center[1]) + ref.palm_center[1]
+        need = max(need, -x[0], x[1] - (w - 1), -y[0], y[1] - (h - 1))
+    return int(math.ceil(need)) + RESCALE_MARGIN if need > 0 else 0
+
+
 def _hand_ok(image, work_side, min_confidence):
     try:
         hand = perceive(image, work_side=work_side)
@@ -136,25 +150,29 @@ def _hand_ok(image, work_side, min_confidence):
 
 
 def follow(source, preset: str = "balanced", control: str | None = None, every: int = 1, fps: float | None = None,
-           time_per_frame: float = TIME_PER_FRAME, fill_time: float | None = None, particles: int | None = None,
+           time_per_frame: float | None = None, fill_time: float | None = None, particles: int | None = None,
            size_from: str = "median", seed: int = 0, min_confidence: float = MIN_CONFIDENCE, ceiling: bool = True,
            out: str | Path | None = None, progress: bool = False, work_side: int = WORK_SIDE,
-           settings: MapperSettings | None = None, move_with_hand: bool = True) -> Following:
+           settings: MapperSettings | None = None, move_with_hand: bool = True, rescale: bool = True) -> Following:
     """Make one colony follow the hand through ``source`` (video, GIF, folder of frames, or a list of images).
 
     ``preset``/``control``/``particles``/``settings`` as for :func:`~pipeline.imitate`; ``every`` subsamples;
-    ``fps`` overrides the input's pace; ``time_per_frame`` is each frame's simulated time, ``fill_time`` the
+    ``fps`` overrides the input's pace; ``time_per_frame`` is each frame's simulated time (default per controller: :data:`TIME_PER_FRAME`), ``fill_time`` the
     part of it before the hold (default per controller: :data:`FILL_TIME`); ``size_from`` (``median``: the
     hand of median area, default; ``first``; ``largest``) picks the hand that fixes the budget;
     ``ceiling=False`` skips the ceiling (faster). ``move_with_hand`` (default) moves the colony rigidly by the
     palm's displacement when a new frame's hand is taken, so the fluid follows the gesture in the hand's own
     frame; without it the fluid itself must flow to wherever the hand went (see the README's measurements).
+    ``rescale`` (default) shows the colony every hand at the budget hand's area, its palm where that hand's
+    palm was (:meth:`~pipeline.vision.HandShape.scaled`): the camera's distance is factored out, so a fixed
+    budget never has to crowd or thin out, and each frame is scored in that view (IoU does not change under
+    scaling; ``scale`` in ``frames.csv``). With it ``move_with_hand`` has nothing left to do.
     With ``out`` the files :data:`FOLLOW_FILES` are written there, atomically.
     """
     t_start = time.perf_counter()
     if size_from not in SIZE_FROM:
         raise FluidhandError(f"size_from must be one of {', '.join(SIZE_FROM)}, got {size_from!r}")
-    if not (time_per_frame > 0 and math.isfinite(time_per_frame)):
+    if time_per_frame is not None and not (time_per_frame > 0 and math.isfinite(time_per_frame)):
         raise FluidhandError(f"--time-per-frame must be a positive number, got {time_per_frame}")
     if isinstance(source, (list, tuple)):
         if every < 1:
@@ -172,6 +190,7 @@ def follow(source, preset: str = "balanced", control: str | None = None, every: 
         settings = replace(settings, **({"particles": particles} if particles else {}),
                            **({"control": control} if control else {}))
     ctl = settings.control
+    time_per_frame = TIME_PER_FRAME[ctl] if time_per_frame is None else time_per_frame
     fill_time = FILL_TIME[ctl] if fill_time is None else fill_time
     s_frame = frame_settings(settings, time_per_frame, fill_time)
 
@@ -189,8 +208,19 @@ def follow(source, preset: str = "balanced", control: str | None = None, every: 
         raise NoHandFound(f"{source if not isinstance(source, (list, tuple)) else 'the frames'}: "
                           f"no hand found in any of {len(frames)} frames")
     first = hands[good[0]]
-    by_area = sorted((hands[i] for i in good), key=lambda h: np.count_nonzero(h.mask))
-    ref = {"first": first, "largest": by_area[-1], "median": by_area[len(by_area) // 2]}[size_from]
+    by_area = sorted(good, key=lambda i: hands[i].area)
+    ref_i = {"first": good[0], "largest": by_area[-1], "median": by_area[len(by_area) // 2]}[size_from]
+    scales = [1.0] * len(hands)
+    if rescale:  # every hand at the reference's area, its palm on the reference's palm, on a padded canvas
+        ref = hands[ref_i]
+        for i in good:
+            scales[i] = math.sqrt(ref.area / max(hands[i].area, 1))
+        pad = _rescale_pad([hands[i] for i in good], [scales[i] for i in good], ref)
+        canvas = (ref.image_size[0] + 2 * pad, ref.image_size[1] + 2 * pad)
+        for i in good:
+            k = scales[i]
+            hands[i] = hands[i].scaled(k, ref.palm_center + pad - k * hands[i].palm_center, canvas)
+    first, ref = hands[good[0]], hands[ref_i]
     scene_s = settings
     plan_ref = build_plan(ref, settings, seed)
     # one scene for the whole run, with the attractors term on where the controller may need it (OK/O frames)
@@ -216,6 +246,7 @@ def follow(source, preset: str = "balanced", control: str | None = None, every: 
     ceilings: dict[bytes, float] = {}
     t_retarget, t_score, t_sim = [], 0.0, 0.0
     current = None  # the hand being followed
+    scale = scales[good[0]]  # ... and its scale
     ratios = [np.count_nonzero(first.mask) / (n * dx * dx)]  # each hand's area over the colony's
     try:
         for k, ((src_i, name, image), hand) in enumerate(zip(frames, hands)):
@@ -229,9 +260,9 @@ def follow(source, preset: str = "balanced", control: str | None = None, every: 
             elif held:  # keep following the last good hand: its hold goes on
                 advance(sim, plan, sim.t - steer.t0 + time_per_frame, t0=steer.t0, land=True)
             else:
-                if move_with_hand:
+                if move_with_hand and not rescale:
                     _translate(sim, (hand.palm_center - current.palm_center) / dx)
-                current = hand
+                current, scale = hand, scales[k]
                 tr = time.perf_counter()
                 plan = retarget(plan_ref, hand, positions=sim.state.positions, settings=s_frame)
                 retarget_controller(ctrl, plan, sim.state)
@@ -257,7 +288,8 @@ def follow(source, preset: str = "balanced", control: str | None = None, every: 
                          "held": int(held), "finger_count": current.finger_count, "preshape": current.preshape,
                          "confidence": round(hand.confidence, 3) if hand is not None else None,
                          "iou": round(sc["iou"], 4), "iou_ceiling": None if ceil is None else round(ceil, 4),
-                         "finger_count_colony": sc["finger_count_colony"], "steps": sim.steps - steps0,
+                         "finger_count_colony": sc["finger_count_colony"], "scale": round(scale, 4),
+                         "steps": sim.steps - steps0,
                          "wall_s": round(time.perf_counter() - tf, 4)})
             if bar is not None:
                 bar.update(1)
@@ -301,7 +333,7 @@ def follow(source, preset: str = "balanced", control: str | None = None, every: 
     params = {
         "source": "<frames>" if isinstance(source, (list, tuple)) else str(source), "preset": preset,
         "control": ctl, "every": every, "fps": pace, "time_per_frame": time_per_frame, "fill_time": fill_time,
-        "size_from": size_from, "move_with_hand": move_with_hand, "seed": seed, "min_confidence": min_confidence,
+        "size_from": size_from, "move_with_hand": move_with_hand, "rescale": rescale, "seed": seed, "min_confidence": min_confidence,
         "work_side": work_side,
         "ceiling": ceiling, "particles": n, "dx_px": dx, "settings": asdict(settings),
         "frame_settings": asdict(s_frame), "scene": asdict(scene), "notes": notes,
@@ -315,86 +347,4 @@ def follow(source, preset: str = "balanced", control: str | None = None, every: 
     return result
 
 
-# ---------------------------------------------------------------------------------------------- files
-def panels(result: Following) -> list[np.ndarray]:
-    """Per frame, the input frame beside the colony drawn over that frame's (dimmed) mask."""
-    import cv2
-
-    from .outputs import _colony_frame, _display
-
-    out = []
-    for r, image, mask, pos in zip(result.rows, result.images, result.masks, result.positions):
-        disp, s = _display(image, 240)
-        sil = np.full_like(disp, 235)
-        m = cv2.resize(mask, (disp.shape[1], disp.shape[0]), interpolation=cv2.INTER_NEAREST) > 0
-        sil[m] = (200, 200, 200)
-        label = f"{r['finger_count']}{' held' if r['held'] else ''} -> {r['finger_count_colony']}  IoU {r['iou']:.2f}"
-        col = _colony_frame(sil, pos.astype(float), result.dx, s, label)
-        left = disp.copy()
-        cv2.putText(left, f"#{r['index']}  {r['preshape']}", (6, 18), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (255, 40, 40),
-                    1, cv2.LINE_AA)
-        out.append(np.hstack([left, col]))
-    return out
-
-
-def _mp4_bytes(frames: list[np.ndarray], fps: float) -> bytes | None:
-    """``mp4v`` MP4 bytes where this OpenCV can write them; None otherwise."""
-    import cv2
-
-    h, w = frames[0].shape[:2]
-    fd, tmp = tempfile.mkstemp(suffix=".mp4")
-    os.close(fd)
-    try:
-        vw = cv2.VideoWriter(tmp, cv2.VideoWriter_fourcc(*"mp4v"), float(fps), (w, h))
-        if not vw.isOpened():
-            return None
-        for f in frames:
-            vw.write(cv2.cvtColor(f, cv2.COLOR_RGB2BGR))
-        vw.release()
-        data = Path(tmp).read_bytes()
-        return data or None
-    except cv2.error:
-        return None
-    finally:
-        Path(tmp).unlink(missing_ok=True)
-
-
-def render_following(result: Following) -> dict[str, bytes]:
-    """The files of a :class:`Following` as ``{name: bytes}`` (nothing written)."""
-    from .render import encode_gif, json_bytes
-
-    pics = panels(result)
-    files = {"follow.gif": encode_gif(pics, fps=result.fps)}
-    mp4 = _mp4_bytes(pics, result.fps)
-    if mp4:
-        files["follow.mp4"] = mp4
-    buf = io.StringIO()
-    w = csv.DictWriter(buf, fieldnames=CSV_FIELDS, extrasaction="ignore", lineterminator="\n")
-    w.writeheader()
-    for r in result.rows:
-        w.writerow({k: ("" if r.get(k) is None else r.get(k)) for k in CSV_FIELDS})
-    files["frames.csv"] = buf.getvalue().encode()
-    files["summary.json"] = json_bytes(result.summary)
-    files["run.json"] = json_bytes(result.params)
-    nb = io.BytesIO()
-    np.savez_compressed(nb, positions=result.positions, time_s=np.array([r["time_s"] for r in result.rows]),
-                        dx=np.float64(result.dx), held=np.array([r["held"] for r in result.rows], np.int8))
-    files["colony.npz"] = nb.getvalue()
-    return files
-
-
-def write_following(result: Following, out: Path) -> None:
-    """Write :data:`FOLLOW_FILES` into ``out`` atomically (wholly old or wholly new)."""
-    from . import outputs
-
-    files = render_following(result)
-    # the swap replaces the follow files too (an old follow.mp4 is not carried into a run that wrote none)
-    names = outputs.RESULT_NAMES
-    outputs.RESULT_NAMES = names | frozenset(FOLLOW_FILES)
-    try:
-        outputs.write_files(out, files)
-    finally:
-        outputs.RESULT_NAMES = names
-
-
-__all__ = ["Following", "follow", "read_frames", "render_following", "write_following"]
+__all__ = ["FOLLOW_FILES", "Following", "follow", "read_frames", "render_following", "write_following"]

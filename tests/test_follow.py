@@ -124,3 +124,22 @@ def test_video_and_gif_sources_read_in_order(tmp_path, morph_frames):
     vw.release()
     frames, fps = read_frames(avi)
     assert len(frames) == 23 and fps == pytest.approx(10.0) and frames[0][2].shape == (h, w, 3)
+
+
+def test_rescale_shows_every_hand_at_the_budget_hands_area(morph_frames):
+    """A hand filmed from closer (twice as large) is followed at the budget hand's size, not crowded into it."""
+    import cv2
+
+    five = morph_frames[0]
+    h, w = five.shape[:2]
+    near = cv2.resize(five, (2 * w, 2 * h), interpolation=cv2.INTER_NEAREST)[h // 2:h // 2 + h, w // 2:w // 2 + w]
+    assert perceive(near).area > 2.5 * perceive(five).area  # the same gesture, about 4x the pixels
+    seq = [five, near, five, near]
+    on = follow(seq, preset="fast", control="targets", ceiling=False, size_from="first")
+    off = follow(seq, preset="fast", control="targets", ceiling=False, size_from="first", rescale=False)
+    scales = [r["scale"] for r in on.rows]
+    assert scales[0] == scales[2] == 1.0 and 0.45 < scales[1] == scales[3] < 0.6  # 1/sqrt(area ratio)
+    assert all(r["scale"] == 1.0 for r in off.rows)
+    # rescaled, the close-up scores like the original; at a fixed scale the colony cannot fill it
+    assert on.rows[3]["iou"] > 0.85 and on.rows[3]["iou"] > off.rows[3]["iou"] + 0.05  # measured 0.89 vs 0.79
+    assert on.rows[3]["finger_count_colony"] == 5

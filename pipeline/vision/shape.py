@@ -9,7 +9,7 @@ only the ring labels, ``ok`` and ``O_ring``, specially, in
 from __future__ import annotations
 
 import enum
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -126,6 +126,52 @@ class HandShape:
     def area(self) -> int:
         """Pixels of the hand mask."""
         return int(np.count_nonzero(self.mask))
+
+    def scaled(self, scale: float, offset, size: tuple[int, int]) -> "HandShape":
+        """The same hand seen ``scale`` times larger and moved: ``p -> scale * p + offset``, on a ``size`` canvas.
+
+        Everything in pixels is mapped (mask, contour, hull, palm, fingers, holes, box); what is
+        measured in palm radii or counted is unchanged. The mask is resampled (area-weighted when
+        shrinking) and cut above one half.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> m = np.zeros((40, 40), np.uint8); m[10:20, 10:20] = 1
+        >>> h = HandShape(m, np.array([[10, 10]]), np.array([[10, 10]]), np.zeros((0, 4), int), np.array([15., 15.]),
+        ...               5.0, 0.0, (), (), 0, "fist", 1.0, (40, 40))
+        >>> g = h.scaled(2.0, (-9.5, -9.5), (40, 40))  # pixel 10..19 spans [9.5, 19.5] -> [9.5, 29.5]
+        >>> g.area, g.palm_center.tolist(), g.palm_radius
+        (400, [20.5, 20.5], 10.0)
+        """
+        import cv2
+
+        s = float(scale)
+        o = np.asarray(offset, float).reshape(2)
+        if not (np.isfinite(s) and s > 0 and np.isfinite(o).all()):
+            raise ValueError(f"scaled: need a positive finite scale and a finite offset, got {scale!r}, {offset!r}")
+        w, h = int(size[0]), int(size[1])
+        warp = np.array([[s, 0.0, o[0]], [0.0, s, o[1]]])
+        mask = cv2.warpAffine(self.mask.astype(np.float32), warp, (w, h), flags=cv2.INTER_AREA if s < 1 else
+                              cv2.INTER_LINEAR, borderValue=0.0)
+
+        def pts(a, integer=False):
+            q = np.asarray(a, float).reshape(-1, 2) * s + o
+            return np.rint(q).astype(np.asarray(a).dtype) if integer else q
+
+        defects = np.asarray(self.defects).copy()
+        if defects.size:
+            defects = defects.reshape(-1, 4)
+            defects[:, 3] = np.rint(defects[:, 3] * s).astype(defects.dtype)
+        box = self.detection_box
+        return replace(
+            self, mask=(mask > 0.5).astype(self.mask.dtype), contour=pts(self.contour, True),
+            hull=pts(self.hull, True), defects=defects, palm_center=pts(self.palm_center)[0],
+            palm_radius=self.palm_radius * s,
+            fingers=tuple(replace(f, tip=pts(f.tip)[0], polyline=pts(f.polyline)) for f in self.fingers),
+            holes=tuple(pts(hl, True) for hl in self.holes), image_size=(w, h),
+            detection_box=None if box is None else (box[0] * s + o[0], box[1] * s + o[1], box[2] * s + o[0],
+                                                    box[3] * s + o[1]))
 
     def to_json(self) -> dict:
         """JSON-ready summary (what ``fluidhand perceive`` writes to ``hand.json``)."""
