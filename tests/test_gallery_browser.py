@@ -18,7 +18,7 @@ import pytest
 from PIL import Image
 
 from pipeline import batch as batch_module
-from pipeline.batch import Job
+from pipeline.batch import Job, Outcome
 from pipeline.summary import write_summaries
 
 HOSTILE = ["javascript:top.document.title='pwned';0.png", "javascript:alert(1).png", "a#b.png", "c?d.png",
@@ -74,8 +74,7 @@ def gallery(folder: Path) -> Path:
         Image.new("RGB", (40, 20), (30 * k, 80, 160)).save(d / "colony.png")
         Image.new("RGB", (40, 20), (160, 80, 30 * k)).save(d / "imitation.gif")
         jobs.append(Job(str(folder / name), name, str(d), 0))
-        outcomes[name] = {"status": "ok", "error": "", "scores": {"iou": 0.5 + k / 40, "finger_count_target": 2},
-                          "wall_s": 0.1}
+        outcomes[name] = Outcome("ok", scores={"iou": 0.5 + k / 40, "finger_count_target": 2}, wall_s=0.1)
     write_summaries(folder, jobs, outcomes, [])
     page = (folder / "index.html").read_text()
     smuggled = "<script>document.title='inline-ran'</script><img src=nope onerror=\"document.title='handler-ran'\">"

@@ -35,6 +35,41 @@ def fluidhand(*args, cwd=None, env=None, timeout=300):
                           cwd=cwd, env=e, timeout=timeout)
 
 
+def cli(*args, cwd=None, env=None):
+    """``fluidhand ARGS`` in this process (for refusals that happen before any work: no interpreter to start).
+
+    Exactly what the console script does, ``pipeline.cli.main``, with its output captured; an exception that
+    escapes ``main`` is returned as a traceback on stderr with status 1, as a process would report it, so
+    ``one_line_error`` is as strict as with a real process. The subprocess runs above keep the whole path.
+    """
+    import contextlib
+    import io
+    import traceback
+    from types import SimpleNamespace
+
+    from pipeline.cli import main
+
+    out, err = io.StringIO(), io.StringIO()
+    old_env, old_cwd = dict(os.environ), os.getcwd()
+    os.environ.update(env or {})
+    try:
+        if cwd is not None:
+            os.chdir(cwd)
+        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+            try:
+                code = main([str(a) for a in args])
+            except SystemExit as e:  # argparse's refusals
+                code = e.code if isinstance(e.code, int) else 1
+            except BaseException:  # noqa: BLE001 - reported as a process would
+                traceback.print_exc()
+                code = 1
+    finally:
+        os.chdir(old_cwd)
+        os.environ.clear()
+        os.environ.update(old_env)
+    return SimpleNamespace(returncode=code, stdout=out.getvalue(), stderr=err.getvalue())
+
+
 def one_line_error(r, *needles):
     assert r.returncode == 2, (r.returncode, r.stderr[-2000:])
     assert "Traceback" not in r.stderr, r.stderr[-2000:]
@@ -204,13 +239,13 @@ def _npz(path: Path, **over) -> Path:
     ({"masses": np.full(50, np.nan)}, "NaN or infinite"),
 ])
 def test_score_refuses_a_malformed_colony_in_one_line(tmp_path, over, message):
-    r = fluidhand("score", DATA / "asl_2_v.jpg", _npz(tmp_path / "c.npz", **over))
+    r = cli("score", DATA / "asl_2_v.jpg", _npz(tmp_path / "c.npz", **over))
     one_line_error(r, message)
 
 
 def test_score_refuses_a_plain_npy(tmp_path):
     np.save(tmp_path / "c.npy", np.zeros((10, 2)))
-    one_line_error(fluidhand("score", DATA / "asl_2_v.jpg", tmp_path / "c.npy"), "single array")
+    one_line_error(cli("score", DATA / "asl_2_v.jpg", tmp_path / "c.npy"), "single array")
 
 
 def test_the_python_score_refuses_what_the_file_reader_refuses(saved_colony):
@@ -234,7 +269,7 @@ def test_the_python_score_refuses_what_the_file_reader_refuses(saved_colony):
     (["batch", DATA, "--scheduler", "ucx://127.0.0.1:8786"], "tcp://HOST:PORT"),
 ])
 def test_bad_options_are_one_line(tmp_path, args, message):
-    one_line_error(fluidhand(*args, "--quiet", cwd=tmp_path), message)
+    one_line_error(cli(*args, "--quiet", cwd=tmp_path), message)
 
 
 def test_out_on_a_file_or_read_only_folder_is_refused_before_the_run(tmp_path):
@@ -267,7 +302,7 @@ LIMIT = {"FLUIDHAND_MEMORY_GB": "4"}
 ])
 def test_a_run_too_big_for_memory_is_refused_before_it_starts(tmp_path, args):
     t = time.perf_counter()
-    line = one_line_error(fluidhand(*args, cwd=tmp_path, env=LIMIT), "GB of memory", "4.0 GB", "FLUIDHAND_MEMORY_GB")
+    line = one_line_error(cli(*args, cwd=tmp_path, env=LIMIT), "GB of memory", "4.0 GB", "FLUIDHAND_MEMORY_GB")
     assert time.perf_counter() - t < 20, line
     assert not (tmp_path / "out").exists()
 
@@ -279,14 +314,14 @@ def test_a_tiny_npz_of_millions_of_particles_is_refused_unread(tmp_path):
                         masses=np.ones(n, np.float32), h=1.3, dx=1.0, kernel="gaussian")
     assert (tmp_path / "c.npz").stat().st_size < 2_000_000
     t = time.perf_counter()
-    one_line_error(fluidhand("score", DATA / "asl_2_v.jpg", tmp_path / "c.npz", env=LIMIT), "20,000,000 particles",
+    one_line_error(cli("score", DATA / "asl_2_v.jpg", tmp_path / "c.npz", env=LIMIT), "20,000,000 particles",
                    "FLUIDHAND_MEMORY_GB")
     assert time.perf_counter() - t < 20
 
 
 def test_too_many_workers_are_refused(tmp_path):
     cap = 2 * (os.cpu_count() or 1)
-    one_line_error(fluidhand("batch", DATA, "--out", tmp_path / "o", "--workers", cap + 1), f"limit of {cap}",
+    one_line_error(cli("batch", DATA, "--out", tmp_path / "o", "--workers", cap + 1), f"limit of {cap}",
                    "FLUIDHAND_MAX_WORKERS")
     assert not list((tmp_path / "o").glob("*/run.json"))
 

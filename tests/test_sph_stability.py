@@ -61,7 +61,8 @@ def test_collapse_beyond_memory_is_a_named_error(monkeypatch):
 @pytest.mark.parametrize("hfac", [0.3, 0.5, 1.0, 2.0, 5.0])
 def test_smoothing_length_from_tiny_to_huge(hfac):
     pos = lattice((0, 20, 0, 20), 1.0)
-    assert outcome(scene(h=hfac), pos, steps=40, force=(2.0, 0.0)) == "finite"
+    # a box a few colonies wide: at h = 0.3 the default 2000-wide box would be 11 M neighbour cells to sweep
+    assert outcome(scene(h=hfac, box=(-60, 80, -60, 80)), pos, steps=40, force=(2.0, 0.0)) == "finite"
 
 
 @pytest.mark.parametrize("factor, expected", [
