@@ -58,6 +58,9 @@ FILL_TIME = {"field": 0.5, "targets": 0.5}  # by measurement (README: Follow a m
 MIN_CONFIDENCE = 0.3
 #: Margin (pixels) kept round a rescaled hand that would otherwise leave the frame.
 RESCALE_MARGIN = 2
+#: A hand is enlarged or shrunk by at most this factor (a stray speck of skin is not blown up to a hand), and
+#: the frame grown by at most its own longer side.
+RESCALE_LIMIT = 4.0
 SIZE_FROM = ("first", "largest", "median")
 
 
@@ -138,7 +141,7 @@ def _rescale_pad(hands, scales, ref) -> int:
         x = k * (np.array([xs.min(), xs.max()]) - hand.palm_center[0]) + ref.palm_center[0]
         y = k * (np.array([ys.min(), ys.max()]) - hand.palm_center[1]) + ref.palm_center[1]
         need = max(need, -x[0], x[1] - (w - 1), -y[0], y[1] - (h - 1))
-    return int(math.ceil(need)) + RESCALE_MARGIN if need > 0 else 0
+    return min(int(math.ceil(need)) + RESCALE_MARGIN, max(w, h)) if need > 0 else 0
 
 
 def _hand_ok(image, work_side, min_confidence):
@@ -214,7 +217,8 @@ def follow(source, preset: str = "balanced", control: str | None = None, every: 
     if rescale:  # every hand at the reference's area, its palm on the reference's palm, on a padded canvas
         ref = hands[ref_i]
         for i in good:
-            scales[i] = math.sqrt(ref.area / max(hands[i].area, 1))
+            k = math.sqrt(ref.area / max(hands[i].area, 1))
+            scales[i] = min(max(k, 1 / RESCALE_LIMIT), RESCALE_LIMIT)
         pad = _rescale_pad([hands[i] for i in good], [scales[i] for i in good], ref)
         canvas = (ref.image_size[0] + 2 * pad, ref.image_size[1] + 2 * pad)
         for i in good:
