@@ -84,7 +84,8 @@ def main(argv=None) -> None:
     a = ap.parse_args(argv)
     images, name = frames_of(a.folder, a.session, a.limit)
     images = images * a.repeat
-    print(f"{name}: {len(images)} frames, every {a.every}, {a.time_per_frame or 'default'} time units per frame, budget from the "
+    print(f"{name}: {len(images)} frames, every {a.every}, {a.time_per_frame or 'default'} time units per frame, "
+          f"budget from the "
           f"{a.size_from} hand{', each hand rescaled to it' if a.rescale else ''}"
           f"{', colony moved with the palm' if a.move_with_hand and not a.rescale else ''}")
     head = (f"{'preset':<9}{'control':<8}{'frames':>7}{'held':>5}{'N':>6}{'IoU settled':>12}{'lag':>5}"

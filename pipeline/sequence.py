@@ -160,7 +160,8 @@ def follow(source, preset: str = "balanced", control: str | None = None, every: 
     """Make one colony follow the hand through ``source`` (video, GIF, folder of frames, or a list of images).
 
     ``preset``/``control``/``particles``/``settings`` as for :func:`~pipeline.imitate`; ``every`` subsamples;
-    ``fps`` overrides the input's pace; ``time_per_frame`` is each frame's simulated time (default per controller: :data:`TIME_PER_FRAME`), ``fill_time`` the
+    ``fps`` overrides the input's pace; ``time_per_frame`` is each frame's simulated time (default per
+    controller: :data:`TIME_PER_FRAME`), ``fill_time`` the
     part of it before the hold (default per controller: :data:`FILL_TIME`); ``size_from`` (``median``: the
     hand of median area, default; ``first``; ``largest``) picks the hand that fixes the budget;
     ``ceiling=False`` skips the ceiling (faster). ``move_with_hand`` (default) moves the colony rigidly by the
@@ -337,7 +338,8 @@ def follow(source, preset: str = "balanced", control: str | None = None, every: 
     params = {
         "source": "<frames>" if isinstance(source, (list, tuple)) else str(source), "preset": preset,
         "control": ctl, "every": every, "fps": pace, "time_per_frame": time_per_frame, "fill_time": fill_time,
-        "size_from": size_from, "move_with_hand": move_with_hand, "rescale": rescale, "seed": seed, "min_confidence": min_confidence,
+        "size_from": size_from, "move_with_hand": move_with_hand, "rescale": rescale, "seed": seed,
+        "min_confidence": min_confidence,
         "work_side": work_side,
         "ceiling": ceiling, "particles": n, "dx_px": dx, "settings": asdict(settings),
         "frame_settings": asdict(s_frame), "scene": asdict(scene), "notes": notes,
