@@ -3,7 +3,7 @@
 Usage::
 
     python benchmarks/eval_vision.py DATASET_DIR [--limit K] [--out DIR] [--work-side N] [--method tutorial]
-        [--segmenter auto|learned|classical] [--sessions S1,S2] [--paint-out]
+        [--segmenter auto|learned|learned-colour|classical] [--sessions S1,S2] [--paint-out]
 
 ``DATASET_DIR/labels.csv`` has columns ``file`` and ``finger_count`` (``none``:
 no hand in view; empty: not labelled, the photo then counts only for its
@@ -39,6 +39,7 @@ import numpy as np  # noqa: E402
 
 from pipeline.errors import FluidhandError  # noqa: E402
 from pipeline.vision import load_image, perceive  # noqa: E402
+from pipeline.vision.segmenters import Learned  # noqa: E402
 from tutorial_counter import count_fingers  # noqa: E402
 from tables import write_csv  # noqa: E402
 
@@ -109,7 +110,8 @@ def main() -> int:
     ap.add_argument("--work-side", type=int, default=None)
     ap.add_argument("--method", choices=("fluidhand", "tutorial"), default="fluidhand",
                     help="tutorial: the fixed-threshold baseline of benchmarks/tutorial_counter.py")
-    ap.add_argument("--segmenter", choices=("auto", "learned", "classical"), default="auto")
+    ap.add_argument("--segmenter", choices=("auto", "learned", "learned-colour", "classical"), default="auto",
+                    help="learned-colour: the detector's crop cut by the colour score, without the mask network")
     ap.add_argument("--sessions", default=None, help="comma-separated sessions to keep")
     ap.add_argument("--paint-out", action="store_true", help="paint the labelled boxes out: empty rooms")
     a = ap.parse_args()
@@ -130,7 +132,7 @@ def main() -> int:
     per_session, in_box, box_ious, det_ious, paths, missed = defaultdict(list), [], [], [], Counter(), []
     kw = {"work_side": a.work_side} if a.work_side else {}
     if a.method == "fluidhand":
-        kw["segmenter"] = a.segmenter
+        kw["segmenter"] = Learned(masker=None) if a.segmenter == "learned-colour" else a.segmenter
     for r in rows:
         path = a.dataset / r["file"]
         truth = truth_of(r, a.paint_out)

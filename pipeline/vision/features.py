@@ -44,6 +44,8 @@ PRESSED_OFFSET = 0.25
 #: A finger sticks out beyond the palm at least this fraction of the longest one's length;
 #: a shorter peak beside long fingers is a knuckle or the side of a curled finger.
 MIN_RELATIVE_LENGTH = 0.4
+#: ... except the thumb (an outermost finger set well apart, :func:`thumb_index`): this fraction.
+THUMB_RELATIVE_LENGTH = 0.25
 #: Contour points within this angle of the arm direction are the wrist, not fingers.
 ARM_HALF_ANGLE = np.deg2rad(55)
 #: Inner contours under this fraction of the hand's area are creases, not a ring (:func:`holes`).
@@ -309,7 +311,9 @@ def drop_short(tips: list[Tip], fraction: float | None = None) -> list[Tip]:
     """Drop tips sticking out beyond the palm less than ``fraction`` of the longest finger.
 
     Lengths are ``reach - 1`` palm radii (beyond the palm disc); ``fraction``
-    defaults to :data:`MIN_RELATIVE_LENGTH`.
+    defaults to :data:`MIN_RELATIVE_LENGTH`. A tip the geometry names the thumb
+    (:func:`thumb_index`) needs only :data:`THUMB_RELATIVE_LENGTH`: a thumb held
+    aside is short beside a frontal hand's long middle finger.
 
     Examples
     --------
@@ -321,7 +325,9 @@ def drop_short(tips: list[Tip], fraction: float | None = None) -> list[Tip]:
     if not tips:
         return []
     top = max(t.reach for t in tips) - 1.0
-    return [t for t in tips if t.reach - 1.0 >= fraction * top]
+    thumb = thumb_index(tips)
+    return [t for i, t in enumerate(tips)
+            if t.reach - 1.0 >= (THUMB_RELATIVE_LENGTH if i == thumb else fraction) * top]
 
 
 def holes(mask: np.ndarray, min_fraction: float | None = None) -> list[np.ndarray]:

@@ -33,6 +33,8 @@ from .features import Palm
 #: When nothing passes Otsu's threshold as hand-like, a second Otsu threshold over the pixels
 #: above the first is tried; what it finds is kept only when at least this hand-like.
 RETRY_ACCEPT = 0.4
+#: A probability map given to :func:`segment` (the mask network's) is hand where at least this.
+PROBABILITY_ABOVE = 0.5
 
 # Generic skin chroma (YCrCb, 8-bit): centre and covariance from common skin-detection practice.
 _SKIN_MEAN = np.array([152.0, 110.0])
@@ -72,7 +74,7 @@ class Segmentation:
     mask: np.ndarray  # uint8 0/1, the chosen region
     hand: np.ndarray  # uint8 0/1, the region without its forearm (cut at the wrist)
     palm: Palm  # the hand's palm disc and the arm's direction
-    method: str  # 'binary' or 'colour'
+    method: str  # 'binary', 'colour' or 'learned' (a probability map thresholded)
     score: float  # hand-likeness of the chosen blob, 0..1
 
 
@@ -157,7 +159,7 @@ def _grabcut(rgb: np.ndarray, passed: np.ndarray, roi: np.ndarray, iterations: i
 
 
 def segment(rgb: np.ndarray, binary: bool | None = None, roi: np.ndarray | None = None,
-            grabcut: int = 0, prior: np.ndarray | None = None) -> Segmentation:
+            grabcut: int = 0, prior: np.ndarray | None = None, score: np.ndarray | None = None) -> Segmentation:
     """Segment the most hand-like region of ``rgb`` (uint8, working resolution).
 
     ``binary`` says whether the image is a silhouette (decided with
@@ -167,6 +169,10 @@ def segment(rgb: np.ndarray, binary: bool | None = None, roi: np.ndarray | None 
     iterations, started from the thresholded score (outside the ROI sure
     background), refine the mask before the candidates are scored. ``prior``
     (0/1, the detector's box) ranks down a region whose palm lies outside it.
+    ``score`` (float, ``rgb``'s height and width, photos only) is a hand
+    probability from elsewhere (the mask network): it is thresholded at
+    :data:`PROBABILITY_ABOVE` instead of the colour score at Otsu's threshold;
+    the candidates are scored as always.
 
     Raises
     ------
@@ -184,6 +190,14 @@ def segment(rgb: np.ndarray, binary: bool | None = None, roi: np.ndarray | None 
             mask = 1 - mask
         choice = best_candidate(mask, None)
         method = "binary"
+    elif score is not None:
+        if score.shape != (h, w):
+            raise ValueError(f"score has shape {score.shape}, expected {(h, w)}")
+        passed = (score >= PROBABILITY_ABOVE).astype(np.uint8)
+        if roi is not None:
+            passed &= roi
+        choice = best_candidate(passed, rgb, prior)
+        method = "learned"
     else:
         score = skin_score(rgb)
         lo, hi = np.percentile(score[::2, ::2], [1, 99])

@@ -29,6 +29,7 @@ import numpy as np
 
 from ..errors import NoHandFound
 from .detector import NO_HAND_BELOW, Detection, Detector, default_detector
+from .masker import SURE_MASK, Masker, confidence, default_masker, onto
 from .segment import Segmentation, segment
 
 #: Smaller photos are upsampled to this longest side before segmentation (see ``perceive``).
@@ -51,6 +52,9 @@ ROI_GROW: float | None = 0.05
 PRIOR_GROW = 0.1
 #: ... refined by this many GrabCut iterations (0: the score's threshold alone).
 GRABCUT_ITERATIONS = 0
+#: When the mask network cuts nothing hand-like out of the box, a detection under this peak is
+#: taken for no hand (above it, the classical path gets its chance).
+SURE_HAND = 0.6
 #: A detected box covering at least this fraction of the photo leaves the choice to the classical
 #: path (a hand filling a plain photo: cropping would change nothing the detector knows better).
 FILLS_FRAME = 0.45
@@ -61,6 +65,10 @@ FILLS_FRAME = 0.45
 PLAIN_BORDER = 32.0
 #: ... so there the classical find is kept when at least this hand-like.
 PLAIN_ACCEPT = 0.15
+
+
+class NoHandHere(NoHandFound):
+    """The mask network is confident that the detector's box holds no hand (no fallback is tried)."""
 
 
 @dataclass(frozen=True)
@@ -178,13 +186,18 @@ class Learned:
     fallback : Segmenter
         Used when the detector's box fills the frame, or when nothing hand-like is cut
         out of the crop although the detector is confident.
+    masker : Masker or None
+        The hand-mask network (default: the bundled model, when its file exists) whose
+        probability is thresholded in the crop; ``None``: the colour score and Otsu's threshold.
     """
 
     name = "learned"
 
-    def __init__(self, detector: Detector | None = None, fallback: Segmenter | None = None):
+    def __init__(self, detector: Detector | None = None, fallback: Segmenter | None = None,
+                 masker: Masker | None | str = "default"):
         self.detector = detector or default_detector()
         self.fallback = fallback or Classical()
+        self.masker = default_masker() if masker == "default" else masker
 
     def find(self, rgb: np.ndarray, binary: bool, work_side: int) -> Found:
         """Detect, keep a plain photo's classical find, else segment the crop around the box."""
@@ -204,9 +217,26 @@ class Learned:
             raise NoHandFound(f"no hand found: the detector's peak is {det.score:.2f} "
                               f"(below {NO_HAND_BELOW})")
         x0, y0, x1, y1 = det.box
-        bw, bh = x1 - x0, y1 - y0
-        if bw * bh >= FILLS_FRAME * W * H:
+        if (x1 - x0) * (y1 - y0) >= FILLS_FRAME * W * H:
             return self._fallback(rgb, binary, work_side, det)
+        try:
+            return self.cut(rgb, det)
+        except NoHandHere:
+            raise
+        except NoHandFound:
+            if self.masker is not None and self.masker.available and det.score < SURE_HAND:
+                raise NoHandFound(f"no hand found: nothing hand-like in the detector's box "
+                                  f"(its peak {det.score:.2f} is under {SURE_HAND})") from None
+            return self._fallback(rgb, binary, work_side, det)
+
+    def cut(self, rgb: np.ndarray, det: Detection) -> Found:
+        """Segment the crop around ``det``'s box: the mask network's probability, or the colour score.
+
+        Raises :class:`~pipeline.errors.NoHandFound` when nothing hand-like is cut out.
+        """
+        H, W = rgb.shape[:2]
+        x0, y0, x1, y1 = det.box
+        bw, bh = x1 - x0, y1 - y0
         m = CROP_MARGIN * max(bw, bh)
         cx0, cy0 = max(0, int(x0 - m)), max(0, int(y0 - m))
         cx1, cy1 = min(W, int(np.ceil(x1 + m))), min(H, int(np.ceil(y1 + m)))
@@ -223,10 +253,15 @@ class Learned:
             return out
 
         roi = None if ROI_GROW is None else grown(ROI_GROW)
-        try:
-            seg = segment(work, False, roi=roi, grabcut=GRABCUT_ITERATIONS, prior=grown(PRIOR_GROW))
-        except NoHandFound:
-            return self._fallback(rgb, binary, work_side, det)
+        prob = None
+        if self.masker is not None and self.masker.available:
+            crop_prob = self.masker.predict(rgb, det.box)
+            sure = confidence(crop_prob)
+            if sure < SURE_MASK:
+                raise NoHandHere(f"no hand found: the mask network's confidence in the detector's box is "
+                                 f"{sure:.2f} (below {SURE_MASK})")
+            prob = onto(crop_prob, det.box, (cx0, cy0, cx1, cy1), scale, work.shape[:2])
+        seg = segment(work, False, roi=roi, grabcut=GRABCUT_ITERATIONS, prior=grown(PRIOR_GROW), score=prob)
         return Found(seg, (cx0, cy0, cx1, cy1), scale, self.name, det)
 
     def _fallback(self, rgb, binary, work_side, det) -> Found:

@@ -1,0 +1,138 @@
+"""The learned hand mask, run by OpenCV's DNN module: where in a detected box the hand's pixels are.
+
+A small encoder-decoder network (``training/train_masker.py``) looks at a
+square crop around the detector's box (:func:`crop_affine`: the box's longer
+side grown by :data:`CROP_GROW` on every side, squeezed to :data:`SIDE` x
+:data:`SIDE`, the image edge repeated where the square leaves the photo) and
+gives, per pixel of that crop, the probability that it shows the hand or its
+forearm. :meth:`Masker.probability` maps it back onto any rectangle of the
+photo, where the learned segmenter thresholds it instead of the colour score.
+The network is ``data/models/hand_mask.onnx``; ``data/models/MODEL_CARD.md``
+says how it was trained and what it scores.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+#: The exported network.
+MODEL_PATH = Path(__file__).resolve().parents[2] / "data" / "models" / "hand_mask.onnx"
+#: The network's square input side, in pixels (its output has the same size).
+SIDE = 144
+#: The crop is the box's longer side grown by this fraction of it on every side.
+CROP_GROW = 0.2
+#: Under this :func:`confidence` the box is taken to hold no hand. Chosen on photos of the training
+#: sessions (every 4th, and the same rooms with the hands painted out): there it said "no hand" on
+#: 95.1 % of the empty rooms and on 1.2 % of the hand photos.
+SURE_MASK = 0.84
+
+
+def crop_affine(box: tuple[float, float, float, float], side: int = SIDE, grow: float = CROP_GROW) -> np.ndarray:
+    """The 2x3 affine from image pixels to the network's square crop around ``box`` (x0, y0, x1, y1).
+
+    The crop is centred on the box, ``(1 + 2 grow)`` times its longer side wide, one
+    scale for both axes (the hand is not stretched).
+
+    Examples
+    --------
+    >>> M = crop_affine((100, 50, 140, 150), side=140)
+    >>> (M @ [120, 100, 1]).round(3).tolist()   # the box's centre goes to the crop's centre
+    [70.0, 70.0]
+    """
+    x0, y0, x1, y1 = (float(v) for v in box)
+    if not (x1 > x0 and y1 > y0):
+        raise ValueError(f"empty box {box!r}: expected x0 < x1 and y0 < y1")
+    s = side / ((1.0 + 2.0 * grow) * max(x1 - x0, y1 - y0))
+    cx, cy = (x0 + x1) / 2.0, (y0 + y1) / 2.0
+    return np.array([[s, 0.0, side / 2.0 - s * cx], [0.0, s, side / 2.0 - s * cy]], np.float32)
+
+
+def crop(rgb: np.ndarray, M: np.ndarray, side: int = SIDE) -> np.ndarray:
+    """The ``side`` x ``side`` crop of ``rgb`` through ``M`` (area-averaged when it shrinks, edges repeated)."""
+    s = float(np.sqrt(abs(np.linalg.det(M[:, :2]))))
+    if s < 1.0:  # shrink first so that the warp does not alias
+        small = cv2.resize(rgb, None, fx=s, fy=s, interpolation=cv2.INTER_AREA)
+        k = np.array([[small.shape[1] / rgb.shape[1], 0, 0], [0, small.shape[0] / rgb.shape[0], 0]], np.float32)
+        M = np.vstack([M, [0, 0, 1]]) @ np.linalg.inv(np.vstack([k, [0, 0, 1]]))
+        rgb, M = small, M[:2].astype(np.float32)
+    return cv2.warpAffine(rgb, M, (side, side), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+
+
+def to_blob(crop_rgb: np.ndarray) -> np.ndarray:
+    """``(1, 3, SIDE, SIDE)`` float32, RGB in 0..1, of a crop."""
+    return np.ascontiguousarray(crop_rgb.transpose(2, 0, 1)[None], dtype=np.float32) / np.float32(255.0)
+
+
+class Masker:
+    """The ONNX hand-mask network through :mod:`cv2.dnn`, loaded on first use.
+
+    Parameters
+    ----------
+    path : path
+        The ONNX file (default :data:`MODEL_PATH`).
+    """
+
+    def __init__(self, path: str | Path = MODEL_PATH):
+        self.path = Path(path)
+        self._net = None
+
+    @property
+    def available(self) -> bool:
+        """Whether the model file exists."""
+        return self.path.is_file()
+
+    def forward(self, blob: np.ndarray) -> np.ndarray:
+        """The hand probability ``(1, 1, SIDE, SIDE)`` for a blob of :func:`to_blob`."""
+        if self._net is None:
+            self._net = cv2.dnn.readNetFromONNX(str(self.path))
+        self._net.setInput(blob)
+        return self._net.forward("mask")
+
+    def predict(self, rgb: np.ndarray, box: tuple[float, float, float, float]) -> np.ndarray:
+        """Hand probability ``(SIDE, SIDE)`` float32 over the square crop around ``box`` (:func:`crop_affine`)."""
+        return self.forward(to_blob(crop(rgb, crop_affine(box))))[0, 0]
+
+    def probability(self, rgb: np.ndarray, box: tuple[float, float, float, float],
+                    rect: tuple[int, int, int, int], scale: float, shape: tuple[int, int]) -> np.ndarray:
+        """Hand probability (float32, ``shape`` (h, w)) of the image rectangle ``rect`` seen at ``scale``.
+
+        :meth:`predict` around ``box``, warped by :func:`onto` onto the pixels of ``rect``
+        (x0, y0, x1, y1 in image pixels) resampled by ``scale``, as the segmenter sees them.
+        """
+        return onto(self.predict(rgb, box), box, rect, scale, shape)
+
+
+def onto(prob: np.ndarray, box: tuple[float, float, float, float], rect: tuple[int, int, int, int],
+         scale: float, shape: tuple[int, int]) -> np.ndarray:
+    """The crop-pixel ``prob`` around ``box`` warped onto ``rect`` at ``scale`` (``shape`` (h, w)); 0 where it does not reach."""
+    M = crop_affine(box, side=prob.shape[0])
+    # working pixel (u, v) -> image pixel (x0 + u / scale, y0 + v / scale) -> crop pixel
+    A = M[:, :2] / scale
+    t = M[:, :2] @ np.array([rect[0], rect[1]], np.float32) + M[:, 2]
+    W2C = np.hstack([A, t[:, None]]).astype(np.float32)
+    return cv2.warpAffine(prob, W2C, (shape[1], shape[0]), flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
+                          borderMode=cv2.BORDER_CONSTANT, borderValue=0.0)
+
+
+def confidence(prob: np.ndarray, above: float = 0.5) -> float:
+    """How sure the network is of the hand it cuts: the mean probability of its pixels over ``above`` (0 if none).
+
+    A hand's pixels are near 1 (median 0.95 on held-out photos); what the network
+    half-believes in an empty room stays lower (see :data:`SURE_MASK`).
+    """
+    on = prob > above
+    return float(prob[on].mean()) if on.any() else 0.0
+
+
+_DEFAULT: Masker | None = None
+
+
+def default_masker() -> Masker:
+    """The process-wide masker of :data:`MODEL_PATH`."""
+    global _DEFAULT
+    if _DEFAULT is None:
+        _DEFAULT = Masker()
+    return _DEFAULT

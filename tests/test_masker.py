@@ -1,0 +1,106 @@
+"""The learned hand mask (ONNX through cv2.dnn): its crop, its mapping back, and its use by the segmenter."""
+
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+
+from pipeline.errors import NoHandFound
+from pipeline.vision import load_image, perceive
+from pipeline.vision.detector import Detection
+from pipeline.vision.masker import CROP_GROW, MODEL_PATH, SIDE, Masker, crop, crop_affine, to_blob
+from pipeline.vision.segment import segment
+from pipeline.vision.segmenters import Learned
+
+ROOT = Path(__file__).resolve().parents[1]
+DATA = ROOT / "data" / "hands"
+REFERENCE = ROOT / "data" / "models" / "hand_mask_reference.npz"
+INDOOR = {"indoor_3_brick_wall.jpg": (3, (72, 148, 194, 454)), "indoor_4_tshirt.jpg": (4, (38, 75, 173, 341))}
+
+
+def test_the_committed_model_is_small_and_gives_the_output_torch_gave():
+    assert MODEL_PATH.is_file() and MODEL_PATH.stat().st_size < 2_000_000
+    ref = np.load(REFERENCE)
+    assert ref["image"].shape == (SIDE, SIDE, 3)
+    prob = Masker().forward(to_blob(ref["image"]))
+    assert prob.shape == ref["mask"].shape == (1, 1, SIDE, SIDE)
+    np.testing.assert_allclose(prob, ref["mask"], atol=1e-4)
+    assert 0.0 <= prob.min() and prob.max() <= 1.0
+
+
+def test_the_crop_is_square_unstretched_and_centred_on_the_box():
+    box = (100.0, 40.0, 160.0, 200.0)  # 60 x 160
+    M = crop_affine(box)
+    assert M[0, 0] == pytest.approx(M[1, 1]) and M[0, 1] == M[1, 0] == 0
+    assert M[0, 0] * 160 * (1 + 2 * CROP_GROW) == pytest.approx(SIDE)
+    np.testing.assert_allclose(M @ [130, 120, 1], [SIDE / 2, SIDE / 2], atol=1e-4)
+    with pytest.raises(ValueError, match="empty box"):
+        crop_affine((5, 5, 5, 9))
+
+
+def test_the_crop_shows_the_box_and_repeats_the_edge_beyond_the_photo():
+    img = np.zeros((300, 400, 3), np.uint8)
+    img[100:200, 150:250] = (200, 50, 50)  # a red square, the box
+    c = crop(img, crop_affine((150, 100, 250, 200)))
+    lo, hi = int(SIDE * CROP_GROW / (1 + 2 * CROP_GROW)) + 2, SIDE - int(SIDE * CROP_GROW / (1 + 2 * CROP_GROW)) - 2
+    assert (c[lo:hi, lo:hi, 0] > 190).all() and (c[:lo - 4, :, 0] < 10).all()
+    edge = np.zeros((300, 400, 3), np.uint8)
+    edge[:, :10] = 255  # a white left edge; a box at the edge reaches beyond it
+    c = crop(edge, crop_affine((0, 100, 60, 200)))
+    assert (c[:, :5] == 255).all()  # repeated, not black
+
+
+class _Disc(Masker):
+    """A masker whose network answers a disc at the crop's centre (to test the mapping, not the network)."""
+
+    def __init__(self):
+        super().__init__(path=MODEL_PATH)
+
+    def forward(self, blob):
+        yy, xx = np.mgrid[0:SIDE, 0:SIDE]
+        return ((xx - SIDE / 2 + 0.5) ** 2 + (yy - SIDE / 2 + 0.5) ** 2 < (SIDE / 8) ** 2).astype(np.float32)[None, None]
+
+
+def test_the_probability_is_mapped_onto_the_rectangle_the_segmenter_sees():
+    img = np.zeros((480, 640, 3), np.uint8)
+    box = (300.0, 100.0, 400.0, 300.0)  # centre (350, 200), longer side 200
+    rect, scale = (250, 60, 450, 340), 0.75
+    shape = (round(280 * scale), round(200 * scale))
+    prob = _Disc().probability(img, box, rect, scale, shape)
+    assert prob.shape == shape
+    ys, xs = np.nonzero(prob > 0.5)
+    # the disc's centre is the box's centre, in the rectangle's pixels at this scale
+    assert xs.mean() / scale + rect[0] == pytest.approx(350, abs=1.5)
+    assert ys.mean() / scale + rect[1] == pytest.approx(200, abs=1.5)
+    # and its radius SIDE/8 crop pixels is that many image pixels of the crop's scale
+    radius_image = (SIDE / 8) / crop_affine(box)[0, 0]
+    assert np.sqrt(xs.size / np.pi) / scale == pytest.approx(radius_image, rel=0.05)
+
+
+def test_segment_thresholds_a_given_probability_instead_of_the_colour_score():
+    rgb = np.full((150, 120, 3), 128, np.uint8)  # no colour cue at all
+    prob = np.zeros((150, 120), np.float32)
+    cv2.circle(prob, (60, 100), 25, 0.9, -1)
+    cv2.rectangle(prob, (54, 20), (66, 90), 0.8, -1)  # one finger
+    cv2.rectangle(prob, (45, 110), (75, 149), 0.7, -1)  # wrist
+    seg = segment(rgb, False, score=prob)
+    assert seg.method == "learned"
+    assert np.count_nonzero(seg.mask != (prob >= 0.5)) < 0.02 * np.count_nonzero(prob >= 0.5)
+    with pytest.raises(ValueError, match="shape"):
+        segment(rgb, False, score=prob[:-1])
+    with pytest.raises(NoHandFound):
+        segment(rgb, False, score=np.zeros_like(prob))
+
+
+@pytest.mark.parametrize("name", sorted(INDOOR))
+def test_the_network_cuts_an_indoor_hand_it_never_saw(name):
+    count, (x0, y0, x1, y1) = INDOOR[name]
+    img = load_image(DATA / name)
+    found = Learned().cut(img, Detection(1.0, (x0, y0, x1, y1), ((x0 + x1) / 2, (y0 + y1) / 2)))
+    assert found.seg.method == "learned"
+    hand = perceive(DATA / name)
+    assert hand.segmentation == "learned" and hand.finger_count == count
+    ys, xs = np.nonzero(hand.mask)
+    inside = (xs >= x0) & (xs <= x1) & (ys >= y0) & (ys <= y1)
+    assert inside.mean() > 0.9  # the hand, not the face or the wall
