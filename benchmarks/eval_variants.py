@@ -2,7 +2,7 @@
 
 Usage::
 
-    python benchmarks/eval_variants.py DATASET_DIR [--limit K] [--out DIR] [--method tutorial]
+    python benchmarks/eval_variants.py DATASET_DIR [--limit K] [--out DIR] [--method tutorial] [--sessions S1,S2]
 
 Each labelled photo of ``DATASET_DIR/labels.csv`` (as for ``eval_vision.py``)
 is changed the way another camera, room or framing would change it, and
@@ -15,7 +15,8 @@ shadows crushed, highlights washed out), with sensor noise (sigma 12), far from 
 a frame 2.5 and 4 times its size made of its own background, the hand painted
 out; fingers cut by the photo's top edge fade out there), and enlarged to 640 px. Prints
 one row per variant (exact, within +-1, "no hand" said, over- and
-under-counts, median ms) and writes ``DIR/variants.csv``.
+under-counts, median ms) and writes ``DIR/variants.csv``. With ``--sessions`` (``hands-indoor``)
+only the one-hand photos of those capture sessions are taken.
 """
 
 from __future__ import annotations
@@ -113,6 +114,8 @@ def main() -> int:
     ap.add_argument("--limit", type=int, default=120, help="every k-th photo, about K of them (default 120)")
     ap.add_argument("--out", type=Path, default=Path("out/eval_variants"))
     ap.add_argument("--method", choices=("fluidhand", "tutorial"), default="fluidhand")
+    ap.add_argument("--sessions", default=None,
+                    help="comma-separated capture sessions to keep (hands-indoor; one-hand photos only)")
     a = ap.parse_args()
     labels = a.dataset / "labels.csv"
     if not labels.is_file():
@@ -121,7 +124,13 @@ def main() -> int:
     if a.limit < 1:
         print("eval_variants: error: --limit must be at least 1", file=sys.stderr)
         return 2
-    rows = [r for r in csv.DictReader(labels.open()) if r["finger_count"] != "none"]
+    rows = [r for r in csv.DictReader(labels.open()) if r["finger_count"] not in ("none", "")]
+    if a.sessions:
+        keep = set(a.sessions.split(","))
+        rows = [r for r in rows if r.get("session") in keep and r.get("hands_in_image", "1") in ("", "1")]
+    if not rows:
+        print(f"eval_variants: error: no labelled photos to change in {labels}", file=sys.stderr)
+        return 2
     rows = rows[:: max(1, len(rows) // a.limit)][: a.limit]
     photos = [(load_image(a.dataset / r["file"]), int(r["finger_count"])) for r in rows]
     count = (lambda im: perceive(im).finger_count) if a.method == "fluidhand" else count_fingers

@@ -144,3 +144,20 @@ def test_eval_vision_takes_rows_without_a_count_and_reports_boxes_and_empty_room
     r = subprocess.run(run + ["--paint-out"], capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, r.stderr
     assert "of 2 scenes without a hand, said 'no hand' on 2 (100.0 %)" in r.stdout
+
+
+def test_a_portrait_photo_is_letterboxed_and_its_box_mapped_back():
+    from pipeline.vision.detector import letterbox
+
+    img = load_image(DATA / "indoor_3_brick_wall.jpg")[:, :360]  # 360 x 480: a portrait crop, the hand in it
+    padded, (ox, oy) = letterbox(img)
+    assert oy == 0 and ox > 0 and abs(padded.shape[1] / padded.shape[0] - INPUT_W / INPUT_H) < 0.01
+    np.testing.assert_array_equal(padded[:, ox:ox + 360], img)  # the photo sits in the middle, unchanged
+    count, (bx0, by0, bx1, by1) = INDOOR["indoor_3_brick_wall.jpg"]
+    d = default_detector().detect(img)
+    assert d.score > NO_HAND_BELOW and bx0 <= d.centre[0] <= bx1 and by0 <= d.centre[1] <= by1
+    x0, y0, x1, y1 = d.box
+    assert 0 <= x0 < x1 <= 360 and 0 <= y0 < y1 <= 480
+    assert perceive(img).finger_count == count
+    same, offset = letterbox(load_image(DATA / "indoor_3_brick_wall.jpg"))
+    assert offset == (0, 0) and same.shape == (480, 640, 3)  # a 4:3 photo as it is

@@ -104,3 +104,84 @@ def test_the_network_cuts_an_indoor_hand_it_never_saw(name):
     ys, xs = np.nonzero(hand.mask)
     inside = (xs >= x0) & (xs <= x1) & (ys >= y0) & (ys <= y1)
     assert inside.mean() > 0.9  # the hand, not the face or the wall
+
+
+class _Unsure(Masker):
+    """A masker that half-believes every pixel (what it does in an empty room)."""
+
+    def __init__(self, p: float):
+        super().__init__(path=MODEL_PATH)
+        self.p = p
+
+    def forward(self, blob):
+        return np.full((1, 1, SIDE, SIDE), self.p, np.float32)
+
+
+def test_an_unsure_mask_says_no_hand_and_tries_no_fallback():
+    from pipeline.vision.masker import SURE_MASK, confidence
+
+    calls = []
+
+    class Spy:
+        name = "spy"
+
+        def find(self, rgb, binary, work_side):
+            calls.append(1)
+            raise AssertionError("the fallback must not run")
+
+    img = load_image(DATA / "indoor_3_brick_wall.jpg")  # the detector is sure of this hand
+    assert confidence(_Unsure(SURE_MASK - 0.05).predict(img, (72, 148, 194, 454))) < SURE_MASK
+    with pytest.raises(NoHandFound, match="mask network's confidence"):
+        Learned(fallback=Spy(), masker=_Unsure(SURE_MASK - 0.05)).find(img, False, 256)
+    assert not calls
+    # a sure mask over the whole crop is cut (and is no hand-like shape: then the fallback runs)
+    with pytest.raises(AssertionError, match="fallback"):
+        Learned(fallback=Spy(), masker=_Unsure(0.99)).find(img, False, 256)
+
+
+def test_the_threshold_table_script_runs_on_a_labelled_folder(tmp_path):
+    import shutil
+    import subprocess
+    import sys
+
+    (tmp_path / "images").mkdir()
+    rows = ["file,label,finger_count,xmin,ymin,xmax,ymax,width,height,hands_in_image,session"]
+    for name, (count, box) in sorted(INDOOR.items()):
+        shutil.copy(DATA / name, tmp_path / "images" / name)
+        rows.append(f"images/{name},{count}-hand,{count},{','.join(map(str, box))},640,480,1,s")
+    (tmp_path / "labels.csv").write_text("\n".join(rows) + "\n")
+    script = ROOT / "benchmarks" / "no_hand_threshold.py"
+    r = subprocess.run([sys.executable, str(script), str(tmp_path), "--sessions", "s", "--every", "1"],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    assert "2 hand photos and 2 empty rooms" in r.stdout
+    used = [line for line in r.stdout.splitlines() if "(used)" in line]
+    assert len(used) == 1 and used[0].split("|")[2].strip() == "0.0 %"  # both hands kept
+    r = subprocess.run([sys.executable, str(script), str(tmp_path), "--sessions", "nope"],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2 and "no photos" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_eval_variants_takes_the_one_hand_photos_of_chosen_sessions(tmp_path):
+    import shutil
+    import subprocess
+    import sys
+
+    (tmp_path / "images").mkdir()
+    rows = ["file,label,finger_count,xmin,ymin,xmax,ymax,width,height,hands_in_image,session"]
+    for name, (count, box) in sorted(INDOOR.items()):
+        shutil.copy(DATA / name, tmp_path / "images" / name)
+        rows.append(f"images/{name},{count}-hand,{count},{','.join(map(str, box))},640,480,1,s")
+    rows.append(f"images/indoor_4_tshirt.jpg,4-hand,4,{','.join(map(str, INDOOR['indoor_4_tshirt.jpg'][1]))},"
+                "640,480,2,t")  # a two-hand photo of another session: left out
+    (tmp_path / "labels.csv").write_text("\n".join(rows) + "\n")
+    script = ROOT / "benchmarks" / "eval_variants.py"
+    r = subprocess.run([sys.executable, str(script), str(tmp_path), "--sessions", "s,t", "--out", str(tmp_path / "o")],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    assert "2 photos" in r.stdout
+    plain = next(line for line in r.stdout.splitlines() if line.startswith("plain"))
+    assert plain.split()[1] == "100.0%"  # both bundled indoor photos are counted right as taken
+    r = subprocess.run([sys.executable, str(script), str(tmp_path), "--sessions", "nope"],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2 and "no labelled photos" in r.stderr and "Traceback" not in r.stderr

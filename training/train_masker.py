@@ -19,6 +19,7 @@ thread count give the same weights.
 from __future__ import annotations
 
 import argparse
+import copy
 import multiprocessing
 import sys
 import time
@@ -166,6 +167,7 @@ def main() -> int:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--threads", type=int, default=1,
                     help="torch threads (1: on a shared 2-core machine two OpenMP threads ran 10x slower)")
+    ap.add_argument("--ema", type=float, default=0.998, help="decay of the weights' moving average (exported)")
     ap.add_argument("--val-sessions", default="55,996")
     ap.add_argument("--mix", default="0.5,0.4,0.1", help="shares of indoor pseudo-masks, composites, hand-free boxes")
     ap.add_argument("--samples", type=Path, default=None, help="write a grid of training samples to this PNG")
@@ -197,6 +199,7 @@ def main() -> int:
     _SAMPLER = sampler
     pool = multiprocessing.get_context("fork").Pool(1)  # draws the next batches while this process trains
     jobs = pool.imap(_batch_job, ((a.seed, step, a.batch) for step in range(a.steps)), chunksize=4)
+    ema = copy.deepcopy(model)  # the exported weights: an exponential moving average (steadier run to run)
     t0, run = time.time(), []
     for step, (x, t, w) in enumerate(jobs):
         bce, dice = loss_fn(model.logits(x), t, w)
@@ -205,6 +208,12 @@ def main() -> int:
         loss.backward()
         opt.step()
         sched.step()
+        with torch.no_grad():
+            d = min(a.ema, (1 + step) / (10 + step))
+            for pe, pm in zip(ema.parameters(), model.parameters()):
+                pe.mul_(d).add_(pm.detach(), alpha=1 - d)
+            for be, bm in zip(ema.buffers(), model.buffers()):
+                be.copy_(bm)
         run.append([loss.item(), bce.item(), dice.item()])
         if (step + 1) % 250 == 0 or step in (0, 49):
             m = np.mean(run[-250:], axis=0)
@@ -213,6 +222,7 @@ def main() -> int:
     pool.close()
     print(f"trained {a.steps} steps x {a.batch} in {(time.time() - t0) / 60:.1f} min")
     a.out.mkdir(parents=True, exist_ok=True)
+    model = ema
     torch.save(model.state_dict(), "/tmp/hand_mask.pt")
     validate(model, indoor, val)
     export(model, a.out)

@@ -84,9 +84,43 @@ class Detector:
         return heat, reg
 
     def detect(self, rgb: np.ndarray) -> Detection:
-        """The strongest hand in an RGB uint8 image."""
-        heat, reg = self.forward(preprocess(rgb))
-        return decode(heat[0, 0], reg[0], rgb.shape[1], rgb.shape[0])
+        """The strongest hand in an RGB uint8 image (of any shape: see :func:`letterbox`)."""
+        padded, (ox, oy) = letterbox(rgb)
+        heat, reg = self.forward(preprocess(padded))
+        d = decode(heat[0, 0], reg[0], padded.shape[1], padded.shape[0])
+        if (ox, oy) == (0, 0):
+            return d
+        h, w = rgb.shape[:2]
+        x0, y0, x1, y1 = d.box
+        box = (min(max(0.0, x0 - ox), w), min(max(0.0, y0 - oy), h), min(max(0.0, x1 - ox), w),
+               min(max(0.0, y1 - oy), h))
+        return Detection(d.score, box, (d.centre[0] - ox, d.centre[1] - oy))
+
+
+def letterbox(rgb: np.ndarray) -> tuple[np.ndarray, tuple[int, int]]:
+    """``rgb`` padded (its edges repeated, equally on both sides) to the network's aspect, and the offset.
+
+    The network was trained on 4:3 photos squeezed to :data:`INPUT_W` x :data:`INPUT_H`; a portrait
+    or square photo squeezed so would stretch the hand. Returns ``(padded, (ox, oy))``: the
+    image's pixel (x, y) is the padded image's (x + ox, y + oy). A 4:3 image is returned as it is.
+
+    Examples
+    --------
+    >>> padded, offset = letterbox(np.zeros((640, 480, 3), np.uint8))   # a portrait photo
+    >>> padded.shape[:2], offset
+    ((640, 853), (186, 0))
+    """
+    h, w = rgb.shape[:2]
+    aspect = INPUT_W / INPUT_H
+    if abs(w / h - aspect) < 0.02 * aspect:
+        return rgb, (0, 0)
+    if w / h < aspect:  # too tall: pad left and right
+        extra = int(round(h * aspect)) - w
+        left = extra // 2
+        return cv2.copyMakeBorder(rgb, 0, 0, left, extra - left, cv2.BORDER_REPLICATE), (left, 0)
+    extra = int(round(w / aspect)) - h
+    top = extra // 2
+    return cv2.copyMakeBorder(rgb, top, extra - top, 0, 0, cv2.BORDER_REPLICATE), (0, top)
 
 
 _DEFAULT: Detector | None = None
