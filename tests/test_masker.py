@@ -139,17 +139,23 @@ def test_an_unsure_mask_says_no_hand_and_tries_no_fallback():
         Learned(fallback=Spy(), masker=_Unsure(0.99)).find(img, False, 256)
 
 
-def test_the_threshold_table_script_runs_on_a_labelled_folder(tmp_path):
+def _indoor_folder(folder: Path, extra_rows: list[str] = ()) -> None:
+    """A hands-indoor-like folder: the two bundled indoor photos, one hand each, session ``s``."""
     import shutil
+
+    (folder / "images").mkdir()
+    rows = ["file,label,finger_count,xmin,ymin,xmax,ymax,width,height,hands_in_image,session"]
+    for name, (count, box) in sorted(INDOOR.items()):
+        shutil.copy(DATA / name, folder / "images" / name)
+        rows.append(f"images/{name},{count}-hand,{count},{','.join(map(str, box))},640,480,1,s")
+    (folder / "labels.csv").write_text("\n".join(rows + list(extra_rows)) + "\n")
+
+
+def test_the_threshold_table_script_runs_on_a_labelled_folder(tmp_path):
     import subprocess
     import sys
 
-    (tmp_path / "images").mkdir()
-    rows = ["file,label,finger_count,xmin,ymin,xmax,ymax,width,height,hands_in_image,session"]
-    for name, (count, box) in sorted(INDOOR.items()):
-        shutil.copy(DATA / name, tmp_path / "images" / name)
-        rows.append(f"images/{name},{count}-hand,{count},{','.join(map(str, box))},640,480,1,s")
-    (tmp_path / "labels.csv").write_text("\n".join(rows) + "\n")
+    _indoor_folder(tmp_path)
     script = ROOT / "benchmarks" / "no_hand_threshold.py"
     r = subprocess.run([sys.executable, str(script), str(tmp_path), "--sessions", "s", "--every", "1"],
                        capture_output=True, text=True, timeout=120)
@@ -163,18 +169,12 @@ def test_the_threshold_table_script_runs_on_a_labelled_folder(tmp_path):
 
 
 def test_eval_variants_takes_the_one_hand_photos_of_chosen_sessions(tmp_path):
-    import shutil
     import subprocess
     import sys
 
-    (tmp_path / "images").mkdir()
-    rows = ["file,label,finger_count,xmin,ymin,xmax,ymax,width,height,hands_in_image,session"]
-    for name, (count, box) in sorted(INDOOR.items()):
-        shutil.copy(DATA / name, tmp_path / "images" / name)
-        rows.append(f"images/{name},{count}-hand,{count},{','.join(map(str, box))},640,480,1,s")
-    rows.append(f"images/indoor_4_tshirt.jpg,4-hand,4,{','.join(map(str, INDOOR['indoor_4_tshirt.jpg'][1]))},"
-                "640,480,2,t")  # a two-hand photo of another session: left out
-    (tmp_path / "labels.csv").write_text("\n".join(rows) + "\n")
+    # and a two-hand photo of another session, which is left out
+    _indoor_folder(tmp_path, [f"images/indoor_4_tshirt.jpg,4-hand,4,"
+                              f"{','.join(map(str, INDOOR['indoor_4_tshirt.jpg'][1]))},640,480,2,t"])
     script = ROOT / "benchmarks" / "eval_variants.py"
     r = subprocess.run([sys.executable, str(script), str(tmp_path), "--sessions", "s,t", "--out", str(tmp_path / "o")],
                        capture_output=True, text=True, timeout=300)

@@ -178,24 +178,28 @@ def dump_samples(sampler: Sampler, seed: int, path: Path, n: int = 16) -> None:
     cv2.imwrite(str(path), cv2.cvtColor(grid, cv2.COLOR_RGB2BGR))
 
 
-def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+def arguments(description: str, steps: int, batch: int, mix: str, mix_help: str) -> argparse.ArgumentParser:
+    """The options both training scripts take (data, output, steps, batch, lr, seed, threads, held-out sessions, mix)."""
+    ap = argparse.ArgumentParser(description=description)
     ap.add_argument("--data", type=Path, default=ROOT.parent / "shared" / "data" / "hands")
     ap.add_argument("--out", type=Path, default=ROOT / "data" / "models")
-    ap.add_argument("--steps", type=int, default=5000)
-    ap.add_argument("--batch", type=int, default=32)
+    ap.add_argument("--steps", type=int, default=steps)
+    ap.add_argument("--batch", type=int, default=batch)
     ap.add_argument("--lr", type=float, default=3e-3)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--threads", type=int, default=1,
                     help="torch threads (1: on a shared 2-core machine two OpenMP threads ran 10x slower)")
     ap.add_argument("--val-sessions", default="55,996")
-    ap.add_argument("--mix", default="0.55,0.17,0.08,0.20",
-                    help="shares of indoor photos, room composites, plain-wall composites, hand-free scenes")
-    a = ap.parse_args()
+    ap.add_argument("--mix", default=mix, help=mix_help)
+    return ap
+
+
+def prepare(a: argparse.Namespace, name: str) -> tuple[Path, Path, list[dict], list[dict]] | None:
+    """Check the data, seed torch, one torch thread; ``(indoor, digits, train, held-out records)``, None if no data."""
     indoor, digits = a.data / "hands-indoor", a.data / "sign-language-digits"
     if not (indoor / "labels.csv").is_file() or not (digits / "labels.csv").is_file():
-        print(f"train_detector: error: {indoor} or {digits} has no labels.csv", file=sys.stderr)
-        return 2
+        print(f"{name}: error: {indoor} or {digits} has no labels.csv", file=sys.stderr)
+        return None
     torch.manual_seed(a.seed)
     torch.set_num_threads(a.threads)
     cv2.setNumThreads(1)
@@ -203,6 +207,17 @@ def main() -> int:
     recs = read_indoor(indoor)
     train = [r for r in recs if r["session"] not in val_sessions]
     val = [r for r in recs if r["session"] in val_sessions]
+    return indoor, digits, train, val
+
+
+def main() -> int:
+    a = arguments(__doc__.split("\n")[0], 5000, 32, "0.55,0.17,0.08,0.20",
+                  "shares of indoor photos, room composites, plain-wall composites, hand-free scenes").parse_args()
+    ready = prepare(a, "train_detector")
+    if ready is None:
+        return 2
+    indoor, digits, train, val = ready
+    val_sessions = set(a.val_sessions.split(","))
     t0 = time.time()
     sampler = Sampler(indoor, digits, train, tuple(float(v) for v in a.mix.split(",")))
     print(f"train photos {len(train)} ({len({r['session'] for r in train})} sessions), held out {len(val)} "

@@ -3,7 +3,7 @@
 Usage (from the repository root, with the training extra installed)::
 
     python3 -m venv .venv-train && .venv-train/bin/pip install torch==2.13.0 -e '.[train]'
-    nice -n 10 .venv-train/bin/python training/train_masker.py [--steps 2500] [--seed 0]
+    nice -n 10 .venv-train/bin/python training/train_masker.py [--steps 4000] [--seed 0]
 
 Reads ``../shared/data/hands/hands-indoor`` (photos with hand boxes: pseudo-masks,
 rooms) and ``../shared/data/hands/sign-language-digits`` (hands cut out and
@@ -18,7 +18,6 @@ thread count give the same weights.
 
 from __future__ import annotations
 
-import argparse
 import copy
 import multiprocessing
 import sys
@@ -35,9 +34,8 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from detector_data import read_indoor  # noqa: E402
 from masker_data import MaskSampler, pseudo_masks  # noqa: E402
-from train_detector import dws  # noqa: E402
+from train_detector import arguments, dws, prepare  # noqa: E402
 
 from pipeline.vision.masker import SIDE, crop, crop_affine, to_blob  # noqa: E402
 
@@ -158,31 +156,16 @@ def dump_samples(sampler: MaskSampler, seed: int, path: Path, n: int = 16) -> No
 
 
 def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--data", type=Path, default=ROOT.parent / "shared" / "data" / "hands")
-    ap.add_argument("--out", type=Path, default=ROOT / "data" / "models")
-    ap.add_argument("--steps", type=int, default=2500)
-    ap.add_argument("--batch", type=int, default=24)
-    ap.add_argument("--lr", type=float, default=3e-3)
-    ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--threads", type=int, default=1,
-                    help="torch threads (1: on a shared 2-core machine two OpenMP threads ran 10x slower)")
+    ap = arguments(__doc__.split("\n")[0], 4000, 24, "0.5,0.4,0.1",
+                   "shares of indoor pseudo-masks, composites, hand-free boxes")
     ap.add_argument("--ema", type=float, default=0.998, help="decay of the weights' moving average (exported)")
-    ap.add_argument("--val-sessions", default="55,996")
-    ap.add_argument("--mix", default="0.5,0.4,0.1", help="shares of indoor pseudo-masks, composites, hand-free boxes")
     ap.add_argument("--samples", type=Path, default=None, help="write a grid of training samples to this PNG")
     a = ap.parse_args()
-    indoor, digits = a.data / "hands-indoor", a.data / "sign-language-digits"
-    if not (indoor / "labels.csv").is_file() or not (digits / "labels.csv").is_file():
-        print(f"train_masker: error: {indoor} or {digits} has no labels.csv", file=sys.stderr)
+    ready = prepare(a, "train_masker")
+    if ready is None:
         return 2
-    torch.manual_seed(a.seed)
-    torch.set_num_threads(a.threads)
-    cv2.setNumThreads(1)
+    indoor, digits, train, val = ready
     val_sessions = set(a.val_sessions.split(","))
-    recs = read_indoor(indoor)
-    train = [r for r in recs if r["session"] not in val_sessions]
-    val = [r for r in recs if r["session"] in val_sessions]
     t0 = time.time()
     sampler = MaskSampler(indoor, digits, train, tuple(float(v) for v in a.mix.split(",")))
     n_hands = sum(len(r["counts"]) for r in train)

@@ -57,17 +57,21 @@ def decode(heat: np.ndarray, reg: np.ndarray, width: int, height: int) -> Detect
     return Detection(float(heat[iy, ix]), box, (cx, cy))
 
 
-class Detector:
-    """The ONNX hand detector through :mod:`cv2.dnn`, loaded on first use.
+class OnnxNet:
+    """An ONNX network through :mod:`cv2.dnn`, read from ``path`` on first use (the detector, the mask network).
 
     Parameters
     ----------
-    path : path
-        The ONNX file (default :data:`MODEL_PATH`).
+    path : path, optional
+        The ONNX file (default: the class's bundled model, :attr:`DEFAULT_PATH`).
     """
 
-    def __init__(self, path: str | Path = MODEL_PATH):
-        self.path = Path(path)
+    DEFAULT_PATH: Path | None = None
+
+    def __init__(self, path: str | Path | None = None):
+        if path is None and self.DEFAULT_PATH is None:
+            raise ValueError("no ONNX file given")
+        self.path = Path(path if path is not None else self.DEFAULT_PATH)
         self._net = None
 
     @property
@@ -75,12 +79,22 @@ class Detector:
         """Whether the model file exists."""
         return self.path.is_file()
 
-    def forward(self, blob: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Raw outputs ``(heat (1, 1, gh, gw), reg (1, 4, gh, gw))`` for a preprocessed blob."""
+    def run(self, blob: np.ndarray, outputs: list[str]) -> list[np.ndarray]:
+        """The named ``outputs`` for an input ``blob``."""
         if self._net is None:
             self._net = cv2.dnn.readNetFromONNX(str(self.path))
         self._net.setInput(blob)
-        heat, reg = self._net.forward(["heatmap", "regress"])
+        return list(self._net.forward(outputs))
+
+
+class Detector(OnnxNet):
+    """The ONNX hand detector (default file :data:`MODEL_PATH`) through :mod:`cv2.dnn`, loaded on first use."""
+
+    DEFAULT_PATH = MODEL_PATH
+
+    def forward(self, blob: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Raw outputs ``(heat (1, 1, gh, gw), reg (1, 4, gh, gw))`` for a preprocessed blob."""
+        heat, reg = self.run(blob, ["heatmap", "regress"])
         return heat, reg
 
     def detect(self, rgb: np.ndarray) -> Detection:

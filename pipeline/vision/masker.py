@@ -18,6 +18,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from .detector import OnnxNet
+
 #: The exported network.
 MODEL_PATH = Path(__file__).resolve().parents[2] / "data" / "models" / "hand_mask.onnx"
 #: The network's square input side, in pixels (its output has the same size).
@@ -66,30 +68,14 @@ def to_blob(crop_rgb: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(crop_rgb.transpose(2, 0, 1)[None], dtype=np.float32) / np.float32(255.0)
 
 
-class Masker:
-    """The ONNX hand-mask network through :mod:`cv2.dnn`, loaded on first use.
+class Masker(OnnxNet):
+    """The ONNX hand-mask network (default file :data:`MODEL_PATH`) through :mod:`cv2.dnn`, loaded on first use."""
 
-    Parameters
-    ----------
-    path : path
-        The ONNX file (default :data:`MODEL_PATH`).
-    """
-
-    def __init__(self, path: str | Path = MODEL_PATH):
-        self.path = Path(path)
-        self._net = None
-
-    @property
-    def available(self) -> bool:
-        """Whether the model file exists."""
-        return self.path.is_file()
+    DEFAULT_PATH = MODEL_PATH
 
     def forward(self, blob: np.ndarray) -> np.ndarray:
         """The hand probability ``(1, 1, SIDE, SIDE)`` for a blob of :func:`to_blob`."""
-        if self._net is None:
-            self._net = cv2.dnn.readNetFromONNX(str(self.path))
-        self._net.setInput(blob)
-        return self._net.forward("mask")
+        return self.run(blob, ["mask"])[0]
 
     def predict(self, rgb: np.ndarray, box: tuple[float, float, float, float]) -> np.ndarray:
         """Hand probability ``(SIDE, SIDE)`` float32 over the square crop around ``box`` (:func:`crop_affine`)."""
