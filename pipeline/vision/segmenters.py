@@ -8,9 +8,11 @@ binary, work_side) -> Found``):
   found in a shrunk photo, and a closer look at a small hand); the only path
   for binary silhouettes, and the fallback;
 - :class:`Learned` — the ONNX detector (:mod:`.detector`) decides where the
-  hand is; the photo is cropped around its box and the same stage, whose skin
-  and background models are fitted to the pixels it is given, cuts the mask
-  there (wrist cut as everywhere). A confident "no hand" raises
+  hand is; the photo is cropped around its box and the mask is cut there by
+  the ONNX mask network's probability (:mod:`.masker`), or, without it, by
+  the same colour stage, whose skin and background models are fitted to the
+  pixels it is given (wrist cut as everywhere). A confident "no hand" (the
+  detector's peak, or the mask network's confidence) raises
   :class:`~pipeline.errors.NoHandFound`. Gated by measurement: on a plain
   photo (one-coloured borders, :func:`border_spread`) the classical find is
   kept, since there it counted 95.3 % of the digit photos right and the crop
