@@ -210,6 +210,14 @@ def prepare(a: argparse.Namespace, name: str) -> tuple[Path, Path, list[dict], l
     return indoor, digits, train, val
 
 
+def finish(pool, a: argparse.Namespace, t0: float, model: nn.Module, stem: str) -> None:
+    """Close the batch pool, say how long training took, make ``a.out`` and keep the weights in /tmp/STEM.pt."""
+    pool.close()
+    print(f"trained {a.steps} steps x {a.batch} in {(time.time() - t0) / 60:.1f} min")
+    a.out.mkdir(parents=True, exist_ok=True)
+    torch.save(model.state_dict(), f"/tmp/{stem}.pt")
+
+
 def main() -> int:
     a = arguments(__doc__.split("\n")[0], 5000, 32, "0.55,0.17,0.08,0.20",
                   "shares of indoor photos, room composites, plain-wall composites, hand-free scenes").parse_args()
@@ -248,10 +256,7 @@ def main() -> int:
             m = np.mean(run[-250:], axis=0)
             print(f"step {step + 1:5d}/{a.steps}  loss {m[0]:.3f} (heat {m[1]:.3f} size {m[2]:.3f} offset {m[3]:.3f})"
                   f"  {time.time() - t0:.0f} s", flush=True)
-    pool.close()
-    print(f"trained {a.steps} steps x {a.batch} in {(time.time() - t0) / 60:.1f} min")
-    a.out.mkdir(parents=True, exist_ok=True)
-    torch.save(model.state_dict(), "/tmp/hand_detector.pt")
+    finish(pool, a, t0, model, "hand_detector")
     validate(model, indoor, val)
     export(model, a.out)
     return 0

@@ -35,7 +35,7 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from masker_data import MaskSampler, pseudo_masks  # noqa: E402
-from train_detector import arguments, dws, prepare  # noqa: E402
+from train_detector import arguments, dws, finish, prepare  # noqa: E402
 
 from pipeline.vision.masker import SIDE, crop, crop_affine, to_blob  # noqa: E402
 
@@ -202,13 +202,9 @@ def main() -> int:
             m = np.mean(run[-250:], axis=0)
             print(f"step {step + 1:5d}/{a.steps}  loss {m[0]:.3f} (bce {m[1]:.3f} dice {m[2]:.3f})"
                   f"  {time.time() - t0:.0f} s", flush=True)
-    pool.close()
-    print(f"trained {a.steps} steps x {a.batch} in {(time.time() - t0) / 60:.1f} min")
-    a.out.mkdir(parents=True, exist_ok=True)
-    model = ema
-    torch.save(model.state_dict(), "/tmp/hand_mask.pt")
-    validate(model, indoor, val)
-    export(model, a.out)
+    finish(pool, a, t0, ema, "hand_mask")
+    validate(ema, indoor, val)
+    export(ema, a.out)
     return 0
 
 
