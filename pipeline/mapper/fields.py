@@ -57,11 +57,14 @@ class FieldGrid:
         return ndimage.map_coordinates(image_field, [gy, gx], order=order, mode="nearest")
 
 
-@numba.njit(cache=True, parallel=True)
+@numba.njit(cache=True)
 def sample(fields, x, y, cell, out):
-    """Bilinear samples of ``fields`` (F, H, W) at world points ``(x, y)`` into ``out`` (n, F), clamped at the edges."""
+    """Bilinear samples of ``fields`` (F, H, W) at world points ``(x, y)`` into ``out`` (n, F), clamped at the edges.
+
+    Serial: a few multiply-adds a particle cost less than waking the thread pool on every step.
+    """
     nf, h, w = fields.shape
-    for i in numba.prange(x.size):
+    for i in range(x.size):
         gx = x[i] / cell - 0.5
         gy = y[i] / cell - 0.5
         gx = min(max(gx, 0.0), w - 1.0)

@@ -27,6 +27,12 @@ from .kernels import SUPPORT, kernel_alpha, kernel_id, kernel_wf
 @numba.njit(cache=True)
 def _splat(px, py, vol, h, kid, alpha, width, height, x0, y0, step, out):
     reach = SUPPORT * h
+    r2max = reach * reach
+    inv_h2 = 1.0 / (h * h)
+    # the Gaussian is separable, exp(-(a^2 + b^2)/h^2) = exp(-a^2/h^2) exp(-b^2/h^2): one exp per row and column
+    # a particle reaches instead of one per grid point (the other kernels are evaluated point by point)
+    ex = np.empty(width)
+    ey = np.empty(height)
     for j in range(px.size):
         x, y = px[j], py[j]
         if not (np.isfinite(x) and np.isfinite(y)):
@@ -35,14 +41,24 @@ def _splat(px, py, vol, h, kid, alpha, width, height, x0, y0, step, out):
         i1 = min(height - 1, int(math.ceil((y + reach - y0) / step)))
         k0 = max(0, int(math.floor((x - reach - x0) / step)))
         k1 = min(width - 1, int(math.ceil((x + reach - x0) / step)))
+        if kid == 0:
+            for k in range(k0, k1 + 1):
+                wx = x0 + k * step - x
+                ex[k] = math.exp(-wx * wx * inv_h2)
+            for i in range(i0, i1 + 1):
+                wy = y0 + i * step - y
+                ey[i] = vol[j] * alpha * math.exp(-wy * wy * inv_h2)
         for i in range(i0, i1 + 1):
             wy = y0 + i * step - y
             for k in range(k0, k1 + 1):
                 wx = x0 + k * step - x
-                q = math.sqrt(wx * wx + wy * wy) / h
-                if q < SUPPORT:
-                    w, _ = kernel_wf(kid, q, alpha, h, 1.0)
-                    out[i, k] += vol[j] * w
+                r2 = wx * wx + wy * wy
+                if r2 < r2max:
+                    if kid == 0:
+                        out[i, k] += ey[i] * ex[k]
+                    else:
+                        w, _ = kernel_wf(kid, math.sqrt(r2) / h, alpha, h, 1.0)
+                        out[i, k] += vol[j] * w
 
 
 def colour_on_grid(positions: np.ndarray, volumes, h: float, shape: tuple[int, int], origin=(0.0, 0.0),

@@ -32,20 +32,41 @@ def summation_density(m, w0, index, w, count, rho):
         rho[i] = s
 
 
-@numba.njit(cache=True, parallel=True)
+# The per-particle passes below are serial: each is a few operations a particle, so waking the
+# thread pool (50-100 us with a passive wait, on every call) costs more than it saves below ~10^5
+# particles. Only the passes over neighbour lists run in parallel.
+
+
+@numba.njit(cache=True, inline="always")
+def power(r, gamma):
+    """``r ** gamma``, by repeated squaring when ``gamma`` is a whole number up to 16 (Tait's 7), else ``pow``."""
+    if gamma == math.floor(gamma) and 0.0 <= gamma <= 16.0:
+        n = int(gamma)
+        out = 1.0
+        base = r
+        while n > 0:
+            if n & 1:
+                out *= base
+            base *= base
+            n >>= 1
+        return out
+    return r ** gamma
+
+
+@numba.njit(cache=True)
 def tait_pressure(rho, rho0, B, gamma, floor, use_floor, p):
     """Eq. 10: ``p = B((rho/rho0)**gamma - 1)``, optionally clamped below at ``floor``."""
-    for i in numba.prange(rho.size):
-        v = B * ((rho[i] / rho0) ** gamma - 1.0)
+    for i in range(rho.size):
+        v = B * (power(rho[i] / rho0, gamma) - 1.0)
         if use_floor and v < floor:
             v = floor
         p[i] = v
 
 
-@numba.njit(cache=True, parallel=True)
+@numba.njit(cache=True)
 def ideal_gas_pressure(rho, RT, floor, use_floor, p):
     """Eq. 9: ``p = rho R T``."""
-    for i in numba.prange(rho.size):
+    for i in range(rho.size):
         v = rho[i] * RT
         if use_floor and v < floor:
             v = floor
@@ -181,13 +202,13 @@ def force_pass(terms: tuple[str, ...], px: bool, py: bool):
     return forces
 
 
-@numba.njit(cache=True, parallel=True)
+@numba.njit(cache=True)
 def tait_sound_speed(rho, rho0, B, gamma, c):
-    """Local sound speed ``sqrt(dp/drho)`` for the Tait equation."""
+    """Local sound speed ``sqrt(dp/drho)`` for the Tait equation (serial, as the equation of state)."""
     k = gamma * B / rho0
-    for i in numba.prange(rho.size):
+    for i in range(rho.size):
         r = rho[i] / rho0
-        c[i] = math.sqrt(k * r ** (gamma - 1.0)) if r > 0 else 0.0
+        c[i] = math.sqrt(k * power(r, gamma - 1.0)) if r > 0 else 0.0
 
 
 @numba.njit(cache=True)

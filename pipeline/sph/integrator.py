@@ -19,17 +19,20 @@ import numba
 import numpy as np
 
 
-@numba.njit(cache=True, parallel=True)
+# kick and drift are serial: two multiply-adds a particle cost less than waking the thread pool.
+
+
+@numba.njit(cache=True)
 def kick(u, v, ax, ay, active, half_dt):
-    for i in numba.prange(u.size):
+    for i in range(u.size):
         if active[i]:
             u[i] += half_dt * ax[i]
             v[i] += half_dt * ay[i]
 
 
-@numba.njit(cache=True, parallel=True)
+@numba.njit(cache=True)
 def drift(x, y, u, v, active, dt):
-    for i in numba.prange(x.size):
+    for i in range(x.size):
         if active[i]:
             x[i] += dt * u[i]
             y[i] += dt * v[i]

@@ -21,7 +21,7 @@ import numba
 import numpy as np
 
 from ..errors import NeighbourOverflow
-from .kernels import SUPPORT, kernel_wf
+from .kernels import GAUSSIAN, SUPPORT, kernel_wf
 
 #: Refuse neighbour lists above this many entries (about 2 GB of memory).
 MAX_ENTRIES = 100_000_000
@@ -113,7 +113,11 @@ def _scan(kid, i, xi, yi, sx, sy, s0, s1, xs, ys, order, r2max, inv_h, alpha, h,
             if j == i:
                 continue
             if c < k:
-                w, f = kernel_wf(kid, math.sqrt(r2) * inv_h, alpha, h, gscale)
+                if kid == GAUSSIAN:  # exp(-q^2) straight from r^2: no square root
+                    w = alpha * math.exp(-r2 * inv_h * inv_h)
+                    f = -2.0 * gscale * w * inv_h * inv_h
+                else:
+                    w, f = kernel_wf(kid, math.sqrt(r2) * inv_h, alpha, h, gscale)
                 index[i, c] = j
                 wv[i, c] = w
                 fv[i, c] = f
