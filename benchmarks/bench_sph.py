@@ -13,7 +13,8 @@ Prints three tables (medians over repeats, measured in this one run):
    the same scene and formulation run by ``benchmarks/bench_pysph.py`` in the python of
    a venv with PySPH (``.venv-pysph/bin/python`` where it exists, or ``--pysph-python``),
    interleaved with ours (ours, PySPH, for each thread count, ``--repeats`` times) so that
-   both see the same load; rates and their ratio are medians. Where PySPH is absent the
+   both see the same load; rates and their ratio are medians, and ``search`` is our neighbour
+   search's share of a step. Where PySPH is absent the
    table is one line saying how to get it (``make bench-pysph``, which builds PySPH from
    its sdist in ``.venv-pysph`` in a few minutes and prints this table alone).
 """
@@ -103,15 +104,16 @@ def side_by_side(python: Path | None, n: int, steps: int, repeats: int, threads:
     first = theirs[threads[0]][0]
     print(f"PySPH {first.get('version', '?')} ({python}); {first['neighbours_mean']:.1f} neighbours there, "
           f"{ours[threads[0]][0]['neighbours_mean']:.1f} here; OMP_WAIT_POLICY={first.get('omp_wait_policy') or '-'}")
-    print(f"{'threads':>7} {'fluidhand M/s':>14} {'PySPH M/s':>10} {'ratio':>6} {'ratio range':>12}")
+    print(f"{'threads':>7} {'fluidhand M/s':>14} {'PySPH M/s':>10} {'ratio':>6} {'ratio range':>12} {'search':>7}")
     rows = []
     for t in threads:
         a = [r["particle_steps_per_s"] for r in ours[t]]
         b = [r["particle_steps_per_s"] for r in theirs[t]]
         ratios = [x / y for x, y in zip(a, b)]  # each pair measured back to back
         ma, mb = statistics.median(a), statistics.median(b)
+        share = statistics.median(r["search_share"] for r in ours[t])  # our neighbour search's part of a step
         print(f"{t:>7} {ma / 1e6:>14.3f} {mb / 1e6:>10.3f} {ma / mb:>5.1f}x "
-              f"{min(ratios):>5.1f}-{max(ratios):.1f}x")
+              f"{min(ratios):>5.1f}-{max(ratios):.1f}x {share:>6.0%}")
         for code, runs, rate in (("fluidhand", ours[t], ma), ("pysph", theirs[t], mb)):
             r = dict(runs[0])
             r.update(table=f"pysph:{code}", terms=list(ALL_TERMS), threads=t, particle_steps_per_s=rate,

@@ -51,6 +51,16 @@ def bench_sph(particles: int = 40_000, steps: int = 20, threads: int | None = No
     sim = Simulation(scene, state, body_force=force)
     sim.step()
     setup_s = time.perf_counter() - t0
+    build = sim.search.build
+    search_s = [0.0]
+
+    def timed_build(*args):  # the neighbour search's share of the timed steps
+        t = time.perf_counter()
+        out = build(*args)
+        search_s[0] += time.perf_counter() - t
+        return out
+
+    sim.search.build = timed_build
     times = []
     for _ in range(steps):
         t = time.perf_counter()
@@ -67,4 +77,5 @@ def bench_sph(particles: int = 40_000, steps: int = 20, threads: int | None = No
         "step_s_median": float(np.median(times)),
         "particle_steps_per_s": pos.shape[0] * steps / total,
         "setup_s": setup_s,
+        "search_share": search_s[0] / total,
     }
