@@ -98,8 +98,13 @@ def bin_particles(x, y, active, xmin, ymin, cx, cy, nx, ny):
 
 
 @numba.njit(cache=True, inline="always", fastmath=True)
-def _scan(kid, i, xi, yi, sx, sy, s0, s1, xs, ys, order, r2max, inv_h, alpha, h, gscale, index, wv, fv, c, k):
-    """Append the neighbours of particle ``i`` among sorted slots ``s0:s1``; returns the new count.
+def _scan(i, xi, yi, sx, sy, s0, s1, xs, ys, order, r2max, index, wv, c, k):
+    """Append the neighbours of particle ``i`` among sorted slots ``s0:s1`` with their ``r^2``; returns the new count.
+
+    Branch-free: every candidate is written to the next free slot, and the count moves on only
+    for a neighbour, so the next candidate overwrites a miss. In a disordered colony about a third
+    of the candidates are neighbours, which a branch mispredicts often (1.5x slower). ``wv`` holds
+    ``r^2`` until :func:`_kernel_row` turns it into ``W``.
 
     Module level, not a closure: a compiled function in a closure cell changes the cache key in every
     process, so the search would be compiled anew each time (2-3 s of every cold start).
@@ -108,21 +113,26 @@ def _scan(kid, i, xi, yi, sx, sy, s0, s1, xs, ys, order, r2max, inv_h, alpha, h,
         dx = xi - xs[s] + sx
         dy = yi - ys[s] + sy
         r2 = dx * dx + dy * dy
-        if r2 < r2max:
-            j = order[s]
-            if j == i:
-                continue
-            if c < k:
-                if kid == GAUSSIAN:  # exp(-q^2) straight from r^2: no square root
-                    w = alpha * math.exp(-r2 * inv_h * inv_h)
-                    f = -2.0 * gscale * w * inv_h * inv_h
-                else:
-                    w, f = kernel_wf(kid, math.sqrt(r2) * inv_h, alpha, h, gscale)
-                index[i, c] = j
-                wv[i, c] = w
-                fv[i, c] = f
-            c += 1
+        j = order[s]
+        if c < k:
+            index[i, c] = j
+            wv[i, c] = r2
+        c += (r2 < r2max) & (j != i)
     return c
+
+
+@numba.njit(cache=True, inline="always", fastmath=True)
+def _kernel_row(kid, i, n, inv_h, alpha, h, gscale, wv, fv):
+    """Replace the ``r^2`` of row ``i``'s first ``n`` neighbours by ``W`` and fill ``F``."""
+    for kk in range(n):
+        r2 = wv[i, kk]
+        if kid == GAUSSIAN:  # exp(-q^2) straight from r^2: no square root
+            w = alpha * math.exp(-r2 * inv_h * inv_h)
+            f = -2.0 * gscale * w * inv_h * inv_h
+        else:
+            w, f = kernel_wf(kid, math.sqrt(r2) * inv_h, alpha, h, gscale)
+        wv[i, kk] = w
+        fv[i, kk] = f
 
 
 @lru_cache(maxsize=None)
@@ -171,15 +181,16 @@ def _search_pass(kid: int, px: bool, py: bool):
                         elif jx >= nx:
                             jx -= nx
                             sx = -lx
-                        c = _scan(KID, i, xi, yi, sx, sy, start[row + jx], start[row + jx + 1], xs, ys, order,
-                                  r2max, inv_h, alpha, h, gscale, index, wv, fv, c, k)
+                        c = _scan(i, xi, yi, sx, sy, start[row + jx], start[row + jx + 1], xs, ys, order, r2max,
+                                  index, wv, c, k)
                 else:
                     # the (up to) three cells of a row are contiguous in cell order: one scan
                     lo = max(ix - 1, 0)
                     hi = min(ix + 1, nx - 1)
-                    c = _scan(KID, i, xi, yi, 0.0, sy, start[row + lo], start[row + hi + 1], xs, ys, order,
-                              r2max, inv_h, alpha, h, gscale, index, wv, fv, c, k)
+                    c = _scan(i, xi, yi, 0.0, sy, start[row + lo], start[row + hi + 1], xs, ys, order, r2max,
+                              index, wv, c, k)
             count[i] = c
+            _kernel_row(KID, i, min(c, k), inv_h, alpha, h, gscale, wv, fv)
 
     return search
 
