@@ -48,7 +48,7 @@ def bench_sph(particles: int = 40_000, steps: int = 20, threads: int | None = No
     state = ParticleState.from_positions(pos, 1.0)
     force = np.array([2.0, 0.0]) if "body_force" in terms else None
     t0 = time.perf_counter()
-    sim = Simulation(scene, state, body_force=force)
+    sim = Simulation(scene, state, body_force=force, threads=threads)
     sim.step()
     setup_s = time.perf_counter() - t0
     build = sim.search.build

@@ -15,8 +15,10 @@ True
 from __future__ import annotations
 
 import math
+from contextlib import contextmanager
 from typing import Callable
 
+import numba
 import numpy as np
 
 from ..errors import SceneError, SimulationDiverged
@@ -31,6 +33,11 @@ from .terms import REGISTRY
 _BOUNDARY_CODE = {"open": 0, "wall": 1, "periodic": 2}
 #: A fixed step this many times above the stability bound (at Courant number 1) is refused.
 UNSTABLE_FACTOR = 4.0
+#: With ``threads=None`` a colony of fewer particles steps on one thread: below about 5000 particles
+#: waking the thread pool for each parallel pass costs what the second core saves (balanced, 2000
+#: particles: 0.42-0.44 s on one thread or two), and one thread is the better neighbour on a busy
+#: machine. From 8000 on two threads are 20-40 % faster (``benchmarks/bench_warm.py --threads``).
+SERIAL_BELOW = 5000
 
 
 class Simulation:
@@ -46,10 +53,16 @@ class Simulation:
         Required when the scene's ``body_force`` term is on, refused otherwise.
     attractors : Attractors or callable ``f(state, t) -> Attractors``
         Required when the ``attractors`` term is on, refused otherwise.
+    threads : int, optional
+        Threads of the compiled passes (capped at numba's); by default one below
+        :data:`SERIAL_BELOW` particles and numba's current number above.
     """
 
     def __init__(self, scene: Scene, state: ParticleState, body_force: BodyForce | None = None,
-                 attractors: AttractorInput = None):
+                 attractors: AttractorInput = None, threads: int | None = None):
+        if threads is not None and int(threads) < 1:
+            raise ValueError(f"threads must be >= 1, got {threads}")
+        self.threads = None if threads is None else int(threads)
         self.scene = scene
         inputs = {"body_force": body_force, "attractors": attractors}
         for term in REGISTRY:
@@ -89,8 +102,26 @@ class Simulation:
         self._bcodes = tuple(_BOUNDARY_CODE[b] for b in s.boundary)
         self.escaped += apply_boundaries(self.state.x, self.state.y, self.state.u, self.state.v, self.state.active,
                                          *s.box, *self._bcodes)
-        self._accelerate()
+        with self._thread_count():
+            self._accelerate()
         self._check()
+
+    @contextmanager
+    def _thread_count(self):
+        """Run the compiled passes inside on :attr:`threads` threads (see :data:`SERIAL_BELOW`)."""
+        before = numba.get_num_threads()
+        if self.threads is not None:
+            want = min(self.threads, numba.config.NUMBA_NUM_THREADS)
+        else:
+            want = 1 if self.state.n < SERIAL_BELOW else before
+        if want == before:
+            yield
+            return
+        numba.set_num_threads(want)
+        try:
+            yield
+        finally:
+            numba.set_num_threads(before)
 
     # ------------------------------------------------------------------ physics
     def _accelerate(self) -> None:
@@ -201,7 +232,8 @@ class Simulation:
         self.escaped += apply_boundaries(st.x, st.y, st.u, st.v, st.active, *self.scene.box, *self._bcodes)
         self.t += dt
         self.steps += 1
-        self._accelerate()
+        with self._thread_count():
+            self._accelerate()
         kick(st.u, st.v, self.ax, self.ay, kickable & st.active, 0.5 * dt)
         self._check()
 
