@@ -134,7 +134,7 @@ class FieldController:
             seed[i, j] = True
             fields[_GC] = geodesic_distance(seed, self._inside | seed, CELL)
         fields[_GC] = np.minimum(fields[_GC], 1e6)
-        self._fields = np.ascontiguousarray(fields)
+        self._fields = np.ascontiguousarray(np.moveaxis(fields, 0, -1))  # (H, W, F): a cell's fields side by side
         self._buf = np.zeros((0, 9))
         self._calls = 0
         self._fresh = False  # _buf holds this step's samples (set by body_force, used once by attractors)
@@ -179,7 +179,7 @@ class FieldController:
         dist = geodesic_distance(holes, self._inside, CELL)
         fx, fy = np.zeros(self.grid.shape), np.zeros(self.grid.shape)
         descent(dist, fx, fy)
-        self._fields[_FX], self._fields[_FY] = fx, fy
+        self._fields[..., _FX], self._fields[..., _FY] = fx, fy
         self.fill_updates += 1
         self.last_uncovered = int(holes.sum())
         return self.last_uncovered
@@ -187,7 +187,7 @@ class FieldController:
     def sampled(self, state: ParticleState) -> np.ndarray:
         """All fields at the particles: ``(n, 9)`` (phi, normal, fill, drive, contact distance, wall inset)."""
         if self._buf.shape[0] != state.n:
-            self._buf = np.zeros((state.n, self._fields.shape[0]))
+            self._buf = np.zeros((state.n, self._fields.shape[-1]))
         sample(self._fields, state.x, state.y, CELL, self._buf)
         return self._buf
 
