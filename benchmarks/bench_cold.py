@@ -20,7 +20,6 @@ Medians throughout.
 from __future__ import annotations
 
 import argparse
-import csv
 import json
 import multiprocessing as mp
 import os
@@ -30,6 +29,8 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+
+from tables import write_csv
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -131,11 +132,7 @@ def main() -> int:
             print(f"{r['preset']:<9} {r['quiet_s']:>8.3f} {r['loaded_s']:>9.3f} {r['ratio']:>6.2f}")
         rows += lrows
     if a.csv:
-        keys = sorted({k for r in rows for k in r})
-        with open(a.csv, "w", newline="") as f:
-            w = csv.DictWriter(f, fieldnames=keys)
-            w.writeheader()
-            w.writerows(rows)
+        write_csv(a.csv, rows)
     return 0
 
 

@@ -17,13 +17,14 @@ speed-up that changes the result shows as a changed IoU; then the ratio of the m
 from __future__ import annotations
 
 import argparse
-import csv
 import json
 import os
 import statistics
 import subprocess
 import sys
 from pathlib import Path
+
+from tables import write_csv
 
 ROOT = Path(__file__).resolve().parents[1]
 IMAGES = (".jpg", ".jpeg", ".png", ".bmp")
@@ -124,11 +125,7 @@ def main() -> int:
             print(f"{'ratio old/new':<22} {preset:<9} " + " ".join(
                 f"{old[k] / new[k]:>9.2f}" if new[k] else f"{'-':>9}" for k in keys))
     if a.csv:
-        fields = sorted({k for r in rows for k in r})
-        with open(a.csv, "w", newline="") as f:
-            w = csv.DictWriter(f, fieldnames=fields)
-            w.writeheader()
-            w.writerows(rows)
+        write_csv(a.csv, rows)
     return 0
 
 
