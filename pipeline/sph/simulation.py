@@ -36,7 +36,8 @@ UNSTABLE_FACTOR = 4.0
 #: With ``threads=None`` a colony of fewer particles steps on one thread: below about 5000 particles
 #: waking the thread pool for each parallel pass costs what the second core saves (balanced, 2000
 #: particles: 0.42-0.44 s on one thread or two), and one thread is the better neighbour on a busy
-#: machine. From 8000 on two threads are 20-40 % faster (``benchmarks/bench_warm.py --threads``).
+#: machine. From 8000 on two threads are 20-40 % faster (warm ``imitate(..., particles=N)`` runs under
+#: ``NUMBA_NUM_THREADS=1`` and ``2``, measured before this limit existed; ``Simulation(threads=2)`` repeats them).
 SERIAL_BELOW = 5000
 
 
