@@ -153,7 +153,7 @@ def assess(blob: np.ndarray, image_area: int, lab: np.ndarray | None = None
     outer = features.outer_contour(features.crop_to_blob(blob)[0])
     (_, (rw, rh), _) = cv2.minAreaRect(outer)
     rectangularity = cv2.contourArea(outer) / max(rw * rh, 1.0)
-    hand, p = features.hand_and_palm(blob)
+    hand, p = features.hand_and_palm(blob, thick_arm=lab is not None)  # a photo's cut forearm is thick
     if p.radius < MIN_PALM_RADIUS:
         return 0.0, hand, p
     contour = features.outer_contour(hand)

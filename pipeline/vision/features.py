@@ -68,6 +68,17 @@ THUMB_GAP_RATIO = 1.3
 THUMB_ASIDE = np.deg2rad(30)
 
 
+# The arm of a blob that touches no border (:func:`floating_arm`), in palm radii:
+#: the blob must pass the palm centre by this much along its long axis for the axis to decide ...
+ARM_AXIS_REACH = 2.0
+#: ... an end that passes it by less than this is where the wrist was cut ...
+ARM_CUT_REACH = 1.2
+#: ... else each end's last stretch of this length is compared ...
+ARM_END = 0.6
+#: ... and the arm's is this many times thicker (inscribed radius) than the other's.
+ARM_THICKER = 1.4
+
+
 @dataclass(frozen=True)
 class Palm:
     """The palm: its largest inscribed disc and the direction of the arm."""
@@ -77,8 +88,14 @@ class Palm:
     arm: np.ndarray  # unit vector from the palm towards the wrist/arm
 
 
-def palm(mask: np.ndarray) -> Palm:
-    """Palm centre and radius (largest inscribed disc), and the direction of the arm."""
+def palm(mask: np.ndarray, thick_arm: bool = False) -> Palm:
+    """Palm centre and radius (largest inscribed disc), and the direction of the arm.
+
+    The arm is where the blob meets the image border (:func:`arm_entry`). A blob that meets
+    none is "floating": with ``thick_arm`` (a photo, where a sleeve or the frame cuts the forearm
+    square) the arm is found along the long axis (:func:`floating_arm`), else it is opposite to
+    the mass beyond the palm (a silhouette's wrist tapers, so its thin end may be either).
+    """
     dt = cv2.distanceTransform(mask, cv2.DIST_L2, 5)
     iy, ix = np.unravel_index(int(np.argmax(dt)), dt.shape)
     r = float(dt[iy, ix])
@@ -86,13 +103,49 @@ def palm(mask: np.ndarray) -> Palm:
     entry = arm_entry(mask)
     if entry is not None:
         a = entry - c
-    else:  # floating hand: the arm is opposite to the mass beyond the palm
-        ys, xs = np.nonzero(mask)
-        a = c - np.array([xs.mean(), ys.mean()])
-        if np.hypot(*a) < 0.1 * r:
-            a = np.array([0.0, 1.0])
+    elif thick_arm:
+        a = floating_arm(mask, dt, c, r)
+    else:
+        a = away_from_mass(mask, c, r)
     a = a / max(np.hypot(*a), 1e-9)
     return Palm(c, r, a)
+
+
+def floating_arm(mask: np.ndarray, dt: np.ndarray, c: np.ndarray, r: float) -> np.ndarray:
+    """The arm's direction for a blob that touches no image border (not normalised).
+
+    Along the blob's long axis through the palm: when one end barely passes the palm, the wrist
+    was cut there; when both pass it, the arm is the end that stays thick to its tip (a wrist or a
+    forearm stub, its inscribed radius at least :data:`ARM_THICKER` times a finger's). A hand held
+    up with its forearm cut by a sleeve has more mass below the palm than a lone finger above it,
+    so :func:`away_from_mass`, the rule that remains for round blobs, points the arm at the finger
+    (on the held-out indoor photos it read 9 such photos wrong that this reads right, and 1 the
+    other way round).
+    """
+    ys, xs = np.nonzero(mask)
+    pts = np.column_stack([xs, ys]).astype(float)
+    centred = pts - pts.mean(axis=0)
+    _, vecs = np.linalg.eigh(centred.T @ centred)
+    u = vecs[:, -1]  # the long axis
+    t = (pts - c) @ u
+    reach = (t.max(), -t.min())  # how far the blob goes past the palm centre, each way
+    if max(reach) > ARM_AXIS_REACH * r:
+        if min(reach) < ARM_CUT_REACH * r:
+            return u if reach[0] < reach[1] else -u
+        ends = [t > reach[0] - ARM_END * r, t < -reach[1] + ARM_END * r]
+        thick = [float(dt[ys[e], xs[e]].max()) for e in ends]
+        if max(thick) > ARM_THICKER * max(min(thick), 1e-9):
+            return u if thick[0] > thick[1] else -u
+    return away_from_mass(mask, c, r)  # a round blob
+
+
+def away_from_mass(mask: np.ndarray, c: np.ndarray, r: float) -> np.ndarray:
+    """The arm opposite to the mass beyond the palm (straight down when that mass is balanced); not normalised."""
+    ys, xs = np.nonzero(mask)
+    a = c - np.array([xs.mean(), ys.mean()])
+    if np.hypot(*a) < 0.1 * r:
+        a = np.array([0.0, 1.0])
+    return a
 
 
 def arm_entry(mask: np.ndarray) -> np.ndarray | None:
@@ -152,16 +205,16 @@ def crop_to_blob(mask: np.ndarray) -> tuple[np.ndarray, tuple[int, int]]:
     return mask[y0:y1, x0:x1], (int(x0), int(y0))
 
 
-def hand_and_palm(mask: np.ndarray) -> tuple[np.ndarray, Palm]:
+def hand_and_palm(mask: np.ndarray, thick_arm: bool = False) -> tuple[np.ndarray, Palm]:
     """The hand without its forearm, and its palm (centre and radius of the hand, arm direction of the whole).
 
     Computed on the blob's bounding box (:func:`crop_to_blob`); the hand comes
     back at the size of ``mask``.
     """
     crop, (x0, y0) = crop_to_blob(mask)
-    p0 = palm(crop)
+    p0 = palm(crop, thick_arm)
     hand = cut_wrist(crop, p0)
-    p = palm(hand)
+    p = palm(hand, thick_arm)
     if hand.shape != mask.shape:
         full = np.zeros_like(mask)
         full[y0:y0 + hand.shape[0], x0:x0 + hand.shape[1]] = hand
