@@ -97,6 +97,18 @@ def kernel_wf(kid, q, alpha, h, gscale=1.0):
         return alpha * t3 * t * (2.0 * q + 1.0), -5.0 * alpha * t3 / (h * h)
 
 
+@numba.njit(cache=True, inline="always")
+def kernel_wf_r2(kid, r2, inv_h, alpha, h, gscale=1.0):
+    """:func:`kernel_wf` at squared distance ``r2`` (``inv_h = 1/h``): the Gaussian straight from ``r2``, no square root."""
+    if kid == 0:
+        q2 = r2 * inv_h * inv_h
+        if q2 >= SUPPORT * SUPPORT:
+            return 0.0, 0.0
+        e = alpha * math.exp(-q2)
+        return e, -2.0 * gscale * e * inv_h * inv_h
+    return kernel_wf(kid, math.sqrt(r2) * inv_h, alpha, h, gscale)
+
+
 @numba.njit(cache=True)
 def _kernel_values(kid, q, alpha, h, out):
     for i in range(q.size):

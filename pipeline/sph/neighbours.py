@@ -21,7 +21,7 @@ import numba
 import numpy as np
 
 from ..errors import NeighbourOverflow
-from .kernels import GAUSSIAN, SUPPORT, kernel_wf
+from .kernels import SUPPORT, kernel_wf_r2
 
 #: Refuse neighbour lists above this many entries (about 2 GB of memory).
 MAX_ENTRIES = 100_000_000
@@ -125,12 +125,7 @@ def _scan(i, xi, yi, sx, sy, s0, s1, xs, ys, order, r2max, index, wv, c, k):
 def _kernel_row(kid, i, n, inv_h, alpha, h, gscale, wv, fv):
     """Replace the ``r^2`` of row ``i``'s first ``n`` neighbours by ``W`` and fill ``F``."""
     for kk in range(n):
-        r2 = wv[i, kk]
-        if kid == GAUSSIAN:  # exp(-q^2) straight from r^2: no square root
-            w = alpha * math.exp(-r2 * inv_h * inv_h)
-            f = -2.0 * gscale * w * inv_h * inv_h
-        else:
-            w, f = kernel_wf(kid, math.sqrt(r2) * inv_h, alpha, h, gscale)
+        w, f = kernel_wf_r2(kid, wv[i, kk], inv_h, alpha, h, gscale)
         wv[i, kk] = w
         fv[i, kk] = f
 

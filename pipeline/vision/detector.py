@@ -12,6 +12,7 @@ was trained and what it scores.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 from pathlib import Path
 
 import cv2
@@ -137,12 +138,7 @@ def letterbox(rgb: np.ndarray) -> tuple[np.ndarray, tuple[int, int]]:
     return cv2.copyMakeBorder(rgb, top, extra - top, 0, 0, cv2.BORDER_REPLICATE), (0, top)
 
 
-_DEFAULT: Detector | None = None
-
-
+@lru_cache(maxsize=None)
 def default_detector() -> Detector:
-    """The process-wide detector of :data:`MODEL_PATH`."""
-    global _DEFAULT
-    if _DEFAULT is None:
-        _DEFAULT = Detector()
-    return _DEFAULT
+    """The process-wide detector of :data:`MODEL_PATH` (made on first use)."""
+    return Detector()

@@ -13,6 +13,7 @@ says how it was trained and what it scores.
 
 from __future__ import annotations
 
+from functools import lru_cache
 from pathlib import Path
 
 import cv2
@@ -113,12 +114,7 @@ def confidence(prob: np.ndarray, above: float = 0.5) -> float:
     return float(prob[on].mean()) if on.any() else 0.0
 
 
-_DEFAULT: Masker | None = None
-
-
+@lru_cache(maxsize=None)
 def default_masker() -> Masker:
-    """The process-wide masker of :data:`MODEL_PATH`."""
-    global _DEFAULT
-    if _DEFAULT is None:
-        _DEFAULT = Masker()
-    return _DEFAULT
+    """The process-wide masker of :data:`MODEL_PATH` (made on first use)."""
+    return Masker()
