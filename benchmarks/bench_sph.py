@@ -79,14 +79,15 @@ def pysph_python(option: str | None) -> Path | None:
     return DEFAULT_PYSPH_PYTHON if DEFAULT_PYSPH_PYTHON.exists() else None
 
 
-def side_by_side(python: Path | None, n: int, steps: int, repeats: int, threads: list[int]) -> list[dict] | None:
+def side_by_side(python: Path | None, n: int, steps: int, repeats: int, threads: list[int],
+                 skin: float = 0.0) -> list[dict] | None:
     """Table 3: ours and PySPH on the same scene, interleaved; prints it and returns its rows.
 
     Returns ``None`` (after one line saying how to install PySPH, or why it failed)
     where ``python`` is missing or its run fails, so that the rest of the benchmark
     still succeeds without PySPH (``--pysph-only`` then exits 1).
     """
-    print(f"\nside by side with PySPH at N = {n} (medians of {repeats}, interleaved)")
+    print(f"\nside by side with PySPH at N = {n} (medians of {repeats}, interleaved; our Verlet skin {skin:g} h)")
     if python is None or not Path(python).exists():
         print(PYSPH_HINT if python is None else f"no python at {python}; " + PYSPH_HINT)
         return None
@@ -96,7 +97,7 @@ def side_by_side(python: Path | None, n: int, steps: int, repeats: int, threads:
         run_pysph(python, 400, 1, 1)  # PySPH compiles its generated code on a first run: outside the timings
         for _ in range(repeats):
             for t in threads:
-                ours[t].append(bench_sph(particles=n, steps=steps, threads=t))
+                ours[t].append(bench_sph(particles=n, steps=steps, threads=t, skin=skin))
                 theirs[t].append(run_pysph(python, n, steps, t))
     except (RuntimeError, OSError, subprocess.TimeoutExpired) as e:
         print(f"PySPH did not run, so there is no side-by-side table: {e}")
@@ -131,6 +132,9 @@ def main() -> int:
     ap.add_argument("--pysph-python", default=None,
                     help="python of a venv with PySPH (default: .venv-pysph/bin/python where it exists)")
     ap.add_argument("--no-pysph", action="store_true", help="skip the side-by-side table")
+    ap.add_argument("--skin", type=float, default=0.0,
+                    help="our neighbour search's Verlet skin in the side-by-side table (units of h; default 0: "
+                         "searched every step, as PySPH does; this scene barely moves, so a skin never searches again)")
     ap.add_argument("--pysph-only", action="store_true",
                     help="only the side-by-side table (exit status 1 when PySPH is absent or fails)")
     a = ap.parse_args()
@@ -140,7 +144,7 @@ def main() -> int:
     rows = []
     if a.pysph_only:
         python = pysph_python(a.pysph_python)
-        got = side_by_side(python, 10000 if a.quick else 40000, a.steps, a.repeats, sorted({1, all_threads}))
+        got = side_by_side(python, 10000 if a.quick else 40000, a.steps, a.repeats, sorted({1, all_threads}), a.skin)
         write_csv(a.csv, got or [])
         return 0 if got is not None else 1
     print(f"{'N':>8} {'threads':>7} {'nbrs':>5} {'M p-steps/s':>12} {'step ms':>9} {'ns/particle':>11}")
@@ -163,7 +167,7 @@ def main() -> int:
         print(f"{name:<24} {r['particle_steps_per_s'] / 1e6:>12.3f} {r['step_s_median'] * 1e3:>9.2f} "
               f"{r['step_s_median'] / base:>7.2f}")
     if not a.no_pysph:
-        rows += side_by_side(pysph_python(a.pysph_python), n, a.steps, a.repeats, sorted({1, all_threads})) or []
+        rows += side_by_side(pysph_python(a.pysph_python), n, a.steps, a.repeats, sorted({1, all_threads}), a.skin) or []
     write_csv(a.csv, rows)
     return 0
 

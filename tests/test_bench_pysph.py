@@ -36,9 +36,10 @@ def test_pysph_side_builds_our_scene():
         ours %= s
         assert side == s
         np.testing.assert_array_equal(pos, ours)
-    assert bp.lattice_rho0() == lattice_density("gaussian", bp.H, 1.0, 1.0)
+    # ours evaluates exp(-q^2) by a polynomial (kernels.exp_neg), to a relative 1e-14
+    np.testing.assert_allclose(bp.lattice_rho0(), lattice_density("gaussian", bp.H, 1.0, 1.0), rtol=1e-13, atol=0)
     r = np.linspace(0.0, 3.0, 301)
-    np.testing.assert_allclose(bp.truncated_gaussian(r), kernel_value("gaussian", r, bp.H), rtol=1e-14, atol=0)
+    np.testing.assert_allclose(bp.truncated_gaussian(r), kernel_value("gaussian", r, bp.H), rtol=1e-13, atol=0)
 
 
 def test_side_by_side_without_pysph_says_how_to_install(capsys, tmp_path):

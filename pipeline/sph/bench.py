@@ -22,8 +22,11 @@ ALL_TERMS = ("pressure", "artificial_viscosity", "viscous_stress", "body_force")
 
 
 def bench_sph(particles: int = 40_000, steps: int = 20, threads: int | None = None,
-              terms: tuple[str, ...] = ALL_TERMS, kernel: str = "gaussian", seed: int = 0) -> dict:
+              terms: tuple[str, ...] = ALL_TERMS, kernel: str = "gaussian", seed: int = 0, skin: float = 0.0) -> dict:
     """Time ``steps`` steps of ``particles`` particles; returns a dict of measurements.
+
+    ``skin`` is the neighbour search's Verlet skin (:class:`~pipeline.sph.scene.Scene`); this scene's
+    particles move about 1e-4 h a step, so with a skin the candidates are never searched again.
 
     Examples
     --------
@@ -44,7 +47,7 @@ def bench_sph(particles: int = 40_000, steps: int = 20, threads: int | None = No
     rho0 = lattice_density(kernel, h, 1.0, 1.0)
     mu = 0.1 if "viscous_stress" in terms else 0.0
     scene = Scene(h=h, kernel=kernel, rho0=rho0, B=10.0, mu=mu, terms=terms, box=(0, side, 0, side),
-                  boundary="periodic", dt_policy="fixed", dt=1e-3)
+                  boundary="periodic", dt_policy="fixed", dt=1e-3, skin=skin)
     state = ParticleState.from_positions(pos, 1.0)
     force = np.array([2.0, 0.0]) if "body_force" in terms else None
     t0 = time.perf_counter()
@@ -61,6 +64,7 @@ def bench_sph(particles: int = 40_000, steps: int = 20, threads: int | None = No
         return out
 
     sim.search.build = timed_build
+    rebuilds = sim.search.rebuilds
     times = []
     for _ in range(steps):
         t = time.perf_counter()
@@ -78,4 +82,6 @@ def bench_sph(particles: int = 40_000, steps: int = 20, threads: int | None = No
         "particle_steps_per_s": pos.shape[0] * steps / total,
         "setup_s": setup_s,
         "search_share": search_s[0] / total,
+        "skin": skin,
+        "rebuilds": sim.search.rebuilds - rebuilds,
     }

@@ -72,6 +72,41 @@ def gradient_scale(name: str, renormalise: bool = True) -> float:
 
 
 @numba.njit(cache=True, inline="always")
+def exp_neg(x):
+    """``exp(-x)`` for ``0 <= x <= SUPPORT**2`` (= 4), to a relative 1e-14, in multiplies and adds only.
+
+    ``exp(-x) = exp(-x/8)**8``, the inner one by its Taylor series to degree 13 (Horner's rule,
+    ``|x/8| <= 1/2``), then three squarings. Unlike the library's ``exp`` it has no call and no
+    branch, so a loop over a neighbour row of it is vectorised: the kernel rows of the neighbour
+    search took 9x less time (``benchmarks/bench_sph.py``; the issue-14 notes in the README).
+
+    Examples
+    --------
+    >>> import math
+    >>> abs(exp_neg(4.0) - math.exp(-4.0)) / math.exp(-4.0) < 1e-13
+    True
+    """
+    t = -0.125 * x
+    p = 1.0 / 6227020800.0
+    p = p * t + 1.0 / 479001600.0
+    p = p * t + 1.0 / 39916800.0
+    p = p * t + 1.0 / 3628800.0
+    p = p * t + 1.0 / 362880.0
+    p = p * t + 1.0 / 40320.0
+    p = p * t + 1.0 / 5040.0
+    p = p * t + 1.0 / 720.0
+    p = p * t + 1.0 / 120.0
+    p = p * t + 1.0 / 24.0
+    p = p * t + 1.0 / 6.0
+    p = p * t + 0.5
+    p = p * t + 1.0
+    p = p * t + 1.0
+    p = p * p
+    p = p * p
+    return p * p
+
+
+@numba.njit(cache=True, inline="always")
 def kernel_wf(kid, q, alpha, h, gscale=1.0):
     """Kernel value W and F = W'(r)/r at ``q = r/h`` (q >= 0) for kernel code ``kid``.
 
@@ -80,7 +115,7 @@ def kernel_wf(kid, q, alpha, h, gscale=1.0):
     if q >= SUPPORT:
         return 0.0, 0.0
     if kid == 0:
-        e = alpha * math.exp(-q * q)
+        e = alpha * exp_neg(q * q)
         return e, -2.0 * gscale * e / (h * h)
     elif kid == 1:
         if q < 1.0:
@@ -102,9 +137,8 @@ def kernel_wf_r2(kid, r2, inv_h, alpha, h, gscale=1.0):
     """:func:`kernel_wf` at squared distance ``r2`` (``inv_h = 1/h``): the Gaussian straight from ``r2``, no square root."""
     if kid == 0:
         q2 = r2 * inv_h * inv_h
-        if q2 >= SUPPORT * SUPPORT:
-            return 0.0, 0.0
-        e = alpha * math.exp(-q2)
+        e = alpha * exp_neg(min(q2, SUPPORT * SUPPORT))
+        e = e if q2 < SUPPORT * SUPPORT else 0.0  # a select, not a branch: the row loop stays vectorised
         return e, -2.0 * gscale * e * inv_h * inv_h
     return kernel_wf(kid, math.sqrt(r2) * inv_h, alpha, h, gscale)
 

@@ -131,14 +131,18 @@ def _kernel_row(kid, i, n, inv_h, alpha, h, gscale, wv, fv):
 
 
 @lru_cache(maxsize=None)
-def _search_pass(kid: int, px: bool, py: bool):
-    """Compile the neighbour search for one kernel and periodicity (constants)."""
-    KID, PX, PY = kid, px, py
+def _search_pass(kid: int, px: bool, py: bool, kernel: bool = True):
+    """Compile the neighbour search for one kernel and periodicity (constants).
+
+    With ``kernel`` the rows end as ``W`` and ``F`` of the pairs within ``radius``; without, as
+    candidates (``wv`` is then scratch) for :func:`_refresh_pass`.
+    """
+    KID, PX, PY, KERNEL = kid, px, py, kernel
 
     @numba.njit(cache=True, parallel=True, fastmath=True)
-    def search(x, y, xs, ys, h, alpha, gscale, start, order, cell, nx, ny, lx, ly, index, wv, fv, count):
+    def search(x, y, xs, ys, h, alpha, gscale, radius, start, order, cell, nx, ny, lx, ly, index, wv, fv, count):
         k = index.shape[1]
-        r2max = (SUPPORT * h) ** 2
+        r2max = radius * radius
         inv_h = 1.0 / h
         for i in range(x.size):
             if cell[i] < 0:
@@ -185,13 +189,77 @@ def _search_pass(kid: int, px: bool, py: bool):
                     c = _scan(i, xi, yi, 0.0, sy, start[row + lo], start[row + hi + 1], xs, ys, order, r2max,
                               index, wv, c, k)
             count[i] = c
-            _kernel_row(KID, i, min(c, k), inv_h, alpha, h, gscale, wv, fv)
+            if KERNEL:
+                _kernel_row(KID, i, min(c, k), inv_h, alpha, h, gscale, wv, fv)
 
     return search
 
 
+@lru_cache(maxsize=None)
+def _refresh_pass(kid: int, px: bool, py: bool):
+    """Compile the step's pass over kept candidate lists: the pairs now within ``2h``, with ``W`` and ``F``."""
+    KID, PX, PY = kid, px, py
+
+    @numba.njit(cache=True, parallel=True, fastmath=True)
+    def refresh(x, y, h, alpha, gscale, lx, ly, cand, ccount, active, index, wv, fv, count):
+        k = index.shape[1]
+        r2max = (SUPPORT * h) ** 2
+        inv_h = 1.0 / h
+        for i in numba.prange(x.size):
+            if not active[i]:
+                count[i] = 0
+                continue
+            xi = x[i]
+            yi = y[i]
+            c = 0
+            for kk in range(ccount[i]):
+                j = cand[i, kk]
+                dx = xi - x[j]
+                dy = yi - y[j]
+                if PX:  # one image within reach: the skin is at most h, the box at least 6h
+                    dx -= lx * ((dx > 0.5 * lx) - (dx < -0.5 * lx))
+                if PY:
+                    dy -= ly * ((dy > 0.5 * ly) - (dy < -0.5 * ly))
+                r2 = dx * dx + dy * dy
+                if c < k:
+                    index[i, c] = j
+                    wv[i, c] = r2
+                c += r2 < r2max
+            count[i] = c
+            _kernel_row(KID, i, min(c, k), inv_h, alpha, h, gscale, wv, fv)
+
+    return refresh
+
+
+@numba.njit(cache=True)
+def moved_beyond(x, y, x0, y0, active, active0, lx, ly, px, py, limit):
+    """Whether a particle has moved more than ``limit`` since ``x0, y0`` (minimum image), or the active set changed."""
+    limit2 = limit * limit
+    for i in range(x.size):
+        if active[i] != active0[i]:
+            return True
+        if not active[i]:
+            continue
+        dx = x[i] - x0[i]
+        dy = y[i] - y0[i]
+        if px:
+            dx -= lx * ((dx > 0.5 * lx) - (dx < -0.5 * lx))
+        if py:
+            dy -= ly * ((dy > 0.5 * ly) - (dy < -0.5 * ly))
+        if dx * dx + dy * dy > limit2:
+            return True
+    return False
+
+
 class NeighbourSearch:
-    """Reusable cell-linked-list search for one scene geometry.
+    """Reusable cell-linked-list search for one scene geometry, with an optional Verlet skin.
+
+    With ``skin > 0`` the search keeps, per particle, the candidates within ``(2 + skin) h``
+    (a cell search on cells that large) and each step only re-measures them: the pairs within
+    ``2h`` get ``W`` and ``F``. The candidates are searched again when a particle has moved
+    more than ``skin h / 2`` since (two particles closing in from outside the skin could
+    otherwise meet unseen) or the active set has changed, so every step's list holds exactly
+    the pairs a full search would find. :attr:`rebuilds` counts the candidate searches.
 
     Parameters
     ----------
@@ -205,44 +273,94 @@ class NeighbourSearch:
         Domain ``(xmin, xmax, ymin, ymax)``.
     periodic : (bool, bool)
         Periodic axes.
+    skin : float
+        Verlet skin in units of ``h``, in ``[0, 1]``; 0 searches the cells every step. A
+        periodic axis too short for three cells of ``(2 + skin) h`` searches every step too.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> x, y = np.meshgrid(np.arange(10.0), np.arange(10.0))
+    >>> x, y = x.ravel(), y.ravel()
+    >>> search = NeighbourSearch(0, 1.0, 1 / np.pi, (0, 10, 0, 10), skin=0.3)
+    >>> int(search.build(x, y, np.ones(100, bool)).count[55])   # the 8 lattice points closer than 2h to (5, 5)
+    8
+    >>> x[0] += 0.1; _ = search.build(x, y, np.ones(100, bool)); search.rebuilds   # moved less than 0.15 h
+    1
     """
 
-    def __init__(self, kid: int, h: float, alpha: float, box, periodic=(False, False), gscale: float = 1.0):
+    def __init__(self, kid: int, h: float, alpha: float, box, periodic=(False, False), gscale: float = 1.0,
+                 skin: float = 0.0):
+        if not (math.isfinite(skin) and 0.0 <= skin <= 1.0):
+            raise ValueError(f"skin must lie in [0, 1] (units of h), got {skin!r}")
         self.h, self.alpha, self.gscale = float(h), float(alpha), float(gscale)
+        self.kid, self.periodic = kid, (bool(periodic[0]), bool(periodic[1]))
         self.grid = Grid.for_box(box, h, periodic)
         self.lx, self.ly = box[1] - box[0], box[3] - box[2]
-        self._search = _search_pass(kid, bool(periodic[0]), bool(periodic[1]))
+        self._search = _search_pass(kid, *self.periodic)
         self._width = 32
         self._lists: NeighbourList | None = None
+        self.skin = float(skin)
+        self.rebuilds = 0
+        if self.skin > 0:
+            self._cgrid = Grid.for_box(box, h * (1.0 + self.skin / SUPPORT), periodic)
+            if any(p and n < 3 for p, n in zip(self.periodic, (self._cgrid.nx, self._cgrid.ny))):
+                self.skin = 0.0  # the stencil would meet one cell twice: search every step
+        if self.skin > 0:
+            self._candidates = _search_pass(kid, *self.periodic, False)
+            self._refresh = _refresh_pass(kid, *self.periodic)
+            self._cwidth = 48
+            self._cand: NeighbourList | None = None
+            self._ref: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
 
-    def build(self, x: np.ndarray, y: np.ndarray, active: np.ndarray) -> NeighbourList:
-        """Neighbour list of the active particles at positions ``x, y``."""
-        g = self.grid
+    def _rows(self, nl: NeighbourList | None, n: int, width: int) -> NeighbourList:
+        if nl is None or nl.index.shape != (n, width):
+            nl = NeighbourList(np.empty((n, width), np.int32), np.empty((n, width)), np.empty((n, width)),
+                               np.zeros(n, np.int32))
+        return nl
+
+    def _grow(self, need: int, width: int, n: int, what: str) -> int:
+        new = max(need + need // 4, 2 * width)
+        if new * n > MAX_ENTRIES:
+            raise NeighbourOverflow(
+                f"particles collapsed: one has {need} {what}, so the lists "
+                f"would need {new * n:,} entries (limit {MAX_ENTRIES:,}); "
+                "raise pressure stiffness, lower forces or reduce h"
+            )
+        return new
+
+    def _cells(self, search, g: Grid, radius: float, x, y, active, width_of: str, lists_of: str):
+        """One cell search into the rows ``self.<lists_of>``, grown (``self.<width_of>``) until they fit."""
         start, order, cell = bin_particles(x, y, active, g.xmin, g.ymin, g.cx, g.cy, g.nx, g.ny)
         xs, ys = x[order], y[order]
         n = x.size
         while True:
-            nl = self._lists
-            if nl is None or nl.index.shape != (n, self._width):
-                nl = NeighbourList(
-                    np.empty((n, self._width), np.int32),
-                    np.empty((n, self._width)),
-                    np.empty((n, self._width)),
-                    np.zeros(n, np.int32),
-                )
-                self._lists = nl
-            self._search(
-                x, y, xs, ys, self.h, self.alpha, self.gscale, start, order, cell, g.nx, g.ny, self.lx, self.ly,
-                nl.index, nl.w, nl.f, nl.count,
-            )
+            nl = self._rows(getattr(self, lists_of), n, getattr(self, width_of))
+            setattr(self, lists_of, nl)
+            search(x, y, xs, ys, self.h, self.alpha, self.gscale, radius, start, order, cell, g.nx, g.ny,
+                   self.lx, self.ly, nl.index, nl.w, nl.f, nl.count)
+            need = int(nl.count.max()) if n else 0
+            if need <= getattr(self, width_of):
+                return nl
+            setattr(self, width_of, self._grow(need, getattr(self, width_of), n, f"particles within {radius:.3g}"))
+
+    def build(self, x: np.ndarray, y: np.ndarray, active: np.ndarray) -> NeighbourList:
+        """Neighbour list of the active particles at positions ``x, y``."""
+        if self.skin == 0:
+            return self._cells(self._search, self.grid, SUPPORT * self.h, x, y, active, "_width", "_lists")
+        ref = self._ref
+        if ref is None or ref[0].shape != x.shape or moved_beyond(
+                x, y, ref[0], ref[1], active, ref[2], self.lx, self.ly, *self.periodic, 0.5 * self.skin * self.h):
+            radius = (SUPPORT + self.skin) * self.h
+            self._cells(self._candidates, self._cgrid, radius, x, y, active, "_cwidth", "_cand")
+            self._ref = (x.copy(), y.copy(), np.asarray(active, bool).copy())
+            self.rebuilds += 1
+        cand, n = self._cand, x.size
+        while True:
+            nl = self._lists = self._rows(self._lists, n, self._width)
+            self._refresh(x, y, self.h, self.alpha, self.gscale, self.lx, self.ly, cand.index, cand.count, active,
+                          nl.index, nl.w, nl.f, nl.count)
             need = int(nl.count.max()) if n else 0
             if need <= self._width:
                 return nl
-            width = max(need + need // 4, 2 * self._width)
-            if width * n > MAX_ENTRIES:
-                raise NeighbourOverflow(
-                    f"particles collapsed: one has {need} neighbours within 2h, so the lists "
-                    f"would need {width * n:,} entries (limit {MAX_ENTRIES:,}); "
-                    "raise pressure stiffness, lower forces or reduce h"
-                )
-            self._width = width
+            self._width = self._grow(need, self._width, n, f"neighbours within {SUPPORT * self.h:.3g}")

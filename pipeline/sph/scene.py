@@ -88,6 +88,11 @@ class Scene:
         escaped), ``wall`` (specular reflection) or ``periodic``.
     max_speed : float
         A particle faster than this stops the run with ``SimulationDiverged``.
+    skin : float
+        Verlet skin of the neighbour search, in units of ``h``, in ``[0, 1]``: candidate
+        pairs within ``(2 + skin) h`` are kept and searched again only when a particle has
+        moved ``skin h / 2``; 0 searches every step. It changes no result beyond the order
+        in which a particle's neighbours are summed (see :mod:`pipeline.sph.neighbours`).
     """
 
     h: float
@@ -109,6 +114,7 @@ class Scene:
     box: tuple[float, float, float, float] = (-100.0, 100.0, -100.0, 100.0)
     boundary: tuple[str, str] = ("open", "open")
     max_speed: float = 1e8
+    skin: float = 0.0
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "terms", tuple(self.terms))
@@ -157,8 +163,10 @@ def _validate(s: Scene) -> None:
     _choice(s.dt_policy, "dt_policy", DT_POLICIES)
     for name in ("rho0", "B", "RT", "dt", "cfl", "max_speed"):
         _positive(s, name)
-    for name in ("beta_pi", "alpha_pi", "mu"):
+    for name in ("beta_pi", "alpha_pi", "mu", "skin"):
         _positive(s, name, allow_zero=True)
+    if s.skin > 1.0:
+        raise SceneError(f"scene field 'skin' must lie in [0, 1] (units of h), got {s.skin!r}")
     if not (isinstance(s.gamma, (int, float)) and 1.0 <= s.gamma <= 15.0):
         raise SceneError(f"scene field 'gamma' must lie in [1, 15], got {s.gamma!r}")
     if s.pressure_floor is not None and not math.isfinite(s.pressure_floor):

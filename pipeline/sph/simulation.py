@@ -87,7 +87,7 @@ class Simulation:
         self.periodic = tuple(b == "periodic" for b in s.boundary)
         self.lengths = (s.box[1] - s.box[0], s.box[3] - s.box[2])
         self.search = NeighbourSearch(self._kid, s.h, self._alpha, s.box, self.periodic,
-                                      gradient_scale(s.kernel, s.renormalise_kernel))
+                                      gradient_scale(s.kernel, s.renormalise_kernel), s.skin)
         pair = tuple(t.name for t in self.terms if t.pair)
         self._forces = eq.force_pass(pair, *self.periodic) if pair else None
         self._params = (s.mu, s.h, s.alpha_pi, s.beta_pi, *self.lengths)
