@@ -110,18 +110,71 @@ def _box_after(M: np.ndarray, box: np.ndarray) -> np.ndarray:
     return np.clip(b, 0, [W, H, W, H])
 
 
-def _affine(rng: np.random.Generator, src_w: int, src_h: int, zoom=(0.75, 1.35)) -> np.ndarray:
-    """Source -> network-input affine: random zoom, aspect, small rotation, shift, mirror."""
-    s = rng.uniform(*zoom)
-    sx, sy = s * W / src_w * rng.uniform(0.9, 1.1), s * H / src_h
-    a = np.radians(rng.uniform(-10, 10))
+#: share of samples turned by a quarter, half or three-quarter turn (hands pointing sideways or down)
+TURN_SHARE = 0.15
+#: share of indoor photos shrunk into a larger frame (a hand far from the camera)
+FAR_SHARE = 0.2
+#: share of pasted hands whose skin is darkened (Lab lightness x 0.3-1): the photos' people are light-skinned
+DARKEN_SHARE = 0.5
+
+
+def darkened(rgb: np.ndarray, factor: float) -> np.ndarray:
+    """``rgb`` (uint8) with its Lab lightness times ``factor``: a stand-in for darker skin."""
+    lab = cv2.cvtColor(rgb, cv2.COLOR_RGB2LAB).astype(np.float32)
+    lab[..., 0] *= factor
+    return cv2.cvtColor(np.clip(lab, 0, 255).astype(np.uint8), cv2.COLOR_LAB2RGB)
+
+
+def _affine(rng: np.random.Generator, src_w: int, src_h: int, zoom=(0.75, 1.35), turn: float = 0.0) -> np.ndarray:
+    """Source -> network-input affine: random zoom, aspect, rotation, shift, mirror.
+
+    The rotation is within +-12 degrees, on top of a quarter, half or three-quarter turn with
+    probability ``turn``; the zoom is log-uniform in ``zoom``.
+    """
+    s = float(np.exp(rng.uniform(np.log(zoom[0]), np.log(zoom[1]))))
+    a = np.radians(rng.uniform(-12, 12) + (90.0 * rng.integers(1, 4) if rng.random() < turn else 0.0))
+    if abs(np.sin(a)) > abs(np.cos(a)):  # turned sideways: one scale that covers the input at s = 1
+        sx = sy = s * max(W / src_h, H / src_w)
+    else:  # upright: the photo has the input's aspect, and fills it at s = 1
+        sx, sy = s * W / src_w, s * H / src_h
+    sx *= rng.uniform(0.9, 1.1)
     c, si = np.cos(a), np.sin(a)
     A = np.array([[c * sx, -si * sy], [si * sx, c * sy]])
     if rng.random() < 0.5:
         A[0] *= -1
     centre = np.array([src_w / 2, src_h / 2])
-    t = np.array([W / 2, H / 2]) - A @ centre + rng.uniform(-0.25, 0.25, 2) * (W, H) * max(s - 0.6, 0.2)
+    spread = 0.25 * max(s - 0.6, 0.2) if s >= 0.75 else (1.0 - s) / 2  # a small photo lands anywhere
+    t = np.array([W / 2, H / 2]) - A @ centre + rng.uniform(-spread, spread, 2) * (W, H)
     return np.hstack([A, t[:, None]]).astype(np.float32)
+
+
+def turned(img: np.ndarray, boxes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The photo a quarter turn clockwise, and its boxes (for validation)."""
+    h = img.shape[0]
+    b = np.asarray(boxes, np.float32)
+    return cv2.rotate(img, cv2.ROTATE_90_CLOCKWISE), np.stack([h - b[:, 3], b[:, 0], h - b[:, 1], b[:, 2]], 1)
+
+
+def darker_boxes(img: np.ndarray, boxes: np.ndarray, factor: float = 0.5) -> tuple[np.ndarray, np.ndarray]:
+    """The photo with what lies in its hand boxes darkened (Lab lightness x ``factor``; for validation)."""
+    alpha = np.zeros(img.shape[:2], np.float32)
+    for x0, y0, x1, y1 in np.asarray(boxes, int):
+        alpha[max(0, y0):y1, max(0, x0):x1] = 1.0
+    alpha = cv2.GaussianBlur(alpha, (0, 0), 4.0)[..., None]
+    out = alpha * darkened(img, factor) + (1 - alpha) * img
+    return out.astype(np.uint8), np.asarray(boxes, np.float32)
+
+
+def far(img: np.ndarray, boxes: np.ndarray, f: float = 2.5) -> tuple[np.ndarray, np.ndarray]:
+    """The photo at ``1/f`` of its size, bottom centre of its own painted-out room (for validation)."""
+    h, w = img.shape[:2]
+    room = cv2.GaussianBlur(inpaint_boxes(img, boxes), (0, 0), 3.0)
+    sw, sh = int(round(w / f)), int(round(h / f))
+    x0, y0 = (w - sw) // 2, h - sh
+    out = room.copy()
+    out[y0:, x0:x0 + sw] = cv2.resize(img, (sw, sh), interpolation=cv2.INTER_AREA)
+    b = np.asarray(boxes, np.float32) * np.float32(sw / w) + np.array([x0, y0, x0, y0], np.float32)
+    return out, b
 
 
 def photometric(img: np.ndarray, rng: np.random.Generator) -> np.ndarray:
@@ -153,8 +206,10 @@ def _hand_free_crop(rng, rec_img: np.ndarray, boxes: np.ndarray) -> np.ndarray |
 def _paste(rng, bg: np.ndarray, hand: tuple[np.ndarray, np.ndarray], height: float) -> tuple[np.ndarray, np.ndarray]:
     """Paste a hand cut-out onto ``bg`` (network size), ``height`` of the frame tall; returns image, box."""
     rgb, alpha = hand
+    if rng.random() < DARKEN_SHARE:
+        rgb = darkened(rgb, rng.uniform(0.3, 1.0))
     s = height * H / rgb.shape[0]
-    a = np.radians(rng.uniform(-35, 35))
+    a = np.radians(rng.uniform(-180, 180) if rng.random() < TURN_SHARE else rng.uniform(-35, 35))
     c, si = np.cos(a) * s, np.sin(a) * s
     A = np.array([[c, -si], [si, c]])
     if rng.random() < 0.5:
@@ -207,14 +262,20 @@ class Sampler:
         u = rng.random()
         if u < self.mix[0]:  # a real indoor photo
             i = int(rng.integers(len(self.imgs)))
-            M = _affine(rng, CACHE_W, CACHE_H)
-            img = cv2.warpAffine(self.imgs[i], M, (W, H), borderMode=cv2.BORDER_REFLECT)
+            far = rng.random() < FAR_SHARE
+            M = _affine(rng, CACHE_W, CACHE_H, (0.3, 0.75) if far else (0.75, 1.35), TURN_SHARE)
+            # composed over a hand-free room: a reflected border would repeat the hand unlabelled
+            img = cv2.warpAffine(self.imgs[i], M, (W, H), borderMode=cv2.BORDER_CONSTANT)
+            inside = cv2.warpAffine(np.ones((CACHE_H, CACHE_W), np.float32), M, (W, H))
+            if inside.min() < 1.0:
+                inside = cv2.GaussianBlur(inside, (5, 5), 1.0)[..., None]
+                img = (inside * img + (1 - inside) * self._background(rng)).astype(np.uint8)
             boxes = np.array([_box_after(M, b) for b in self.boxes[i]], np.float32)
             keep = ((boxes[:, 2] - boxes[:, 0]) > 6) & ((boxes[:, 3] - boxes[:, 1]) > 6)
             boxes = boxes[keep]
         elif u < self.mix[2]:  # a plain-photo hand pasted into a room (or onto a plain wall)
             if u < self.mix[1]:
-                bg, height = self._background(rng), rng.uniform(0.3, 0.95)
+                bg, height = self._background(rng), float(np.exp(rng.uniform(np.log(0.12), np.log(0.95))))
             else:
                 col = rng.uniform(90, 250, 3) if rng.random() < 0.3 else np.full(3, rng.uniform(150, 250))
                 ramp = np.linspace(rng.uniform(0.8, 1.0), rng.uniform(0.9, 1.1), H)[:, None, None]

@@ -83,15 +83,23 @@ def pseudo_masks(root: Path, records: list[dict]) -> list[dict]:
     return out
 
 
-def jittered_affine(rng: np.random.Generator, box) -> np.ndarray:
-    """:func:`crop_affine` of ``box`` moved and resized as a detector errs, then rotated (±12°) and maybe mirrored."""
+#: share of crops turned by any angle (``--turn-share``); the others within ±12°. 0.3 was measured
+#: and dropped: the network lost pale fingers on the training sessions (model card, "Measured and dropped").
+TURN_SHARE = 0.0
+
+
+def jittered_affine(rng: np.random.Generator, box, turn: float = TURN_SHARE) -> np.ndarray:
+    """:func:`crop_affine` of ``box`` moved and resized as a detector errs, then rotated and maybe mirrored.
+
+    The rotation is within ±12°, or by any angle with probability ``turn``.
+    """
     x0, y0, x1, y1 = box
     bw, bh = x1 - x0, y1 - y0
     side = max(bw, bh)
     cx, cy = (x0 + x1) / 2 + rng.normal(0, 0.07) * side, (y0 + y1) / 2 + rng.normal(0, 0.07) * side
     bw, bh = bw * np.exp(rng.normal(0, 0.12)), bh * np.exp(rng.normal(0, 0.12))
     M = np.vstack([crop_affine((cx - bw / 2, cy - bh / 2, cx + bw / 2, cy + bh / 2)), [0, 0, 1]])
-    a = np.radians(rng.uniform(-12, 12))
+    a = np.radians(rng.uniform(-180, 180) if rng.random() < turn else rng.uniform(-12, 12))
     R = cv2.getRotationMatrix2D((SIDE / 2, SIDE / 2), np.degrees(a), 1.0)
     if rng.random() < 0.5:
         R = np.array([[-1, 0, SIDE], [0, 1, 0]], np.float64) @ np.vstack([R, [0, 0, 1]])
@@ -125,7 +133,9 @@ def _paste(rng, room: np.ndarray, hand: tuple[np.ndarray, np.ndarray]) -> tuple[
 class MaskSampler:
     """Draws ``(crop uint8 SIDE x SIDE x 3, target float32 (SIDE, SIDE), weight float32 (SIDE, SIDE))``."""
 
-    def __init__(self, indoor_root: Path, digits_root: Path, records: list[dict], mix=(0.5, 0.4, 0.1)):
+    def __init__(self, indoor_root: Path, digits_root: Path, records: list[dict], mix=(0.5, 0.4, 0.1),
+                 turn: float = TURN_SHARE):
+        self.turn = turn
         self.imgs, self.rooms = [], []
         for r in records:
             img = cv2.cvtColor(cv2.imread(str(indoor_root / r["file"])), cv2.COLOR_BGR2RGB)
@@ -147,7 +157,7 @@ class MaskSampler:
         if u < self.mix[0] and self.pseudo:
             p = self.pseudo[int(rng.integers(len(self.pseudo)))]
             img = self.imgs[p["image"]]
-            M = jittered_affine(rng, p["box"])
+            M = jittered_affine(rng, p["box"], self.turn)
             valid = np.zeros(img.shape[:2], np.uint8)
             x0, y0, x1, y1 = p["valid"]
             valid[max(0, y0):max(0, y1), max(0, x0):max(0, x1)] = 1
@@ -157,13 +167,13 @@ class MaskSampler:
             ys, xs = np.nonzero(m)
             if xs.size < 30:
                 return self.sample(rng)
-            M = jittered_affine(rng, (xs.min(), ys.min(), xs.max() + 1, ys.max() + 1))
+            M = jittered_affine(rng, (xs.min(), ys.min(), xs.max() + 1, ys.max() + 1), self.turn)
             target, weight = _warp_mask(m, M), _warp_mask(np.ones(m.shape, np.uint8), M)
         else:
             img = self._room(rng)
             h, w = img.shape[:2]
             bw, bh = rng.uniform(0.12, 0.45) * w, rng.uniform(0.2, 0.7) * h
             x0, y0 = rng.uniform(0, w - bw), rng.uniform(0, h - bh)
-            M = jittered_affine(rng, (x0, y0, x0 + bw, y0 + bh))
+            M = jittered_affine(rng, (x0, y0, x0 + bw, y0 + bh), self.turn)
             target, weight = np.zeros((SIDE, SIDE), np.float32), _warp_mask(np.ones((h, w), np.uint8), M)
         return photometric(crop(img, M), rng), target, weight

@@ -19,6 +19,7 @@ Seeded: the same seed, steps and thread count give the same weights.
 from __future__ import annotations
 
 import argparse
+import collections
 import multiprocessing
 import sys
 import time
@@ -35,8 +36,8 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from detector_data import H, W, Sampler, inpaint_boxes, read_indoor, targets  # noqa: E402
-from pipeline.vision.detector import decode, preprocess  # noqa: E402
+from detector_data import H, W, Sampler, darker_boxes, far, inpaint_boxes, read_indoor, targets, turned  # noqa: E402
+from pipeline.vision.detector import NO_HAND_BELOW, decode, letterbox, preprocess  # noqa: E402
 
 REFERENCE_PHOTO = ROOT / "data" / "hands" / "asl_5_open_palm.jpg"
 
@@ -106,19 +107,37 @@ def box_iou(a, b) -> float:
     return inter / max(1e-9, (a[2] - a[0]) * (a[3] - a[1]) + (b[2] - b[0]) * (b[3] - b[1]) - inter)
 
 
+#: the held-out photos changed as other cameras and people would change them (validation only)
+VARIANTS = {
+    "turned": (turned, "a quarter turn clockwise"),
+    "far": (far, "at 1/2.5 of its size in its own room"),
+    "darker": (darker_boxes, "with its hand boxes darkened (Lab lightness x 0.5)"),
+}
+
+
 @torch.no_grad()
 def validate(model: nn.Module, root: Path, recs: list[dict]) -> None:
     """Print the held-out table: centre in a true box, box IoU, per count and session; 'no hand' rates."""
     model.eval()
-    rows, empty_scores = [], []
+    rows, empty_scores, variants = [], [], defaultdict(list)
     for r in recs:
         img = cv2.cvtColor(cv2.imread(str(root / r["file"])), cv2.COLOR_BGR2RGB)
         hh, ww = img.shape[:2]
-        for kind, im in (("hand", img), ("empty", inpaint_boxes(img, r["boxes"]))):
+        for kind, im in (("hand", img), ("empty", inpaint_boxes(img, r["boxes"])), ("turned", None), ("far", None),
+                         ("darker", None)):
+            boxes = r["boxes"]
+            if kind in VARIANTS:
+                im, boxes = VARIANTS[kind][0](img, r["boxes"])
+                im, (ox, oy) = letterbox(im)  # a portrait photo is padded to 4:3, as Detector.detect does
+                boxes = boxes + np.array([ox, oy, ox, oy], np.float32)
             heat, reg = model(torch.from_numpy(preprocess(im)))
-            d = decode(heat[0, 0].numpy(), reg[0].numpy(), ww, hh)
+            d = decode(heat[0, 0].numpy(), reg[0].numpy(), im.shape[1], im.shape[0])
             if kind == "empty":
                 empty_scores.append(d.score)
+                continue
+            if kind != "hand":
+                variants[kind].append(any(b[0] <= d.centre[0] <= b[2] and b[1] <= d.centre[1] <= b[3] for b in boxes)
+                                      and d.score >= NO_HAND_BELOW)
                 continue
             inside = any(b[0] <= d.centre[0] <= b[2] and b[1] <= d.centre[1] <= b[3] for b in r["boxes"])
             iou = max(box_iou(d.box, b) for b in r["boxes"])
@@ -138,6 +157,8 @@ def validate(model: nn.Module, root: Path, recs: list[dict]) -> None:
     for g in sorted(groups):
         v = np.array(groups[g], float)
         print(f"  | {g} | {len(v)} | {100 * v[:, 0].mean():.1f} % | {v[:, 1].mean():.3f} |")
+    for kind, (_, what) in VARIANTS.items():
+        print(f"  the photo {what}: centre in box and peak >= {NO_HAND_BELOW}: {100 * np.mean(variants[kind]):.1f} %")
     print("  'no hand' threshold on the peak: | t | false 'no hand' on hand photos | 'no hand' on painted-out rooms |")
     for t in (0.1, 0.15, 0.2, 0.25, 0.3, 0.4, 0.5):
         print(f"    | {t:.2f} | {100 * (score < t).mean():.1f} % | {100 * (empty_scores < t).mean():.1f} % |")
@@ -210,6 +231,19 @@ def prepare(a: argparse.Namespace, name: str) -> tuple[Path, Path, list[dict], l
     return indoor, digits, train, val
 
 
+def prefetched(pool, job, steps: int, seed: int, size: int, depth: int = 8):
+    """Batches ``0 .. steps-1`` drawn by ``pool`` at most ``depth`` ahead of the training.
+
+    ``Pool.imap`` would draw them all as fast as it can and queue them: at 10 MB a batch, a
+    sampler faster than the training filled 15 GB of shared memory and the machine ran out.
+    """
+    ahead = collections.deque()
+    for step in range(steps):
+        while len(ahead) < depth and step + len(ahead) < steps:
+            ahead.append(pool.apply_async(job, ((seed, step + len(ahead), size),)))
+        yield ahead.popleft().get()
+
+
 def finish(pool, a: argparse.Namespace, t0: float, model: nn.Module, stem: str) -> None:
     """Close the batch pool, say how long training took, make ``a.out`` and keep the weights in /tmp/STEM.pt."""
     pool.close()
@@ -238,7 +272,7 @@ def main() -> int:
     global _SAMPLER
     _SAMPLER = sampler
     pool = multiprocessing.get_context("fork").Pool(1)  # draws the next batches while this process trains
-    jobs = pool.imap(_batch_job, ((a.seed, step, a.batch) for step in range(a.steps)), chunksize=4)
+    jobs = prefetched(pool, _batch_job, a.steps, a.seed, a.batch)
     t0, run = time.time(), []
     for step, (x, heat, reg, msk) in enumerate(jobs):
         p_heat, p_reg = model(x)

@@ -34,8 +34,8 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from masker_data import MaskSampler, pseudo_masks  # noqa: E402
-from train_detector import arguments, dws, finish, prepare  # noqa: E402
+from masker_data import TURN_SHARE, MaskSampler, pseudo_masks  # noqa: E402
+from train_detector import arguments, dws, finish, prefetched, prepare  # noqa: E402
 
 from pipeline.vision.masker import SIDE, crop, crop_affine, to_blob  # noqa: E402
 
@@ -104,7 +104,7 @@ def loss_fn(logit: torch.Tensor, target: torch.Tensor, weight: torch.Tensor) -> 
 def validate(model: MaskNet, root: Path, recs: list[dict]) -> None:
     """Held-out sessions: the network's mask against the pseudo-masks there (inside their boxes), IoU."""
     model.eval()
-    ious = []
+    ious, turned = [], []
     imgs = {}
     for p in pseudo_masks(root, recs):
         r = recs[p["image"]]
@@ -118,8 +118,14 @@ def validate(model: MaskNet, root: Path, recs: list[dict]) -> None:
         v = cv2.warpAffine(valid, M, (SIDE, SIDE)) > 0.5
         pred = prob >= 0.5
         ious.append(((pred & t & v).sum() + 1) / (((pred | t) & v).sum() + 1))
+        # the same crop a quarter turn clockwise: a hand pointing sideways
+        q = np.ascontiguousarray(np.rot90(crop(img, M), -1))
+        qp = np.rot90(model(torch.from_numpy(to_blob(q)))[0, 0].numpy(), 1) >= 0.5
+        turned.append(((qp & t & v).sum() + 1) / (((qp | t) & v).sum() + 1))
     print(f"\nheld-out pseudo-masks: {len(ious)}, IoU with the network's mask inside the box: "
           f"mean {np.mean(ious):.3f}, median {np.median(ious):.3f}, >= 0.8 on {100 * np.mean(np.array(ious) >= 0.8):.1f} %")
+    print(f"the same crops a quarter turn clockwise: mean {np.mean(turned):.3f}, median {np.median(turned):.3f}, "
+          f">= 0.8 on {100 * np.mean(np.array(turned) >= 0.8):.1f} %")
     model.train()
 
 
@@ -160,6 +166,8 @@ def main() -> int:
                    "shares of indoor pseudo-masks, composites, hand-free boxes")
     ap.add_argument("--ema", type=float, default=0.998, help="decay of the weights' moving average (exported)")
     ap.add_argument("--samples", type=Path, default=None, help="write a grid of training samples to this PNG")
+    ap.add_argument("--turn-share", type=float, default=TURN_SHARE,
+                    help="share of crops turned by any angle (default %(default)s; the others within 12 degrees)")
     a = ap.parse_args()
     ready = prepare(a, "train_masker")
     if ready is None:
@@ -167,7 +175,7 @@ def main() -> int:
     indoor, digits, train, val = ready
     val_sessions = set(a.val_sessions.split(","))
     t0 = time.time()
-    sampler = MaskSampler(indoor, digits, train, tuple(float(v) for v in a.mix.split(",")))
+    sampler = MaskSampler(indoor, digits, train, tuple(float(v) for v in a.mix.split(",")), a.turn_share)
     n_hands = sum(len(r["counts"]) for r in train)
     print(f"train photos {len(train)} ({len({r['session'] for r in train})} sessions), held out {len(val)} "
           f"(sessions {sorted(val_sessions)}); pseudo-masks {len(sampler.pseudo)} of {n_hands} hands, "
@@ -181,7 +189,7 @@ def main() -> int:
     global _SAMPLER
     _SAMPLER = sampler
     pool = multiprocessing.get_context("fork").Pool(1)  # draws the next batches while this process trains
-    jobs = pool.imap(_batch_job, ((a.seed, step, a.batch) for step in range(a.steps)), chunksize=4)
+    jobs = prefetched(pool, _batch_job, a.steps, a.seed, a.batch)
     ema = copy.deepcopy(model)  # the exported weights: an exponential moving average (steadier run to run)
     t0, run = time.time(), []
     for step, (x, t, w) in enumerate(jobs):
