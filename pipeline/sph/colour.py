@@ -21,7 +21,7 @@ import math
 import numba
 import numpy as np
 
-from .kernels import SUPPORT, kernel_alpha, kernel_id, kernel_wf
+from .kernels import SUPPORT, exp_neg, kernel_alpha, kernel_id, kernel_wf
 
 
 @numba.njit(cache=True)
@@ -31,6 +31,7 @@ def _splat(px, py, vol, h, kid, alpha, width, height, x0, y0, step, out):
     inv_h2 = 1.0 / (h * h)
     # the Gaussian is separable, exp(-(a^2 + b^2)/h^2) = exp(-a^2/h^2) exp(-b^2/h^2): one exp per row and column
     # a particle reaches instead of one per grid point (the other kernels are evaluated point by point)
+    # (the SUPPORT constant is 2, so r2max / h^2 = 4 = the range of exp_neg)
     ex = np.empty(width)
     ey = np.empty(height)
     for j in range(px.size):
@@ -44,21 +45,27 @@ def _splat(px, py, vol, h, kid, alpha, width, height, x0, y0, step, out):
         if kid == 0:
             for k in range(k0, k1 + 1):
                 wx = x0 + k * step - x
-                ex[k] = math.exp(-wx * wx * inv_h2)
+                ex[k] = exp_neg(min(wx * wx * inv_h2, 4.0))  # beyond the support it is masked below
             for i in range(i0, i1 + 1):
                 wy = y0 + i * step - y
-                ey[i] = vol[j] * alpha * math.exp(-wy * wy * inv_h2)
+                ey[i] = vol[j] * alpha * exp_neg(min(wy * wy * inv_h2, 4.0))
+            for i in range(i0, i1 + 1):
+                wy = y0 + i * step - y
+                wy2 = wy * wy
+                e = ey[i]
+                row = out[i]
+                for k in range(k0, k1 + 1):  # branch-free, so it vectorises
+                    wx = x0 + k * step - x
+                    row[k] += (wx * wx + wy2 < r2max) * (e * ex[k])
+            continue
         for i in range(i0, i1 + 1):
             wy = y0 + i * step - y
             for k in range(k0, k1 + 1):
                 wx = x0 + k * step - x
                 r2 = wx * wx + wy * wy
                 if r2 < r2max:
-                    if kid == 0:
-                        out[i, k] += ey[i] * ex[k]
-                    else:
-                        w, _ = kernel_wf(kid, math.sqrt(r2) / h, alpha, h, 1.0)
-                        out[i, k] += vol[j] * w
+                    w, _ = kernel_wf(kid, math.sqrt(r2) / h, alpha, h, 1.0)
+                    out[i, k] += vol[j] * w
 
 
 def colour_on_grid(positions: np.ndarray, volumes, h: float, shape: tuple[int, int], origin=(0.0, 0.0),
