@@ -3,6 +3,7 @@
 Usage::
 
     python benchmarks/eval_variants.py DATASET_DIR [--limit K] [--out DIR] [--method tutorial] [--sessions S1,S2]
+                                       [--variants "turned 90,turned 180"]
 
 Each labelled photo of ``DATASET_DIR/labels.csv`` (as for ``eval_vision.py``)
 is changed the way another camera, room or framing would change it, and
@@ -116,7 +117,18 @@ def main() -> int:
     ap.add_argument("--method", choices=("fluidhand", "tutorial"), default="fluidhand")
     ap.add_argument("--sessions", default=None,
                     help="comma-separated capture sessions to keep (hands-indoor; one-hand photos only)")
+    ap.add_argument("--variants", default=None,
+                    help="comma-separated names of the variants to run (default: all; 'plain' is always run)")
     a = ap.parse_args()
+    chosen = VARIANTS
+    if a.variants:
+        names = ["plain"] + [v.strip() for v in a.variants.split(",") if v.strip() != "plain"]
+        unknown = [v for v in names if v not in VARIANTS]
+        if unknown:
+            print(f"eval_variants: error: unknown variant(s) {', '.join(map(repr, unknown))}; "
+                  f"choose from {', '.join(VARIANTS)}", file=sys.stderr)
+            return 2
+        chosen = {v: VARIANTS[v] for v in names}
     labels = a.dataset / "labels.csv"
     if not labels.is_file():
         print(f"eval_variants: error: {labels} not found", file=sys.stderr)
@@ -137,7 +149,7 @@ def main() -> int:
     table = []
     print(f"{a.dataset}  {len(photos)} photos, {a.method}")
     print(f"{'variant':18s} {'exact':>7s} {'+-1':>7s} {'no hand':>8s} {'over':>5s} {'under':>6s} {'ms':>7s}")
-    for name, change in VARIANTS.items():
+    for name, change in chosen.items():
         exact = near = none = over = under = 0
         times = []
         for i, (img, truth) in enumerate(photos):

@@ -7,8 +7,8 @@ Usage::
 For each photo of the given sessions (default: the eight the models trained on,
 every 4th photo) and the same photo with its hand boxes painted out
 (``cv2.inpaint``), runs the detector and the mask network on the detector's box
-and prints, for thresholds on the mask's confidence
-(:func:`pipeline.vision.masker.confidence`), the share of hand photos wrongly
+and prints, for thresholds on the mask's confidence (:meth:`pipeline.vision.masker.Masker.surest`:
+the surest of the crop's quarter turns, as the segmenter takes it), the share of hand photos wrongly
 said to show no hand and the share of empty rooms rightly said to. A photo is
 "no hand" when the detector's peak is under ``NO_HAND_BELOW`` or the mask's
 confidence is under the threshold.
@@ -30,7 +30,7 @@ from detector_data import inpaint_boxes, read_indoor  # noqa: E402
 
 from pipeline.vision import load_image  # noqa: E402
 from pipeline.vision.detector import NO_HAND_BELOW, default_detector  # noqa: E402
-from pipeline.vision.masker import SURE_MASK, confidence, default_masker  # noqa: E402
+from pipeline.vision.masker import SURE_MASK, default_masker  # noqa: E402
 
 TRAINING_SESSIONS = "1528664299.56,16,2,25,26,46,96,misc"
 
@@ -55,7 +55,9 @@ def main() -> int:
         img = load_image(a.dataset / r["file"])
         for hand, im in ((True, img), (False, inpaint_boxes(img, r["boxes"]))):
             d = det.detect(im)
-            rows.append((hand, d.score, confidence(mask.predict(im, d.box))))
+            # the surest of the crop's four quarter turns: under any threshold this says "no hand"
+            # exactly when Masker.surest does (it turns the crop only when the upright answer is unsure)
+            rows.append((hand, d.score, mask.surest(im, d.box, sure=1.0)[1]))
     hand = np.array([x[0] for x in rows])
     peak = np.array([x[1] for x in rows])
     sure = np.array([x[2] for x in rows])

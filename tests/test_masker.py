@@ -185,3 +185,33 @@ def test_eval_variants_takes_the_one_hand_photos_of_chosen_sessions(tmp_path):
     r = subprocess.run([sys.executable, str(script), str(tmp_path), "--sessions", "nope"],
                        capture_output=True, text=True, timeout=120)
     assert r.returncode == 2 and "no labelled photos" in r.stderr and "Traceback" not in r.stderr
+
+
+@pytest.mark.parametrize("name,count", [("indoor_3_brick_wall.jpg", 3), ("indoor_4_tshirt.jpg", 4)])
+@pytest.mark.parametrize("quarter_turns", [1, 2])
+def test_a_hand_turned_sideways_or_upside_down_is_shown_upright_to_the_network(name, count, quarter_turns):
+    from pipeline.vision.detector import default_detector
+    from pipeline.vision.masker import SURE_MASK, confidence, default_masker
+
+    img = np.ascontiguousarray(np.rot90(load_image(DATA / name), quarter_turns))
+    box = default_detector().detect(img).box
+    masker = default_masker()
+    upright = confidence(masker.predict(img, box))
+    prob, sure = masker.surest(img, box)
+    assert upright < SURE_MASK <= sure  # unsure of the turned crop, sure of it turned back
+    assert prob.shape == (SIDE, SIDE)
+    hand = perceive(img)
+    assert hand.path == "learned" and hand.finger_count == count
+
+
+def test_a_turned_prediction_is_in_the_crops_own_pixels():
+    class RedIsHand(Masker):  # a per-pixel "network": turning its input turns its answer the same way
+        def forward(self, blob):
+            return blob[:, :1]
+
+    img = load_image(DATA / "indoor_3_brick_wall.jpg")
+    box = (72.0, 148.0, 194.0, 454.0)
+    up = RedIsHand().predict(img, box)
+    assert up.std() > 0.05  # not a flat crop, so a turned copy would differ
+    for k in (1, 2, 3):
+        np.testing.assert_array_equal(RedIsHand().predict(img, box, quarter_turns=k), up)

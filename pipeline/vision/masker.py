@@ -78,9 +78,36 @@ class Masker(OnnxNet):
         """The hand probability ``(1, 1, SIDE, SIDE)`` for a blob of :func:`to_blob`."""
         return self.run(blob, ["mask"])[0]
 
-    def predict(self, rgb: np.ndarray, box: tuple[float, float, float, float]) -> np.ndarray:
-        """Hand probability ``(SIDE, SIDE)`` float32 over the square crop around ``box`` (:func:`crop_affine`)."""
-        return self.forward(to_blob(crop(rgb, crop_affine(box))))[0, 0]
+    def predict(self, rgb: np.ndarray, box: tuple[float, float, float, float], quarter_turns: int = 0) -> np.ndarray:
+        """Hand probability ``(SIDE, SIDE)`` float32 over the square crop around ``box`` (:func:`crop_affine`).
+
+        With ``quarter_turns`` the crop is shown to the network turned that many quarter turns
+        anticlockwise (a sideways hand shown upright) and the answer turned back, so it is
+        always in the crop's own pixels.
+        """
+        c = crop(rgb, crop_affine(box))
+        if quarter_turns % 4 == 0:
+            return self.forward(to_blob(c))[0, 0]
+        prob = self.forward(to_blob(np.ascontiguousarray(np.rot90(c, quarter_turns))))[0, 0]
+        return np.ascontiguousarray(np.rot90(prob, -quarter_turns))
+
+    def surest(self, rgb: np.ndarray, box: tuple[float, float, float, float],
+               sure: float = SURE_MASK) -> tuple[np.ndarray, float]:
+        """:meth:`predict` and its :func:`confidence`; under ``sure``, the surest of the crop's four quarter turns.
+
+        The network was trained on upright crops (±12°) and is unsure of a hand pointing
+        sideways or down; shown turned upright, it is sure again. An upright answer at least
+        ``sure`` costs one run, an unsure one four.
+        """
+        prob = self.predict(rgb, box)
+        best = confidence(prob)
+        if best < sure:
+            for k in (1, 3, 2):
+                p = self.predict(rgb, box, quarter_turns=k)
+                c = confidence(p)
+                if c > best:
+                    prob, best = p, c
+        return prob, best
 
     def probability(self, rgb: np.ndarray, box: tuple[float, float, float, float],
                     rect: tuple[int, int, int, int], scale: float, shape: tuple[int, int]) -> np.ndarray:

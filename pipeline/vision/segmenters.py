@@ -31,7 +31,7 @@ import numpy as np
 
 from ..errors import NoHandFound
 from .detector import NO_HAND_BELOW, Detection, Detector, default_detector
-from .masker import SURE_MASK, Masker, confidence, default_masker, onto
+from .masker import SURE_MASK, Masker, default_masker, onto
 from .segment import Segmentation, segment
 
 #: Smaller photos are upsampled to this longest side before segmentation (see ``perceive``).
@@ -257,8 +257,7 @@ class Learned:
         roi = None if ROI_GROW is None else grown(ROI_GROW)
         prob = None
         if self.masker is not None and self.masker.available:
-            crop_prob = self.masker.predict(rgb, det.box)
-            sure = confidence(crop_prob)
+            crop_prob, sure = self.masker.surest(rgb, det.box)  # a sideways hand: shown upright too
             if sure < SURE_MASK:
                 raise NoHandHere(f"no hand found: the mask network's confidence in the detector's box is "
                                  f"{sure:.2f} (below {SURE_MASK})")
