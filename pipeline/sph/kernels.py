@@ -77,8 +77,9 @@ def exp_neg(x):
 
     ``exp(-x) = exp(-x/8)**8``, the inner one by its Taylor series to degree 13 (Horner's rule,
     ``|x/8| <= 1/2``), then three squarings. Unlike the library's ``exp`` it has no call and no
-    branch, so a loop over a neighbour row of it is vectorised: the kernel rows of the neighbour
-    search took 9x less time (``benchmarks/bench_sph.py``; the issue-14 notes in the README).
+    branch, so a loop over a neighbour row of it is vectorised: the neighbour search at 40k
+    particles on one thread took 7.7 ms a step instead of 10.9 (``benchmarks/bench_sph.py
+    --pysph-only``, the README's side-by-side table).
 
     Examples
     --------

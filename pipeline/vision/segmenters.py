@@ -259,8 +259,8 @@ class Learned:
         if self.masker is not None and self.masker.available:
             crop_prob, sure = self.masker.surest(rgb, det.box)  # a sideways hand: shown upright too
             if sure < SURE_MASK:
-                raise NoHandHere(f"no hand found: the mask network's confidence in the detector's box is "
-                                 f"{sure:.2f} (below {SURE_MASK})")
+                raise NoHandHere(f"no hand found: the mask network's confidence in the detector's box, at its "
+                                 f"best quarter turn, is {sure:.2f} (below {SURE_MASK})")
             prob = onto(crop_prob, det.box, (cx0, cy0, cx1, cy1), scale, work.shape[:2])
         seg = segment(work, False, roi=roi, grabcut=GRABCUT_ITERATIONS, prior=grown(PRIOR_GROW), score=prob)
         return Found(seg, (cx0, cy0, cx1, cy1), scale, self.name, det)
