@@ -8,8 +8,9 @@ import pytest
 
 from pipeline.errors import NoHandFound
 from pipeline.vision import load_image, perceive
-from pipeline.vision.detector import Detection
-from pipeline.vision.masker import CROP_GROW, MODEL_PATH, SIDE, Masker, crop, crop_affine, to_blob
+from pipeline.vision.detector import Detection, default_detector
+from pipeline.vision.masker import (CROP_GROW, MODEL_PATH, SIDE, SURE_MASK, Masker, confidence, crop, crop_affine,
+                                   default_masker, to_blob)
 from pipeline.vision.segment import segment
 from pipeline.vision.segmenters import Learned
 
@@ -190,9 +191,6 @@ def test_eval_variants_takes_the_one_hand_photos_of_chosen_sessions(tmp_path):
 @pytest.mark.parametrize("name,count", [("indoor_3_brick_wall.jpg", 3), ("indoor_4_tshirt.jpg", 4)])
 @pytest.mark.parametrize("quarter_turns", [1, 2])
 def test_a_hand_turned_sideways_or_upside_down_is_shown_upright_to_the_network(name, count, quarter_turns):
-    from pipeline.vision.detector import default_detector
-    from pipeline.vision.masker import SURE_MASK, confidence, default_masker
-
     img = np.ascontiguousarray(np.rot90(load_image(DATA / name), quarter_turns))
     box = default_detector().detect(img).box
     masker = default_masker()

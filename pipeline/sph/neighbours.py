@@ -195,6 +195,12 @@ def _search_pass(kid: int, px: bool, py: bool, kernel: bool = True):
     return search
 
 
+@numba.njit(cache=True, inline="always")
+def _wrapped(d, length):
+    """The minimum image of separation ``d`` on a periodic axis of ``length``, branch-free (``|d| < 1.5 length``)."""
+    return d - length * ((d > 0.5 * length) - (d < -0.5 * length))
+
+
 @lru_cache(maxsize=None)
 def _refresh_pass(kid: int, px: bool, py: bool):
     """Compile the step's pass over kept candidate lists: the pairs now within ``2h``, with ``W`` and ``F``."""
@@ -217,9 +223,9 @@ def _refresh_pass(kid: int, px: bool, py: bool):
                 dx = xi - x[j]
                 dy = yi - y[j]
                 if PX:  # one image within reach: the skin is at most h, the box at least 6h
-                    dx -= lx * ((dx > 0.5 * lx) - (dx < -0.5 * lx))
+                    dx = _wrapped(dx, lx)
                 if PY:
-                    dy -= ly * ((dy > 0.5 * ly) - (dy < -0.5 * ly))
+                    dy = _wrapped(dy, ly)
                 r2 = dx * dx + dy * dy
                 if c < k:
                     index[i, c] = j
@@ -243,9 +249,9 @@ def moved_beyond(x, y, x0, y0, active, active0, lx, ly, px, py, limit):
         dx = x[i] - x0[i]
         dy = y[i] - y0[i]
         if px:
-            dx -= lx * ((dx > 0.5 * lx) - (dx < -0.5 * lx))
+            dx = _wrapped(dx, lx)
         if py:
-            dy -= ly * ((dy > 0.5 * ly) - (dy < -0.5 * ly))
+            dy = _wrapped(dy, ly)
         if dx * dx + dy * dy > limit2:
             return True
     return False
@@ -294,7 +300,7 @@ class NeighbourSearch:
         if not (math.isfinite(skin) and 0.0 <= skin <= 1.0):
             raise ValueError(f"skin must lie in [0, 1] (units of h), got {skin!r}")
         self.h, self.alpha, self.gscale = float(h), float(alpha), float(gscale)
-        self.kid, self.periodic = kid, (bool(periodic[0]), bool(periodic[1]))
+        self.periodic = (bool(periodic[0]), bool(periodic[1]))
         self.grid = Grid.for_box(box, h, periodic)
         self.lx, self.ly = box[1] - box[0], box[3] - box[2]
         self._search = _search_pass(kid, *self.periodic)
