@@ -8,6 +8,7 @@ traceback.
 from __future__ import annotations
 
 import argparse
+import gc
 import json
 import sys
 from typing import Sequence
@@ -79,5 +80,21 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 130
 
 
+def entry(argv: Sequence[str] | None = None) -> None:
+    """The process entry point (the ``fluidhand`` script and ``python -m pipeline``): :func:`main`, then exit.
+
+    Before the interpreter shuts down, every object still alive is moved out of the
+    garbage collector's sight (:func:`gc.freeze`). The shutdown then frees the modules
+    by reference count alone; it no longer runs repeated full collections over the
+    ~130 000 objects that numba, SciPy and the results leave behind. That took about
+    0.2-0.3 s of every command (``benchmarks/bench_cold.py``). Objects are still
+    finalised and files closed as usual. Only the exiting process freezes: calling
+    :func:`main` in-process, as the tests do, leaves the collector alone.
+    """
+    code = main(argv)
+    gc.freeze()
+    sys.exit(code)
+
+
 if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+    entry()

@@ -127,3 +127,25 @@ def test_an_unknown_preset_is_one_line_naming_the_choices():
     r = fluidhand("imitate", DATA / "asl_2_v.jpg", "--preset", "quick")
     lines = [line for line in r.stderr.splitlines() if line.strip()]
     assert r.returncode == 2 and len(lines) == 1 and "'quick'" in lines[0] and "'balanced'" in lines[0], lines
+
+
+def test_the_process_entry_exits_with_mains_status_and_hides_the_survivors_from_the_collector():
+    """``entry`` (the console script, ``python -m pipeline``) ends in ``gc.freeze``: the shutdown then skips
+    its full collections over every module's objects. It still exits with main's status."""
+    import gc
+
+    from pipeline.cli import entry
+
+    code = (f"import gc, sys; sys.path.insert(0, {str(ROOT)!r}); from pipeline.cli import entry\n"
+            "import atexit; atexit.register(lambda: print('frozen', gc.get_freeze_count()))\n"
+            "entry(['perceive', 'README.md'])")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, timeout=120)
+    assert r.returncode == 2 and "not an image" in r.stderr
+    assert int(r.stdout.split()[-1]) > 10_000  # numpy, cv2 and the pipeline's objects, no longer scanned
+    assert gc.get_freeze_count() == 0  # importing it froze nothing here
+    try:
+        with pytest.raises(SystemExit) as e:
+            entry(["perceive", str(ROOT / "README.md")])
+        assert e.value.code == 2 and gc.get_freeze_count() > 10_000
+    finally:
+        gc.unfreeze()
