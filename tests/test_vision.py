@@ -141,3 +141,33 @@ def test_tiny_and_blank_images():
 def test_sixteen_bit_input():
     hand = perceive(synthetic_hand(2).astype(np.uint16) * 257)
     assert hand.finger_count == 2
+
+
+def _with_stub(fingers: int, reach: float, size: int = 200) -> np.ndarray:
+    """``synthetic_hand(fingers)`` with a short, broad thumb held close on the right, ``reach`` palm radii out."""
+    img = synthetic_hand(fingers, size=size)
+    c, r, width = np.array([size * 0.5, size * 0.62]), size * 0.16, 0.55
+    d = np.array([np.sin(np.deg2rad(95)), -np.cos(np.deg2rad(95))])
+    end = c + d * r * (reach - width / 2)
+    cv2.line(img, tuple(int(v) for v in c + d * r * 0.6), tuple(int(v) for v in end), 255, int(width * r))
+    cv2.circle(img, tuple(int(v) for v in end), int(width * r / 2), 255, -1)
+    return img
+
+
+@pytest.mark.parametrize("reach", [1.4, 1.5])
+def test_a_thumb_held_close_beside_four_fingers_is_counted_and_named(reach):
+    """Too short for EXTENDED and too stubby for MIN_ASPECT, but beside four spread fingers it is the thumb."""
+    from pipeline.vision import features
+
+    assert reach < features.EXTENDED
+    h = perceive(_with_stub(4, reach))
+    assert h.finger_count == 5 and h.preshape == "open_palm"
+    thumb = [f for f in h.fingers if f.is_thumb]
+    assert len(thumb) == 1 and thumb[0].reach < features.EXTENDED and thumb[0].tip[0] > h.palm_center[0]
+    assert perceive(synthetic_hand(4)).finger_count == 4  # and without the stub, four
+
+
+@pytest.mark.parametrize("fingers", [2, 3])
+def test_the_same_stub_beside_fewer_fingers_is_not_a_finger(fingers):
+    """With fewer fingers up, a short side peak is as likely a knuckle or a folded finger's side."""
+    assert perceive(_with_stub(fingers, 1.5)).finger_count == fingers

@@ -14,7 +14,7 @@ Peaks towards the arm are ignored.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import cv2
 import numpy as np
@@ -52,6 +52,16 @@ PRESSED_OFFSET = 0.25
 MIN_RELATIVE_LENGTH = 0.4
 #: ... except the thumb (an outermost finger set well apart, :func:`thumb_index`): this fraction.
 THUMB_RELATIVE_LENGTH = 0.25
+# A thumb held close beside four extended fingers (:func:`with_side_thumb`) is a peak
+#: reaching this many palm radii (less than ``EXTENDED``: the palm disc swallows its base) ...
+SIDE_THUMB_REACH = 1.35
+#: ... pointing aside by at least this angle ...
+SIDE_THUMB_ASIDE = np.deg2rad(50)
+#: ... set apart by this angle beyond the outermost of the four ...
+SIDE_THUMB_CLEAR = np.deg2rad(20)
+#: ... and sticking out beyond the palm disc at least this many times its width (``MIN_ASPECT``
+#: rejects it: half-way out a thumb is still its broad base).
+SIDE_THUMB_ASPECT = 0.4
 #: Contour points within this angle of the arm direction are the wrist, not fingers.
 ARM_HALF_ANGLE = np.deg2rad(55)
 #: Inner contours under this fraction of the hand's area are creases, not a ring (:func:`holes`).
@@ -90,6 +100,7 @@ class Tip:
     reach: float  # distance from the palm centre, in palm radii
     prominence: float  # in palm radii
     angle: float  # radians from the "away from arm" axis, positive clockwise in image coordinates
+    side_thumb: bool = False  # a thumb held close, found by :func:`with_side_thumb`
 
 
 def finger_widths(mask: np.ndarray, p: Palm, tips: list["Tip"]) -> list[float]:
@@ -167,25 +178,57 @@ def fingertips(contour: np.ndarray, p: Palm, extended: float | None = None,
     rolled = np.roll(prof, -start)
     padded = np.concatenate([[0.0], rolled, [0.0]])
     sep = max(3, int(PRESSED_SEPARATION * p.radius))
-    peaks, prominences = find_peaks(padded, height=extended, prominence=PRESSED_PROMINENCE, distance=sep)
+    low = min(extended, SIDE_THUMB_REACH) if mask is not None else extended
+    peaks, prominences = find_peaks(padded, height=low, prominence=PRESSED_PROMINENCE, distance=sep)
     up = -p.arm
-    tips = []
+    tips, aside = [], []
     for k, prom in zip(peaks, prominences):
         i = (k - 1 + start) % n
-        if prom < prominence and d[i] < extended + PRESSED_REACH:
-            continue
         vec = v[i]
         ang = float(np.arctan2(up[0] * vec[1] - up[1] * vec[0], up @ vec))
-        tips.append(Tip(contour[i].astype(float), float(d[i]), float(prom), ang))
+        tip = Tip(contour[i].astype(float), float(d[i]), float(prom), ang)
+        if d[i] < extended or (prom < prominence and d[i] < extended + PRESSED_REACH):
+            if prom >= prominence and abs(ang) >= SIDE_THUMB_ASIDE:
+                aside.append(tip)
+            continue
+        tips.append(tip)
     tips.sort(key=lambda t: t.angle)
     if mask is not None and tips:
         widths = finger_widths(mask, p, tips)
         keep = [(t, wd) for t, wd in zip(tips, widths) if not wd > MAX_WIDTH]  # unknown (nan) width: keep
         # a finger is elongated; a knuckle or a fist's corner is about as wide as it sticks out
         # (tested before splitting, so a wide knuckle is not rescued as two thin fingers)
+        aside += [t for t, wd in keep if t.reach - 1.0 < MIN_ASPECT * wd and abs(t.angle) >= SIDE_THUMB_ASIDE]
         keep = [(t, wd) for t, wd in keep if not t.reach - 1.0 < MIN_ASPECT * wd]
         tips = split_pressed(keep, p)
+        tips = with_side_thumb(tips, aside, mask, p)
     return tips
+
+
+def with_side_thumb(tips: list[Tip], aside: list[Tip], mask: np.ndarray, p: Palm) -> list[Tip]:
+    """Four extended fingers: add the thumb held close beside them, if one shows.
+
+    ``aside`` are the peaks :func:`fingertips` turned down that point aside by
+    :data:`SIDE_THUMB_ASIDE` and stand :data:`PROMINENCE` above their valleys: too
+    short for ``EXTENDED`` (down to :data:`SIDE_THUMB_REACH`) or too stubby for
+    ``MIN_ASPECT``. Beside four spread fingers, such a peak set :data:`SIDE_THUMB_CLEAR`
+    beyond the outermost one, at most ``MAX_WIDTH`` wide and :data:`SIDE_THUMB_ASPECT`
+    times as long as wide, is the thumb held against the palm, as in most photos of an
+    open hand. With fewer fingers up it is as likely a knuckle or a folded finger's side,
+    and is left out. The highest such peak is added, marked ``side_thumb``
+    (:func:`drop_short` keeps it).
+    """
+    if len(tips) != 4 or not aside:
+        return tips
+    lo, hi = tips[0].angle, tips[-1].angle
+    beyond = [t for t in aside if t.angle < lo - SIDE_THUMB_CLEAR or t.angle > hi + SIDE_THUMB_CLEAR]
+    widths = finger_widths(mask, p, beyond)
+    ok = [t for t, wd in zip(beyond, widths)
+          if np.isfinite(wd) and wd <= MAX_WIDTH and t.reach - 1.0 >= SIDE_THUMB_ASPECT * wd]
+    if not ok:
+        return tips
+    best = max(ok, key=lambda t: t.reach)
+    return sorted(tips + [replace(best, side_thumb=True)], key=lambda u: u.angle)
 
 
 def split_pressed(tips_widths: list[tuple["Tip", float]], p: Palm) -> list["Tip"]:
@@ -232,7 +275,7 @@ def drop_short(tips: list[Tip], fraction: float | None = None) -> list[Tip]:
     top = max(t.reach for t in tips) - 1.0
     thumb = thumb_index(tips)
     return [t for i, t in enumerate(tips)
-            if t.reach - 1.0 >= (THUMB_RELATIVE_LENGTH if i == thumb else fraction) * top]
+            if t.side_thumb or t.reach - 1.0 >= (THUMB_RELATIVE_LENGTH if i == thumb else fraction) * top]
 
 
 def holes(mask: np.ndarray, min_fraction: float | None = None) -> list[np.ndarray]:

@@ -124,7 +124,8 @@ def finger_features(seg: Segmentation) -> Features:
     hole_list = features.holes(seg.hand)
     tips = extended_tips(seg.hand, seg.palm, hole_list)
     lines = finger_polylines(seg.hand, seg.palm.center, [t.point for t in tips])
-    return Features(hole_list, tips, features.thumb_index(tips), lines)
+    side = [i for i, t in enumerate(tips) if t.side_thumb]
+    return Features(hole_list, tips, side[0] if side else features.thumb_index(tips), lines)
 
 
 def extended_tips(hand: np.ndarray, p: features.Palm, hole_list: list[np.ndarray]) -> list[Tip]:
