@@ -171,3 +171,33 @@ def test_a_thumb_held_close_beside_four_fingers_is_counted_and_named(reach):
 def test_the_same_stub_beside_fewer_fingers_is_not_a_finger(fingers):
     """With fewer fingers up, a short side peak is as likely a knuckle or a folded finger's side."""
     assert perceive(_with_stub(fingers, 1.5)).finger_count == fingers
+
+
+def _with_bar(angle_deg: float, square: bool, size: int = 200) -> np.ndarray:
+    """``synthetic_hand(1)`` with a forearm-thick bar from the palm, ``angle_deg`` from up, cut square
+    (straight down a column, as a detector's box cuts it) or ended round."""
+    img = synthetic_hand(1, size=size)
+    c, r = np.array([size * 0.5, size * 0.62]), size * 0.16
+    d = np.array([np.sin(np.deg2rad(angle_deg)), -np.cos(np.deg2rad(angle_deg))])
+    end = c + d * 2.3 * r
+    if square:
+        cv2.line(img, tuple(int(v) for v in c), tuple(int(v) for v in c + d * 3.3 * r), 255, int(0.8 * r))
+        img[:, int(end[0]):] = 0
+    else:
+        cv2.line(img, tuple(int(v) for v in c), tuple(int(v) for v in end), 255, int(0.8 * r))
+        cv2.circle(img, tuple(int(v) for v in end), int(0.4 * r), 255, -1)
+    return (img > 0).astype(np.uint8)
+
+
+def test_a_region_cut_square_towards_the_arm_is_not_a_fingertip():
+    """A forearm running sideways out of the detector's box ends in a straight cut whose corner is the
+    farthest point from the palm; it is no finger. Ended round, or cut while pointing up, it stays one."""
+    from pipeline.vision import features
+
+    def tip_angles(mask):
+        hand, p = features.hand_and_palm(mask)
+        return [np.degrees(t.angle) for t in features.fingertips(features.outer_contour(hand), p, mask=hand)]
+
+    assert [round(a) for a in tip_angles(_with_bar(125, square=True))] == [0]
+    assert any(a > 100 for a in tip_angles(_with_bar(125, square=False)))
+    assert any(30 < a < 70 for a in tip_angles(_with_bar(60, square=True)))  # a finger cut by a tight box

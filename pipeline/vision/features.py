@@ -62,6 +62,12 @@ SIDE_THUMB_CLEAR = np.deg2rad(20)
 #: ... and sticking out beyond the palm disc at least this many times its width (``MIN_ASPECT``
 #: rejects it: half-way out a thumb is still its broad base).
 SIDE_THUMB_ASPECT = 0.4
+#: A peak on a straight row or column of contour longer than this (palm radii) is a cut, not a tip
+#: (:func:`straight_run`; a fingertip's flat top is under a third of that).
+CUT_RUN = 0.7
+#: ... when it points back beyond this angle from "up": the forearm cut by the detector's box
+#: (a finger cut by a box too tight at the top is still a finger).
+CUT_ASIDE = np.deg2rad(90)
 #: Contour points within this angle of the arm direction are the wrist, not fingers.
 ARM_HALF_ANGLE = np.deg2rad(55)
 #: Inner contours under this fraction of the hand's area are creases, not a ring (:func:`holes`).
@@ -160,8 +166,11 @@ def fingertips(contour: np.ndarray, p: Palm, extended: float | None = None,
     ``PRESSED_SEPARATION`` palm radii away along the contour that reaches
     ``PRESSED_REACH`` radii further than ``extended``. With ``mask`` given,
     a tip whose finger is wider than ``MAX_WIDTH`` radii (a knuckle, a fist's
-    corner) is rejected. ``extended`` and ``prominence`` default to
-    :data:`EXTENDED` and :data:`PROMINENCE`.
+    corner) is rejected, and so is a peak pointing back beyond :data:`CUT_ASIDE`
+    on a straight cut (:func:`straight_run`, :data:`CUT_RUN`): the forearm cut
+    square by the detector's box. Beside four extended fingers, a thumb held
+    close is added (:func:`with_side_thumb`). ``extended`` and ``prominence``
+    default to :data:`EXTENDED` and :data:`PROMINENCE`.
     """
     extended = EXTENDED if extended is None else extended
     prominence = PROMINENCE if prominence is None else prominence
@@ -191,6 +200,9 @@ def fingertips(contour: np.ndarray, p: Palm, extended: float | None = None,
             if prom >= prominence and abs(ang) >= SIDE_THUMB_ASIDE:
                 aside.append(tip)
             continue
+        if (mask is not None and abs(ang) > CUT_ASIDE
+                and straight_run(contour, i, vec, mask.shape) > CUT_RUN * p.radius):
+            continue  # the hand or arm cut square by the detector's box, not a fingertip
         tips.append(tip)
     tips.sort(key=lambda t: t.angle)
     if mask is not None and tips:
@@ -203,6 +215,44 @@ def fingertips(contour: np.ndarray, p: Palm, extended: float | None = None,
         tips = split_pressed(keep, p)
         tips = with_side_thumb(tips, aside, mask, p)
     return tips
+
+
+def straight_run(contour: np.ndarray, i: int, direction: np.ndarray, shape: tuple[int, int] | None = None,
+                 slack: int = 3) -> int:
+    """The longest straight run of contour across ``direction`` through point ``i`` (or ``slack`` beside it).
+
+    A run is contour points on one image row (for a ``direction`` nearer vertical) or column
+    (nearer horizontal). A fingertip is rounded: the run across it is a few pixels. A region
+    cut square by a crop ends straight across its direction, and its farthest point is a
+    corner of that cut. With ``shape`` (the mask's ``(h, w)``), runs along the mask's border
+    are not counted: there the image's frame cuts the hand, and a finger cut by the frame is
+    still extended.
+
+    Examples
+    --------
+    >>> top = np.array([[x, 2] for x in range(2, 12)] + [[11, y] for y in range(3, 12)])
+    >>> up, right = np.array([0.0, -1.0]), np.array([1.0, 0.0])
+    >>> straight_run(top, 4, up, slack=0), straight_run(top, 4, right, slack=0)
+    (10, 1)
+    >>> straight_run(top, 4, up, shape=(20, 20), slack=0), straight_run(top, 4, up, shape=(3, 20), slack=0)
+    (10, 0)
+    """
+    n = len(contour)
+    ax = 1 if abs(direction[1]) >= abs(direction[0]) else 0  # a row (same y) across a vertical direction
+    edge = None if shape is None else shape[0 if ax == 1 else 1] - 1
+    best = 0
+    for j in range(i - slack, i + slack + 1):
+        j %= n
+        v = contour[j, ax]
+        if edge is not None and v in (0, edge):
+            continue
+        lo = hi = 0
+        while lo < n and contour[(j - lo - 1) % n, ax] == v:
+            lo += 1
+        while hi < n and contour[(j + hi + 1) % n, ax] == v:
+            hi += 1
+        best = max(best, min(lo + hi + 1, n))
+    return best
 
 
 def with_side_thumb(tips: list[Tip], aside: list[Tip], mask: np.ndarray, p: Palm) -> list[Tip]:
