@@ -33,8 +33,10 @@ PROMINENCE = 0.25
 PRESSED_PROMINENCE = 0.05
 #: ... this many palm radii along the contour from the next peak ...
 PRESSED_SEPARATION = 0.45
-#: ... reaching this many radii beyond ``EXTENDED`` is a finger too.
+#: ... reaching this many radii beyond ``EXTENDED`` is a finger too ...
 PRESSED_REACH = 0.6
+#: ... when it sticks out beyond the palm at least this fraction of the longer peak beside it.
+PRESSED_LENGTH = 0.7
 #: A finger is at most this wide (palm radii) half-way out; wider is a knuckle or a fist's corner.
 MAX_WIDTH = 1.1
 #: A finger sticks out beyond the palm disc at least this many times its own width.
@@ -164,7 +166,8 @@ def fingertips(contour: np.ndarray, p: Palm, extended: float | None = None,
     stands ``prominence`` radii above its valleys, or is a finger pressed
     against a neighbour: a shallower peak (``PRESSED_PROMINENCE``) at least
     ``PRESSED_SEPARATION`` palm radii away along the contour that reaches
-    ``PRESSED_REACH`` radii further than ``extended``. With ``mask`` given,
+    ``PRESSED_REACH`` radii further than ``extended`` and about as far as the
+    peaks beside it (``PRESSED_LENGTH``). With ``mask`` given,
     a tip whose finger is wider than ``MAX_WIDTH`` radii (a knuckle, a fist's
     corner) is rejected, and so is a peak pointing back beyond :data:`CUT_ASIDE`
     on a straight cut (:func:`straight_run`, :data:`CUT_RUN`): the forearm cut
@@ -191,8 +194,10 @@ def fingertips(contour: np.ndarray, p: Palm, extended: float | None = None,
     peaks, prominences = find_peaks(padded, height=low, prominence=PRESSED_PROMINENCE, distance=sep)
     up = -p.arm
     tips, aside = [], []
-    for k, prom in zip(peaks, prominences):
+    for j, (k, prom) in enumerate(zip(peaks, prominences)):
         i = (k - 1 + start) % n
+        if prom < prominence and not _as_long_as_beside(padded, peaks, j):
+            continue  # a shallow bump low on a long finger's side: a bent finger or a thumb touching it
         vec = v[i]
         ang = float(np.arctan2(up[0] * vec[1] - up[1] * vec[0], up @ vec))
         tip = Tip(contour[i].astype(float), float(d[i]), float(prom), ang)
@@ -215,6 +220,23 @@ def fingertips(contour: np.ndarray, p: Palm, extended: float | None = None,
         tips = split_pressed(keep, p)
         tips = with_side_thumb(tips, aside, mask, p)
     return tips
+
+
+def _as_long_as_beside(profile: np.ndarray, peaks: np.ndarray, j: int) -> bool:
+    """Whether peak ``j`` sticks out beyond the palm :data:`PRESSED_LENGTH` as far as the longer peak beside it.
+
+    Fingers pressed together are about as long as each other; a shallow bump half-way up a
+    long finger is a bent finger or a thumb touching it.
+
+    Examples
+    --------
+    >>> profile = np.array([0.0, 3.5, 2.2, 3.3, 1.0, 2.4, 0.0])  # radial reach, palm radii
+    >>> peaks = np.array([1, 3, 5])
+    >>> _as_long_as_beside(profile, peaks, 1), _as_long_as_beside(profile, peaks, 2)
+    (True, False)
+    """
+    beside = [profile[peaks[q]] for q in (j - 1, j + 1) if 0 <= q < len(peaks)]
+    return not beside or bool(profile[peaks[j]] - 1.0 >= PRESSED_LENGTH * (max(beside) - 1.0))
 
 
 def straight_run(contour: np.ndarray, i: int, direction: np.ndarray, shape: tuple[int, int] | None = None,
