@@ -149,6 +149,7 @@ def draw_colony(points: np.ndarray, box: tuple[float, float, float, float], size
     sx, sy = w / (xmax - xmin), h / (ymax - ymin)
     pts = np.asarray(points, float).reshape(-1, 2)
     finite = np.isfinite(pts).all(axis=1)
+    pts = np.where(finite[:, None], pts, xmin)  # no NaN reaches the integer cast; those points are skipped below
     px = ((pts[:, 0] - xmin) * sx).round().astype(np.int64)
     py = ((pts[:, 1] - ymin) * sy).round().astype(np.int64)
     r = max(1, int(round((radius if radius is not None else 0.004 * (xmax - xmin)) * sx)))
