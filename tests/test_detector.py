@@ -163,3 +163,39 @@ def test_a_portrait_photo_is_letterboxed_and_its_box_mapped_back():
     assert perceive(img).finger_count == count
     same, offset = letterbox(load_image(DATA / "indoor_3_brick_wall.jpg"))
     assert offset == (0, 0) and same.shape == (480, 640, 3)  # a 4:3 photo as it is
+
+
+def _iou(a, b):
+    ix = max(0.0, min(a[2], b[2]) - max(a[0], b[0]))
+    iy = max(0.0, min(a[3], b[3]) - max(a[1], b[1]))
+    union = (a[2] - a[0]) * (a[3] - a[1]) + (b[2] - b[0]) * (b[3] - b[1]) - ix * iy
+    return ix * iy / union
+
+
+@pytest.mark.parametrize("k", [1, 3])
+def test_a_sideways_hand_is_found_turned_upright_and_its_box_turned_back(k):
+    """The detector is unsure of the t-shirt photo's hand turned sideways; ``surest`` shows it the photo
+    turned back upright, is sure, and gives the box in the sideways photo's pixels."""
+    from pipeline.vision.detector import TRY_TURNS_BELOW, TURNED_AT_LEAST
+
+    photo = load_image(DATA / "indoor_4_tshirt.jpg")
+    h, w = photo.shape[:2]
+    turned = np.ascontiguousarray(np.rot90(photo, k))
+    upright, sideways = default_detector().detect(photo), default_detector().detect(turned)
+    assert upright.score >= TURNED_AT_LEAST and sideways.score < TRY_TURNS_BELOW
+    d = default_detector().surest(turned)
+    assert d.score == pytest.approx(upright.score, abs=1e-6)
+    x0, y0, x1, y1 = upright.box  # the upright box, turned as the photo was: np.rot90 turns counter-clockwise
+    expected = (y0, w - x1, y1, w - x0) if k == 1 else (h - y1, x0, h - y0, x1)
+    assert _iou(d.box, expected) > 0.95
+    assert expected[0] <= d.centre[0] <= expected[2] and expected[1] <= d.centre[1] <= expected[3]
+    hand = perceive(turned)
+    assert hand.detection == pytest.approx(upright.score, abs=1e-6) and hand.finger_count == INDOOR["indoor_4_tshirt.jpg"][0]
+
+
+def test_a_sure_upright_find_is_kept_and_a_weak_turned_one_is_not():
+    det = default_detector()
+    photo = load_image(DATA / "indoor_4_tshirt.jpg")
+    assert det.surest(photo) == det.detect(photo)  # sure upright: one run, the same answer
+    turned = np.ascontiguousarray(np.rot90(photo, 1))
+    assert det.surest(turned, at_least=1.01) == det.detect(turned)  # no turned peak reaches 1.01

@@ -24,6 +24,11 @@ MODEL_PATH = Path(__file__).resolve().parents[2] / "data" / "models" / "hand_det
 INPUT_W, INPUT_H, STRIDE = 192, 144, 8
 #: Below this peak the photo is taken to show no hand (chosen on held-out sessions, see the model card).
 NO_HAND_BELOW = 0.4
+#: An upright peak under this is looked for again in the photo turned by quarter turns (:meth:`Detector.surest`) ...
+TRY_TURNS_BELOW = 0.6
+#: ... and a turned peak replaces it only when at least this sure (chosen on the training sessions:
+#: 0.6 took 3 more of their 300 painted-out rooms for a hand, 0.7 none).
+TURNED_AT_LEAST = 0.7
 
 
 @dataclass(frozen=True)
@@ -110,6 +115,49 @@ class Detector(OnnxNet):
         box = (min(max(0.0, x0 - ox), w), min(max(0.0, y0 - oy), h), min(max(0.0, x1 - ox), w),
                min(max(0.0, y1 - oy), h))
         return Detection(d.score, box, (d.centre[0] - ox, d.centre[1] - oy))
+
+    def surest(self, rgb: np.ndarray, below: float = TRY_TURNS_BELOW, at_least: float = TURNED_AT_LEAST) -> Detection:
+        """:meth:`detect`; under ``below``, also in the photo turned by one, three and two quarter turns.
+
+        The network saw few hands pointing sideways or down, and its peak on them is weak;
+        shown the photo turned so that the hand points up, it is sure again. The strongest
+        turned find replaces the upright one when its peak is at least ``at_least`` (a weaker
+        one would as often be a face or a lamp turned into a hand's shape), its box and centre
+        turned back into this photo's pixels. An upright peak of at least ``below`` costs one run.
+        """
+        best = self.detect(rgb)
+        if best.score >= below:
+            return best
+        h, w = rgb.shape[:2]
+        for k in (1, 3, 2):
+            d = self.detect(np.ascontiguousarray(np.rot90(rgb, k)))
+            if d.score >= at_least and d.score > best.score:
+                best = unturned(d, k, w, h)
+        return best
+
+
+def unturned(d: Detection, k: int, width: int, height: int) -> Detection:
+    """A detection in an image turned by ``np.rot90(image, k)``, in the pixels of the ``width`` x ``height`` original.
+
+    Examples
+    --------
+    >>> d = Detection(0.9, (10.0, 20.0, 30.0, 60.0), (20.0, 40.0))   # found in np.rot90(image, 1)
+    >>> unturned(d, 1, width=100, height=50).box   # the image is 100 wide, so its turn is 100 tall
+    (40.0, 10.0, 80.0, 30.0)
+    """
+    pts = np.array([[d.box[0], d.box[1]], [d.box[2], d.box[3]], d.centre], float)
+    x, y = pts[:, 0], pts[:, 1]
+    k %= 4
+    if k == 1:  # np.rot90 turns counter-clockwise: turned (x, y) was (width - y, x)
+        back = np.column_stack([width - y, x])
+    elif k == 2:
+        back = np.column_stack([width - x, height - y])
+    elif k == 3:
+        back = np.column_stack([y, height - x])
+    else:
+        back = pts
+    (ax, ay), (bx, by), (cx, cy) = back.tolist()
+    return Detection(d.score, (min(ax, bx), min(ay, by), max(ax, bx), max(ay, by)), (cx, cy))
 
 
 def letterbox(rgb: np.ndarray) -> tuple[np.ndarray, tuple[int, int]]:

@@ -204,7 +204,7 @@ class Learned:
     def find(self, rgb: np.ndarray, binary: bool, work_side: int) -> Found:
         """Detect, keep a plain photo's classical find, else segment the crop around the box."""
         H, W = rgb.shape[:2]
-        det = self.detector.detect(rgb)
+        det = self.detector.surest(rgb)  # a sideways or upside-down hand: looked for turned upright too
         plain_miss = None
         if border_spread(rgb) < PLAIN_BORDER:
             try:
