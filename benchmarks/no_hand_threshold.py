@@ -6,7 +6,8 @@ Usage::
 
 For each photo of the given sessions (default: the eight the models trained on,
 every 4th photo) and the same photo with its hand boxes painted out
-(``cv2.inpaint``), runs the detector and the mask network on the detector's box
+(``cv2.inpaint``), runs the detector (:meth:`~pipeline.vision.detector.Detector.surest`, as
+the segmenter does) and the mask network on the detector's box
 and prints, for thresholds on the mask's confidence (:meth:`pipeline.vision.masker.Masker.surest`:
 the surest of the crop's quarter turns, as the segmenter takes it), the share of hand photos wrongly
 said to show no hand and the share of empty rooms rightly said to. A photo is
@@ -54,7 +55,7 @@ def main() -> int:
     for r in recs:
         img = load_image(a.dataset / r["file"])
         for hand, im in ((True, img), (False, inpaint_boxes(img, r["boxes"]))):
-            d = det.detect(im)
+            d = det.surest(im)  # as the segmenter finds it: turned by quarter turns when unsure
             # the surest of the crop's four quarter turns: under any threshold this says "no hand"
             # exactly when Masker.surest does (it turns the crop only when the upright answer is unsure)
             rows.append((hand, d.score, mask.surest(im, d.box, sure=1.0)[1]))
