@@ -199,3 +199,23 @@ def test_a_sure_upright_find_is_kept_and_a_weak_turned_one_is_not():
     assert det.surest(photo) == det.detect(photo)  # sure upright: one run, the same answer
     turned = np.ascontiguousarray(np.rot90(photo, 1))
     assert det.surest(turned, at_least=1.01) == det.detect(turned)  # no turned peak reaches 1.01
+
+
+def test_a_hand_far_from_the_camera_is_found_in_a_corner_seen_larger():
+    """The t-shirt photo shrunk to 0.35 into the bottom-left corner of its own painted-out room: the
+    detector is unsure of the whole frame, sure of the corner seen larger (``ZOOM_TILE``), and the box
+    lands on the small hand."""
+    from pipeline.vision.detector import TRY_TURNS_BELOW, ZOOMED_AT_LEAST
+
+    photo = load_image(DATA / "indoor_4_tshirt.jpg")
+    h, w = photo.shape[:2]
+    bx0, by0, bx1, by1 = INDOOR["indoor_4_tshirt.jpg"][1]
+    s = 0.35
+    small = cv2.resize(photo, None, fx=s, fy=s, interpolation=cv2.INTER_AREA)
+    frame = _inpaint(photo, (bx0, by0, bx1, by1))
+    y0 = h - small.shape[0]
+    frame[y0:, :small.shape[1]] = small
+    truth = (bx0 * s, y0 + by0 * s, bx1 * s, y0 + by1 * s)
+    assert default_detector().detect(frame).score < TRY_TURNS_BELOW
+    d = default_detector().surest(frame)
+    assert d.score >= ZOOMED_AT_LEAST and _iou(d.box, truth) > 0.6

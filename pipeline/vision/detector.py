@@ -29,6 +29,11 @@ TRY_TURNS_BELOW = 0.6
 #: ... and a turned peak replaces it only when at least this sure (chosen on the training sessions:
 #: 0.6 took 3 more of their 300 painted-out rooms for a hand, 0.7 none).
 TURNED_AT_LEAST = 0.7
+#: Still unsure, it looks at the four corners of the photo, each this fraction of its sides (a hand far
+#: from the camera, seen larger) ...
+ZOOM_TILE = 0.6
+#: ... and takes a corner's find this sure (chosen with the turns' threshold, on the training sessions).
+ZOOMED_AT_LEAST = 0.7
 
 
 @dataclass(frozen=True)
@@ -123,7 +128,11 @@ class Detector(OnnxNet):
         shown the photo turned so that the hand points up, it is sure again. The strongest
         turned find replaces the upright one when its peak is at least ``at_least`` (a weaker
         one would as often be a face or a lamp turned into a hand's shape), its box and centre
-        turned back into this photo's pixels. An upright peak of at least ``below`` costs one run.
+        turned back into this photo's pixels. Still under ``below``, the four corners of the photo
+        (:data:`ZOOM_TILE` of its sides each) are looked at too, each seen larger: a hand far from
+        the camera, smaller than the network saw in training; a corner's find of at least
+        :data:`ZOOMED_AT_LEAST` is taken. An upright peak of at least ``below`` costs one run, an
+        unsure photo up to eight.
         """
         best = self.detect(rgb)
         if best.score >= below:
@@ -133,6 +142,15 @@ class Detector(OnnxNet):
             d = self.detect(np.ascontiguousarray(np.rot90(rgb, k)))
             if d.score >= at_least and d.score > best.score:
                 best = unturned(d, k, w, h)
+        if best.score >= below:
+            return best
+        tw, th = int(ZOOM_TILE * w), int(ZOOM_TILE * h)
+        for y0 in (0, h - th):
+            for x0 in (0, w - tw):
+                d = self.detect(np.ascontiguousarray(rgb[y0:y0 + th, x0:x0 + tw]))
+                if d.score >= ZOOMED_AT_LEAST and d.score > best.score:
+                    x_0, y_0, x_1, y_1 = d.box
+                    best = Detection(d.score, (x_0 + x0, y_0 + y0, x_1 + x0, y_1 + y0), (d.centre[0] + x0, d.centre[1] + y0))
         return best
 
 
