@@ -142,9 +142,9 @@ class Detector(OnnxNet):
             d = self.detect(np.ascontiguousarray(np.rot90(rgb, k)))
             if d.score >= at_least and d.score > best.score:
                 best = unturned(d, k, w, h)
-        if best.score >= below:
-            return best
         tw, th = int(ZOOM_TILE * w), int(ZOOM_TILE * h)
+        if best.score >= below or min(tw, th) < 8:  # sure by now, or a thumbnail with no corners to enlarge
+            return best
         for y0 in (0, h - th):
             for x0 in (0, w - tw):
                 d = self.detect(np.ascontiguousarray(rgb[y0:y0 + th, x0:x0 + tw]))
