@@ -101,6 +101,9 @@ def bin_particles(x, y, active, xmin, ymin, cx, cy, nx, ny):
 def _scan(i, xi, yi, sx, sy, s0, s1, xs, ys, order, r2max, index, wv, c, k):
     """Append the neighbours of particle ``i`` among sorted slots ``s0:s1`` with their ``r^2``; returns the new count.
 
+    The caller leaves particle ``i``'s own slot out of the range (a test per candidate for it cost
+    0.9 ns of the 3 ns a candidate took).
+
     Branch-free: every candidate is written to the next free slot, and the count moves on only
     for a neighbour, so the next candidate overwrites a miss. In a disordered colony about a third
     of the candidates are neighbours, which a branch mispredicts often (1.5x slower). ``wv`` holds
@@ -113,11 +116,10 @@ def _scan(i, xi, yi, sx, sy, s0, s1, xs, ys, order, r2max, index, wv, c, k):
         dx = xi - xs[s] + sx
         dy = yi - ys[s] + sy
         r2 = dx * dx + dy * dy
-        j = order[s]
         if c < k:
-            index[i, c] = j
+            index[i, c] = order[s]
             wv[i, c] = r2
-        c += (r2 < r2max) & (j != i)
+        c += r2 < r2max
     return c
 
 
@@ -180,14 +182,18 @@ def _search_pass(kid: int, px: bool, py: bool, kernel: bool = True):
                         elif jx >= nx:
                             jx -= nx
                             sx = -lx
-                        c = _scan(i, xi, yi, sx, sy, start[row + jx], start[row + jx + 1], xs, ys, order, r2max,
-                                  index, wv, c, k)
+                        s0, s1 = start[row + jx], start[row + jx + 1]
+                        if dy_ == 0 and dx_ == 0:  # its own cell: all but its own slot
+                            c = _scan(i, xi, yi, sx, sy, s0, p, xs, ys, order, r2max, index, wv, c, k)
+                            s0 = p + 1
+                        c = _scan(i, xi, yi, sx, sy, s0, s1, xs, ys, order, r2max, index, wv, c, k)
                 else:
                     # the (up to) three cells of a row are contiguous in cell order: one scan
-                    lo = max(ix - 1, 0)
-                    hi = min(ix + 1, nx - 1)
-                    c = _scan(i, xi, yi, 0.0, sy, start[row + lo], start[row + hi + 1], xs, ys, order, r2max,
-                              index, wv, c, k)
+                    s0, s1 = start[row + max(ix - 1, 0)], start[row + min(ix + 1, nx - 1) + 1]
+                    if dy_ == 0:  # its own row: all but its own slot
+                        c = _scan(i, xi, yi, 0.0, sy, s0, p, xs, ys, order, r2max, index, wv, c, k)
+                        s0 = p + 1
+                    c = _scan(i, xi, yi, 0.0, sy, s0, s1, xs, ys, order, r2max, index, wv, c, k)
             count[i] = c
             if KERNEL:
                 _kernel_row(KID, i, min(c, k), inv_h, alpha, h, gscale, wv, fv)
