@@ -11,7 +11,13 @@ and the stage timings the run records in ``run.json``. ``--against DIR`` runs th
 commands from another checkout (e.g. ``git worktree add /tmp/before <commit>``) in the same
 session, interleaved run by run, so the two columns share the machine's noise.
 
-Table 2, load: one warm process imitates the image ``--repeats`` times quiet, then again
+Table 2, floor: what a fresh process pays before any of this project's code runs, each step
+a fresh ``python -c ...`` timed from outside: the interpreter alone, the libraries the pipeline
+imports (NumPy, SciPy's ``ndimage`` and ``spatial``, OpenCV, scikit-image's ``morphology``),
+numba's import with the first call of a one-line function from its cache, the two together
+(the floor any cold run pays), and ``import pipeline.imitation``.
+
+Table 3, load: one warm process imitates the image ``--repeats`` times quiet, then again
 beside ``--load`` competing CPU-bound processes (busy loops). The issue's goal is a ratio
 of at most 3 with three competitors on two cores (a fair share alone costs about 2x).
 Medians throughout.
@@ -73,6 +79,40 @@ def cold_table(checkouts: list[Path], image: Path, presets: list[str], repeats: 
     return rows
 
 
+#: Table 2's steps: (label, code run by ``python -c``); FLOOR_MODULE is importable from the working folder.
+FLOOR_MODULE = """import numba
+
+
+@numba.njit(cache=True)
+def one(a):
+    return a + 1.0
+"""
+LIBRARIES = "import numpy, scipy.ndimage, scipy.spatial, cv2, skimage.morphology"
+NUMBA_FIRST_CALL = "import floor_numba; floor_numba.one(1.0)"
+FLOOR_STEPS = (
+    ("interpreter (python -c pass)", "pass"),
+    ("the libraries (NumPy, SciPy ndimage + spatial, OpenCV, scikit-image)", LIBRARIES),
+    ("numba: import and a cached function's first call", NUMBA_FIRST_CALL),
+    ("both: the floor of any cold run", f"{LIBRARIES}; {NUMBA_FIRST_CALL}"),
+    ("import pipeline.imitation", "import pipeline.imitation"),
+)
+
+
+def floor_table(python: str, repeats: int) -> list[dict]:
+    """Table 2: the medians of ``repeats`` fresh processes per step, interleaved."""
+    times: dict[str, list[float]] = {label: [] for label, _ in FLOOR_STEPS}
+    with tempfile.TemporaryDirectory() as work:
+        Path(work, "floor_numba.py").write_text(FLOOR_MODULE)
+        env = {**os.environ, "PYTHONPATH": os.pathsep.join([work, str(ROOT)])}
+        subprocess.run([python, "-c", NUMBA_FIRST_CALL], cwd=work, env=env, check=True)  # fill the cache
+        for _ in range(repeats):
+            for label, code in FLOOR_STEPS:
+                t0 = time.perf_counter()
+                subprocess.run([python, "-c", code], cwd=work, env=env, check=True)
+                times[label].append(time.perf_counter() - t0)
+    return [{"table": "floor", "step": label, "wall_s": statistics.median(v)} for label, v in times.items()]
+
+
 def _busy(stop):
     x = 0
     while not stop.is_set():
@@ -111,7 +151,7 @@ def main() -> int:
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--presets", default="fast,balanced")
     ap.add_argument("--against", type=Path, default=None, help="another checkout, timed in the same run")
-    ap.add_argument("--load", type=int, default=3, help="competing CPU-bound processes for table 2 (0: skip)")
+    ap.add_argument("--load", type=int, default=3, help="competing CPU-bound processes for table 3 (0: skip)")
     ap.add_argument("--python", default=sys.executable)
     ap.add_argument("--csv", type=Path, default=None)
     a = ap.parse_args()
@@ -124,6 +164,11 @@ def main() -> int:
     for r in rows:
         print(f"{Path(r['checkout']).name[:28]:<28} {r['preset']:<9} {r['wall_s']:>7.2f} {r['import_s']:>9.2f} "
               f"{r['vision_s']:>7.3f} {r['simulate_s']:>9.3f} {r['score_s']:>6.3f}")
+    frows = floor_table(a.python, a.repeats)
+    print(f"\nwhat a fresh process pays before the pipeline's code, medians of {a.repeats}")
+    for r in frows:
+        print(f"{r['step']:<72} {r['wall_s']:>6.2f} s")
+    rows += frows
     if a.load > 0:
         lrows = load_table(image, presets, a.repeats, a.load)
         print(f"\nwarm imitate, quiet and beside {a.load} busy processes (2 cores: a fair share alone is ~2x)")
