@@ -213,3 +213,34 @@ def test_a_turned_prediction_is_in_the_crops_own_pixels():
     assert up.std() > 0.05  # not a flat crop, so a turned copy would differ
     for k in (1, 2, 3):
         np.testing.assert_array_equal(RedIsHand().predict(img, box, quarter_turns=k), up)
+
+
+class Scripted(Masker):
+    """A masker whose answer for each quarter turn has a chosen confidence (a disc of that probability)."""
+
+    def __init__(self, sureness: dict[int, float]):
+        self.sureness, self.runs = sureness, []
+
+    def predict(self, rgb, box, quarter_turns=0):
+        self.runs.append(quarter_turns)
+        prob = np.zeros((SIDE, SIDE), np.float32)
+        cv2.circle(prob, (SIDE // 2, SIDE // 2), 20 + 5 * quarter_turns, self.sureness[quarter_turns], -1)
+        return prob
+
+
+@pytest.mark.parametrize("up,turned,taken,runs", [
+    (0.95, 0.99, 0, 1),   # sure enough upright: one run, whatever a turn would say
+    (0.90, 0.91, 0, 4),   # sure upright, a turn barely surer (under TURN_MARGIN): stays upright
+    (0.90, 0.93, 1, 4),   # sure upright but under TRY_TURNS_BELOW, a turn clearly surer: the turn
+    (0.60, 0.61, 1, 4),   # unsure upright: any surer turn
+    (0.60, 0.50, 0, 4),   # unsure upright, no turn surer: upright, and the box holds no hand
+])
+def test_an_upright_answer_gives_way_to_a_turn_only_when_the_turn_is_surer(up, turned, taken, runs):
+    from pipeline.vision.masker import TRY_TURNS_BELOW, TURN_MARGIN
+
+    assert SURE_MASK <= 0.90 < 0.95 and 0.90 < TRY_TURNS_BELOW <= 0.95 and 0.01 < TURN_MARGIN < 0.03
+    m = Scripted({0: up, 1: turned, 2: turned - 0.05, 3: turned - 0.05})
+    prob, sure = m.surest(np.zeros((10, 10, 3), np.uint8), (0, 0, 10, 10))
+    assert len(m.runs) == runs
+    assert sure == pytest.approx(turned if taken else up, abs=1e-6)
+    assert int((prob > 0.5).sum()) == int((m.predict(None, None, taken) > 0.5).sum())  # that turn's own answer

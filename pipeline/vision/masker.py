@@ -31,6 +31,15 @@ CROP_GROW = 0.2
 #: sessions (every 4th, and the same rooms with the hands painted out): there it said "no hand" on
 #: 95.1 % of the empty rooms and on 1.2 % of the hand photos.
 SURE_MASK = 0.84
+#: An upright answer under this confidence is compared with the crop's three quarter turns (a hand
+#: pointing sideways or down can be cut from the upright crop with a confidence between SURE_MASK and
+#: this, worse than from the crop turned upright) ...
+TRY_TURNS_BELOW = 0.92
+#: ... and a turned answer replaces an upright one of at least SURE_MASK only when it is surer by this.
+#: Chosen on the training sessions (``eval_variants.py ... --variants "turned 90,turned 180"``): turns
+#: only under SURE_MASK gave 75.7 / 53.0 / 48.3 % exact as taken / turned 90 / turned 180; under 0.92
+#: with this margin 75.3 / 57.7 / 58.7 %; under 0.95 61.3 % turned 180 but 10 ms more a photo.
+TURN_MARGIN = 0.02
 
 
 def crop_affine(box: tuple[float, float, float, float], side: int = SIDE, grow: float = CROP_GROW) -> np.ndarray:
@@ -92,20 +101,26 @@ class Masker(OnnxNet):
         return np.ascontiguousarray(np.rot90(prob, -quarter_turns))
 
     def surest(self, rgb: np.ndarray, box: tuple[float, float, float, float],
-               sure: float = SURE_MASK) -> tuple[np.ndarray, float]:
-        """:meth:`predict` and its :func:`confidence`; under ``sure``, the surest of the crop's four quarter turns.
+               sure: float = SURE_MASK, try_below: float = TRY_TURNS_BELOW) -> tuple[np.ndarray, float]:
+        """:meth:`predict` and its :func:`confidence`, or the surest of the crop's four quarter turns.
 
         The network was trained on upright crops (±12°) and is unsure of a hand pointing
-        sideways or down; shown turned upright, it is sure again. An upright answer at least
-        ``sure`` costs one run, an unsure one four.
+        sideways or down; shown turned upright, it is sure again. An upright answer under
+        ``max(sure, try_below)`` is compared with the three turned ones, and the surest is
+        taken: any surer one when the upright answer is under ``sure``; when it is not, each
+        turn must beat the best so far by :data:`TURN_MARGIN` (an upright hand stays upright). An upright answer
+        of at least ``try_below`` costs one run, any other four. The confidence returned only
+        ever rises above the upright one, so whether a box holds a hand (under ``sure``) is
+        decided as with turns under ``sure`` alone.
         """
         prob = self.predict(rgb, box)
         best = confidence(prob)
-        if best < sure:
+        if best < max(sure, try_below):
+            margin = TURN_MARGIN if best >= sure else 0.0
             for k in (1, 3, 2):
                 p = self.predict(rgb, box, quarter_turns=k)
                 c = confidence(p)
-                if c > best:
+                if c > best + margin:
                     prob, best = p, c
         return prob, best
 
