@@ -219,3 +219,44 @@ def test_a_hand_far_from_the_camera_is_found_in_a_corner_seen_larger():
     assert default_detector().detect(frame).score < TRY_TURNS_BELOW
     d = default_detector().surest(frame)
     assert d.score >= ZOOMED_AT_LEAST and _iou(d.box, truth) > 0.6
+
+
+class ScriptedDetector(Detector):
+    """Peaks in call order: upright, then the turns 1, 3, 2, then the corners (each box in its own image)."""
+
+    def __init__(self, scores):
+        super().__init__()
+        self.scores, self.calls = list(scores), 0
+
+    def detect(self, rgb):
+        from pipeline.vision.detector import Detection
+
+        s = self.scores[self.calls] if self.calls < len(self.scores) else 0.1
+        self.calls += 1
+        return Detection(s, (10.0, 20.0, 30.0, 60.0), (20.0, 40.0))
+
+
+@pytest.mark.parametrize("scores,accept,taken,asked", [
+    ([0.50, 0.68, 0.30, 0.30], True, 0.68, 1),   # a turned 0.68 the mask network is sure of: taken
+    ([0.50, 0.68, 0.30, 0.30], False, 0.50, 1),  # ... not sure of it: the upright find stays
+    ([0.50, 0.66, 0.68, 0.30], True, 0.68, 1),   # the strongest such find is asked first
+    ([0.50, 0.72, 0.68, 0.30], True, 0.72, 0),   # a turned peak over TURNED_AT_LEAST needs no judge
+    ([0.50, 0.62, 0.30, 0.30], True, 0.50, 0),   # under JUDGED_AT_LEAST: never asked
+    ([0.66, 0.68, 0.68, 0.68], True, 0.66, 0),   # upright over TRY_TURNS_BELOW: no turns at all
+])
+def test_a_turned_find_between_the_thresholds_is_taken_when_the_judge_is_sure(scores, accept, taken, asked):
+    from pipeline.vision.detector import JUDGED_AT_LEAST, TRY_TURNS_BELOW, TURNED_AT_LEAST
+
+    assert TRY_TURNS_BELOW <= 0.62 < JUDGED_AT_LEAST <= 0.66 < 0.68 < TURNED_AT_LEAST <= 0.72
+    boxes = []
+
+    def judge(box):
+        boxes.append(box)
+        return accept
+
+    det = ScriptedDetector(scores)
+    found = det.surest(np.zeros((48, 64, 3), np.uint8), judge=judge)
+    assert found.score == pytest.approx(taken)
+    assert len(boxes) == asked
+    if taken != scores[0]:  # a turned find: its box turned back into the photo's pixels (64 wide, 48 tall)
+        assert found.box != (10.0, 20.0, 30.0, 60.0)

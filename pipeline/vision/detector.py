@@ -11,6 +11,7 @@ was trained and what it scores.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
@@ -29,6 +30,11 @@ TRY_TURNS_BELOW = 0.6
 #: ... and a turned peak replaces it only when at least this sure (chosen on the training sessions:
 #: 0.6 took 3 more of their 300 painted-out rooms for a hand, 0.7 none).
 TURNED_AT_LEAST = 0.7
+#: ... or at least this sure when a judge (the segmenter's mask network, sure of a hand in its box)
+#: accepts it. Chosen on the training sessions' every 4th photo (246), turned 90° or as taken, and
+#: their painted-out rooms: "no hand" on the turned photos 15.9 % without a judge, 8.5 % from 0.65,
+#: 4.5 % from 0.6; on the rooms 89.4 % both without and from 0.65, 88.2 % from 0.6.
+JUDGED_AT_LEAST = 0.65
 #: Still unsure, it looks at the four corners of the photo, each this fraction of its sides (a hand far
 #: from the camera, seen larger) ...
 ZOOM_TILE = 0.6
@@ -121,14 +127,18 @@ class Detector(OnnxNet):
                min(max(0.0, y1 - oy), h))
         return Detection(d.score, box, (d.centre[0] - ox, d.centre[1] - oy))
 
-    def surest(self, rgb: np.ndarray, below: float = TRY_TURNS_BELOW, at_least: float = TURNED_AT_LEAST) -> Detection:
+    def surest(self, rgb: np.ndarray, below: float = TRY_TURNS_BELOW, at_least: float = TURNED_AT_LEAST,
+               judge: Callable[[tuple[float, float, float, float]], bool] | None = None) -> Detection:
         """:meth:`detect`; under ``below``, also in the photo turned by one, three and two quarter turns.
 
         The network saw few hands pointing sideways or down, and its peak on them is weak;
         shown the photo turned so that the hand points up, it is sure again. The strongest
         turned find replaces the upright one when its peak is at least ``at_least`` (a weaker
         one would as often be a face or a lamp turned into a hand's shape), its box and centre
-        turned back into this photo's pixels. Still under ``below``, the four corners of the photo
+        turned back into this photo's pixels. With ``judge`` (a test of a box in this photo's
+        pixels), a turned find from :data:`JUDGED_AT_LEAST` that beats the upright peak is taken
+        too when none reached ``at_least`` and the judge accepts its box; the strongest such one
+        is tried first. Still under ``below``, the four corners of the photo
         (:data:`ZOOM_TILE` of its sides each) are looked at too, each seen larger: a hand far from
         the camera, smaller than the network saw in training; a corner's find of at least
         :data:`ZOOMED_AT_LEAST` is taken. An upright peak of at least ``below`` costs one run, an
@@ -138,10 +148,18 @@ class Detector(OnnxNet):
         if best.score >= below:
             return best
         h, w = rgb.shape[:2]
+        upright, judged = best.score, []
         for k in (1, 3, 2):
             d = self.detect(np.ascontiguousarray(np.rot90(rgb, k)))
             if d.score >= at_least and d.score > best.score:
                 best = unturned(d, k, w, h)
+            elif judge is not None and JUDGED_AT_LEAST <= d.score < at_least and d.score > upright:
+                judged.append(unturned(d, k, w, h))
+        if best.score < at_least:
+            for d in sorted(judged, key=lambda d: -d.score):
+                if judge(d.box):
+                    best = d
+                    break
         tw, th = int(ZOOM_TILE * w), int(ZOOM_TILE * h)
         if best.score >= below or min(tw, th) < 8:  # sure by now, or a thumbnail with no corners to enlarge
             return best

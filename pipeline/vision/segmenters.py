@@ -204,7 +204,11 @@ class Learned:
     def find(self, rgb: np.ndarray, binary: bool, work_side: int) -> Found:
         """Detect, keep a plain photo's classical find, else segment the crop around the box."""
         H, W = rgb.shape[:2]
-        det = self.detector.surest(rgb)  # a sideways or upside-down hand: looked for turned upright too
+        judge = None
+        if self.masker is not None and self.masker.available:  # a turned find the mask network is sure of
+            def judge(box):
+                return self.masker.surest(rgb, box)[1] >= SURE_MASK
+        det = self.detector.surest(rgb, judge=judge)  # a sideways or upside-down hand: looked for turned upright too
         plain_miss = None
         if border_spread(rgb) < PLAIN_BORDER:
             try:
