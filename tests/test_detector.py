@@ -222,7 +222,7 @@ def test_a_hand_far_from_the_camera_is_found_in_a_corner_seen_larger():
 
 
 class ScriptedDetector(Detector):
-    """Peaks in call order: upright, then the turns 1, 3, 2, then the corners (each box in its own image)."""
+    """Peaks in call order: upright, then the turns 1, 3, 2, then the four corners (each box in its own image)."""
 
     def __init__(self, scores):
         super().__init__()
@@ -243,8 +243,10 @@ class ScriptedDetector(Detector):
     ([0.50, 0.72, 0.68, 0.30], True, 0.72, 0),   # a turned peak over TURNED_AT_LEAST needs no judge
     ([0.50, 0.62, 0.30, 0.30], True, 0.50, 0),   # under JUDGED_AT_LEAST: never asked
     ([0.66, 0.68, 0.68, 0.68], True, 0.66, 0),   # upright over TRY_TURNS_BELOW: no turns at all
+    ([0.50, 0.30, 0.30, 0.30, 0.10, 0.10, 0.10, 0.67], True, 0.67, 1),  # a far hand: a corner the judge is sure of
+    ([0.50, 0.30, 0.30, 0.30, 0.10, 0.10, 0.10, 0.67], False, 0.50, 1),
 ])
-def test_a_turned_find_between_the_thresholds_is_taken_when_the_judge_is_sure(scores, accept, taken, asked):
+def test_a_turned_or_corner_find_between_the_thresholds_is_taken_when_the_judge_is_sure(scores, accept, taken, asked):
     from pipeline.vision.detector import JUDGED_AT_LEAST, TRY_TURNS_BELOW, TURNED_AT_LEAST
 
     assert TRY_TURNS_BELOW <= 0.62 < JUDGED_AT_LEAST <= 0.66 < 0.68 < TURNED_AT_LEAST <= 0.72

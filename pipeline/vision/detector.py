@@ -33,7 +33,9 @@ TURNED_AT_LEAST = 0.7
 #: ... or at least this sure when a judge (the segmenter's mask network, sure of a hand in its box)
 #: accepts it. Chosen on the training sessions' every 4th photo (246), turned 90° or as taken, and
 #: their painted-out rooms: "no hand" on the turned photos 15.9 % without a judge, 8.5 % from 0.65,
-#: 4.5 % from 0.6; on the rooms 89.4 % both without and from 0.65, 88.2 % from 0.6.
+#: 4.5 % from 0.6; on the rooms 89.4 % both without and from 0.65, 88.2 % from 0.6. The corners'
+#: finds (below) get the same judge from the same peak: on every 6th training photo (164), the hand at
+#: 1/4 of the frame "no hand" 29.9 -> 25.0 %, their rooms 91.5 -> 90.9 % (from 0.6: 20.1 %, 87.2 %).
 JUDGED_AT_LEAST = 0.65
 #: Still unsure, it looks at the four corners of the photo, each this fraction of its sides (a hand far
 #: from the camera, seen larger) ...
@@ -138,7 +140,7 @@ class Detector(OnnxNet):
         turned back into this photo's pixels. With ``judge`` (a test of a box in this photo's
         pixels), a turned find from :data:`JUDGED_AT_LEAST` that beats the upright peak is taken
         too when none reached ``at_least`` and the judge accepts its box; the strongest such one
-        is tried first. Still under ``below``, the four corners of the photo
+        is tried first (and so for the corners below). Still under ``below``, the four corners of the photo
         (:data:`ZOOM_TILE` of its sides each) are looked at too, each seen larger: a hand far from
         the camera, smaller than the network saw in training; a corner's find of at least
         :data:`ZOOMED_AT_LEAST` is taken. An upright peak of at least ``below`` costs one run, an
@@ -148,28 +150,33 @@ class Detector(OnnxNet):
         if best.score >= below:
             return best
         h, w = rgb.shape[:2]
-        upright, judged = best.score, []
-        for k in (1, 3, 2):
-            d = self.detect(np.ascontiguousarray(np.rot90(rgb, k)))
-            if d.score >= at_least and d.score > best.score:
-                best = unturned(d, k, w, h)
-            elif judge is not None and JUDGED_AT_LEAST <= d.score < at_least and d.score > upright:
-                judged.append(unturned(d, k, w, h))
-        if best.score < at_least:
-            for d in sorted(judged, key=lambda d: -d.score):
-                if judge(d.box):
-                    best = d
-                    break
+        turned = [unturned(self.detect(np.ascontiguousarray(np.rot90(rgb, k))), k, w, h) for k in (1, 3, 2)]
+        best = _stronger(best, turned, at_least, judge)
         tw, th = int(ZOOM_TILE * w), int(ZOOM_TILE * h)
         if best.score >= below or min(tw, th) < 8:  # sure by now, or a thumbnail with no corners to enlarge
             return best
+        corners = []
         for y0 in (0, h - th):
             for x0 in (0, w - tw):
                 d = self.detect(np.ascontiguousarray(rgb[y0:y0 + th, x0:x0 + tw]))
-                if d.score >= ZOOMED_AT_LEAST and d.score > best.score:
-                    x_0, y_0, x_1, y_1 = d.box
-                    best = Detection(d.score, (x_0 + x0, y_0 + y0, x_1 + x0, y_1 + y0), (d.centre[0] + x0, d.centre[1] + y0))
-        return best
+                x_0, y_0, x_1, y_1 = d.box
+                corners.append(Detection(d.score, (x_0 + x0, y_0 + y0, x_1 + x0, y_1 + y0),
+                                         (d.centre[0] + x0, d.centre[1] + y0)))
+        return _stronger(best, corners, ZOOMED_AT_LEAST, judge)
+
+
+def _stronger(best: Detection, finds: list[Detection], at_least: float,
+              judge: Callable[[tuple[float, float, float, float]], bool] | None) -> Detection:
+    """The strongest of ``finds`` of at least ``at_least`` that beats ``best``; failing that, with ``judge``,
+    the strongest from :data:`JUDGED_AT_LEAST` that beats it and that the judge accepts; else ``best``."""
+    sure = [d for d in finds if d.score >= at_least and d.score > best.score]
+    if sure:
+        return max(sure, key=lambda d: d.score)
+    if judge is not None:
+        for d in sorted(finds, key=lambda d: -d.score):
+            if JUDGED_AT_LEAST <= d.score < at_least and d.score > best.score and judge(d.box):
+                return d
+    return best
 
 
 def unturned(d: Detection, k: int, width: int, height: int) -> Detection:
