@@ -136,8 +136,9 @@ def _strain_kernel(x, y, u, v, vol, index, f, count, lx, ly, px, py, exx, exy, e
 def strain_rate(x, y, u, v, m, rho, nl, lx, ly, px, py, exx, exy, eyy):
     """Eq. 8: shear strain rates ``eps_xx, eps_xy, eps_yy`` of every particle (in place).
 
-    The volumes ``V_j = m_j / rho_j`` are divided once per particle, not once per pair (the pass
-    then gathers one field of a neighbour instead of two: 8-15 % faster at 40 000 particles).
+    The volumes ``V_j = m_j / rho_j`` are divided once per particle, not once per pair, so the pass
+    gathers one field of a neighbour instead of two (``benchmarks/bench_search.py``: 1.0-1.1x as fast
+    in lattice order at 40 000 particles, up to 1.5x with the particles shuffled).
     """
     with np.errstate(divide="ignore", invalid="ignore"):
         vol = m / rho
