@@ -55,9 +55,9 @@ def main() -> int:
     for r in recs:
         img = load_image(a.dataset / r["file"])
         for hand, im in ((True, img), (False, inpaint_boxes(img, r["boxes"]))):
-            # as the segmenter finds it: turned by quarter turns when unsure, a weaker turned find taken
-            # when the mask network is sure of its box
-            d = det.surest(im, judge=lambda box, im=im: mask.surest(im, box)[1] >= SURE_MASK)
+            # as the segmenter finds it: turned by quarter turns and in the corners when unsure, a weaker
+            # find there taken when the mask network is sure of its box
+            d = det.surest(im, judge=lambda box, im=im: mask.sure_of(im, box))
             # the surest of the crop's four quarter turns: under any threshold this says "no hand"
             # exactly when Masker.surest does (it turns the crop only when the upright answer is unsure)
             rows.append((hand, d.score, mask.surest(im, d.box, sure=1.0)[1]))

@@ -9,7 +9,7 @@ import pytest
 
 from pipeline.errors import NoHandFound
 from pipeline.vision import load_image, perceive
-from pipeline.vision.detector import (INPUT_H, INPUT_W, MODEL_PATH, NO_HAND_BELOW, Detector, decode,
+from pipeline.vision.detector import (INPUT_H, INPUT_W, MODEL_PATH, NO_HAND_BELOW, Detection, Detector, decode,
                                       default_detector, preprocess)
 from pipeline.vision.segmenters import Classical, Found, Learned, choose
 
@@ -229,8 +229,6 @@ class ScriptedDetector(Detector):
         self.scores, self.calls = list(scores), 0
 
     def detect(self, rgb):
-        from pipeline.vision.detector import Detection
-
         s = self.scores[self.calls] if self.calls < len(self.scores) else 0.1
         self.calls += 1
         return Detection(s, (10.0, 20.0, 30.0, 60.0), (20.0, 40.0))
@@ -260,5 +258,5 @@ def test_a_turned_or_corner_find_between_the_thresholds_is_taken_when_the_judge_
     found = det.surest(np.zeros((48, 64, 3), np.uint8), judge=judge)
     assert found.score == pytest.approx(taken)
     assert len(boxes) == asked
-    if taken != scores[0]:  # a turned find: its box turned back into the photo's pixels (64 wide, 48 tall)
+    if taken != scores[0]:  # a turned or corner find: its box mapped back into the photo's pixels (64 x 48)
         assert found.box != (10.0, 20.0, 30.0, 60.0)

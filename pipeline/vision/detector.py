@@ -144,7 +144,7 @@ class Detector(OnnxNet):
         (:data:`ZOOM_TILE` of its sides each) are looked at too, each seen larger: a hand far from
         the camera, smaller than the network saw in training; a corner's find of at least
         :data:`ZOOMED_AT_LEAST` is taken. An upright peak of at least ``below`` costs one run, an
-        unsure photo up to eight.
+        unsure photo up to eight, and the judge is asked only about finds between the two thresholds.
         """
         best = self.detect(rgb)
         if best.score >= below:

@@ -124,6 +124,13 @@ class Masker(OnnxNet):
                     prob, best = p, c
         return prob, best
 
+    def sure_of(self, rgb: np.ndarray, box: tuple[float, float, float, float], sure: float = SURE_MASK) -> bool:
+        """Whether the network is sure of a hand in ``box``: :meth:`surest`'s confidence is at least ``sure``.
+
+        The detector's judge (:meth:`.detector.Detector.surest`) for a weak turned or corner find.
+        """
+        return self.surest(rgb, box, sure)[1] >= sure
+
     def probability(self, rgb: np.ndarray, box: tuple[float, float, float, float],
                     rect: tuple[int, int, int, int], scale: float, shape: tuple[int, int]) -> np.ndarray:
         """Hand probability (float32, ``shape`` (h, w)) of the image rectangle ``rect`` seen at ``scale``.

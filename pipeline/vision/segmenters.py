@@ -204,11 +204,13 @@ class Learned:
     def find(self, rgb: np.ndarray, binary: bool, work_side: int) -> Found:
         """Detect, keep a plain photo's classical find, else segment the crop around the box."""
         H, W = rgb.shape[:2]
+        # a sideways, upside-down or far hand: looked for turned upright and in the corners too, a weak
+        # find there taken when the mask network is sure of a hand in its box
         judge = None
-        if self.masker is not None and self.masker.available:  # a turned find the mask network is sure of
+        if self.masker is not None and self.masker.available:
             def judge(box):
-                return self.masker.surest(rgb, box)[1] >= SURE_MASK
-        det = self.detector.surest(rgb, judge=judge)  # a sideways or upside-down hand: looked for turned upright too
+                return self.masker.sure_of(rgb, box)
+        det = self.detector.surest(rgb, judge=judge)
         plain_miss = None
         if border_spread(rgb) < PLAIN_BORDER:
             try:
