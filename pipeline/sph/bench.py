@@ -21,6 +21,38 @@ from .state import ParticleState
 ALL_TERMS = ("pressure", "artificial_viscosity", "viscous_stress", "body_force")
 
 
+def bench_simulation(particles: int = 40_000, threads: int | None = None, terms: tuple[str, ...] = ALL_TERMS,
+                     kernel: str = "gaussian", seed: int = 0, skin: float = 0.0) -> Simulation:
+    """The benchmark's scene, ready to step: ``particles`` on a jittered lattice in a periodic box.
+
+    Spacing 1, ``h = 1.3`` (about 20 neighbours), every term of ``terms`` on, a fixed step of 1e-3;
+    ``threads`` is set for numba as :func:`bench_sph` does. The first step is not taken.
+
+    Examples
+    --------
+    >>> sim = bench_simulation(particles=400, threads=1)
+    >>> sim.state.n, sorted(sim.scene.terms) == sorted(ALL_TERMS)
+    (400, True)
+    """
+    if particles < 1:
+        raise ValueError("particles must be >= 1")
+    threads = threads or numba.config.NUMBA_NUM_THREADS
+    threads = max(1, min(int(threads), numba.config.NUMBA_NUM_THREADS))
+    numba.set_num_threads(threads)
+    side = max(3, int(math.ceil(math.sqrt(particles))))
+    pos = lattice((0, side, 0, side), 1.0)[:particles]
+    pos += np.random.default_rng(seed).uniform(-0.1, 0.1, pos.shape)
+    pos %= side
+    h = 1.3
+    rho0 = lattice_density(kernel, h, 1.0, 1.0)
+    mu = 0.1 if "viscous_stress" in terms else 0.0
+    scene = Scene(h=h, kernel=kernel, rho0=rho0, B=10.0, mu=mu, terms=terms, box=(0, side, 0, side),
+                  boundary="periodic", dt_policy="fixed", dt=1e-3, skin=skin)
+    state = ParticleState.from_positions(pos, 1.0)
+    force = np.array([2.0, 0.0]) if "body_force" in terms else None
+    return Simulation(scene, state, body_force=force, threads=threads)
+
+
 def bench_sph(particles: int = 40_000, steps: int = 20, threads: int | None = None,
               terms: tuple[str, ...] = ALL_TERMS, kernel: str = "gaussian", seed: int = 0, skin: float = 0.0) -> dict:
     """Time ``steps`` steps of ``particles`` particles; returns a dict of measurements.
@@ -36,22 +68,9 @@ def bench_sph(particles: int = 40_000, steps: int = 20, threads: int | None = No
     """
     if particles < 1 or steps < 1:
         raise ValueError("particles and steps must be >= 1")
-    threads = threads or numba.config.NUMBA_NUM_THREADS
-    threads = max(1, min(int(threads), numba.config.NUMBA_NUM_THREADS))
-    numba.set_num_threads(threads)
-    side = max(3, int(math.ceil(math.sqrt(particles))))
-    pos = lattice((0, side, 0, side), 1.0)[:particles]
-    pos += np.random.default_rng(seed).uniform(-0.1, 0.1, pos.shape)
-    pos %= side
-    h = 1.3
-    rho0 = lattice_density(kernel, h, 1.0, 1.0)
-    mu = 0.1 if "viscous_stress" in terms else 0.0
-    scene = Scene(h=h, kernel=kernel, rho0=rho0, B=10.0, mu=mu, terms=terms, box=(0, side, 0, side),
-                  boundary="periodic", dt_policy="fixed", dt=1e-3, skin=skin)
-    state = ParticleState.from_positions(pos, 1.0)
-    force = np.array([2.0, 0.0]) if "body_force" in terms else None
     t0 = time.perf_counter()
-    sim = Simulation(scene, state, body_force=force, threads=threads)
+    sim = bench_simulation(particles, threads, terms, kernel, seed, skin)
+    threads = sim.threads
     sim.step()
     setup_s = time.perf_counter() - t0
     build = sim.search.build
@@ -72,14 +91,14 @@ def bench_sph(particles: int = 40_000, steps: int = 20, threads: int | None = No
         times.append(time.perf_counter() - t)
     total = float(np.sum(times))
     return {
-        "particles": int(pos.shape[0]),
+        "particles": int(sim.state.n),
         "steps": int(steps),
         "threads": threads,
-        "kernel": kernel,
+        "kernel": sim.scene.kernel,
         "terms": list(terms),
         "neighbours_mean": round(sim.neighbours_mean, 2),
         "step_s_median": float(np.median(times)),
-        "particle_steps_per_s": pos.shape[0] * steps / total,
+        "particle_steps_per_s": sim.state.n * steps / total,
         "setup_s": setup_s,
         "search_share": search_s[0] / total,
         "skin": skin,

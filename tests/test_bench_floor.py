@@ -1,0 +1,53 @@
+"""The floors of ``benchmarks/bench_floor.py`` read what the step's passes read (nothing timed)."""
+
+from __future__ import annotations
+
+import importlib.util
+from pathlib import Path
+
+import numpy as np
+
+from pipeline.sph.bench import bench_simulation
+from pipeline.sph.neighbours import Grid, bin_particles
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _load(name: str):
+    spec = importlib.util.spec_from_file_location(name, ROOT / "benchmarks" / f"{name}.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def _row_sums(values: np.ndarray, nl) -> np.ndarray:
+    """``sum_k values[i, k]`` over each row's first ``count[i]`` entries."""
+    filled = np.arange(nl.index.shape[1])[None, :] < nl.count[:, None]
+    return np.where(filled, values, 0.0).sum(axis=1)
+
+
+def test_the_floors_visit_the_same_neighbours_and_fields_as_the_passes():
+    bf = _load("bench_floor")
+    sim = bench_simulation(particles=900, threads=1)
+    sim.step()
+    st, s = sim.state, sim.scene
+    nl = sim.search.build(st.x, st.y, st.active)
+    safe = np.where(np.arange(nl.index.shape[1])[None, :] < nl.count[:, None], nl.index, 0)
+    # the scan counts, for every particle, the neighbours the search lists
+    g = Grid.for_box(s.box, s.h, sim.periodic)
+    start, order, _ = bin_particles(st.x, st.y, st.active, g.xmin, g.ymin, g.cx, g.cy, g.nx, g.ny)
+    counted = np.empty(st.n, np.int64)
+    bf.scan_floor(st.x[order], st.y[order], start, g.nx, g.ny, *sim.lengths, (2 * s.h) ** 2, counted)
+    np.testing.assert_array_equal(counted, nl.count[order])
+    assert 18 < nl.count.mean() < 22
+    # the density floor is the summation density less its self term
+    out = np.empty(st.n)
+    bf.gather1_floor(st.m, nl.index, nl.w, nl.count, out)
+    np.testing.assert_allclose(out, st.rho - st.m * sim._w0, rtol=1e-12)
+    # the strain rate's five fields and the forces' eleven, weighted by F
+    five = (st.x, st.y, st.u, st.v, st.m / st.rho)
+    bf.gather5_floor(*five, nl.index, nl.f, nl.count, out)
+    np.testing.assert_allclose(out, _row_sums(nl.f * sum(a[safe] for a in five), nl), rtol=1e-10)
+    eleven = (st.x, st.y, st.u, st.v, st.m, st.rho, st.p, sim.c, sim.exx, sim.exy, sim.eyy)
+    bf.gather11_floor(*eleven, nl.index, nl.f, nl.count, out)
+    np.testing.assert_allclose(out, _row_sums(nl.f * sum(a[safe] for a in eleven), nl), rtol=1e-10)
