@@ -42,7 +42,7 @@ from bench_sph import pysph_python, run_pysph  # noqa: E402
 
 from pipeline.sph import equations as eq  # noqa: E402
 from pipeline.sph.bench import bench_simulation  # noqa: E402
-from pipeline.sph.neighbours import Grid, bin_particles  # noqa: E402
+from pipeline.sph.neighbours import Grid, bin_particles, wrap_cell  # noqa: E402
 
 
 @numba.njit(cache=True, parallel=True, fastmath=True)
@@ -56,23 +56,9 @@ def scan_floor(xs, ys, start, nx, ny, lx, ly, r2max, out):
             yi = ys[s]
             cnt = 0
             for oy in range(-1, 2):
-                jy = iy + oy
-                sy = 0.0
-                if jy < 0:  # the wrapped cell's particles lie a box length away
-                    jy += ny
-                    sy = ly
-                elif jy >= ny:
-                    jy -= ny
-                    sy = -ly
+                jy, sy = wrap_cell(iy + oy, ny, ly)
                 for ox in range(-1, 2):
-                    jx = ix + ox
-                    sx = 0.0
-                    if jx < 0:
-                        jx += nx
-                        sx = lx
-                    elif jx >= nx:
-                        jx -= nx
-                        sx = -lx
+                    jx, sx = wrap_cell(ix + ox, nx, lx)
                     cc = jy * nx + jx
                     for q in range(start[cc], start[cc + 1]):
                         dx = xi - xs[q] + sx

@@ -2,22 +2,11 @@
 
 from __future__ import annotations
 
-import importlib.util
-from pathlib import Path
-
 import numpy as np
 
+from benchmark_scripts import load_benchmark
 from pipeline.sph.bench import bench_simulation
 from pipeline.sph.neighbours import Grid, bin_particles
-
-ROOT = Path(__file__).resolve().parents[1]
-
-
-def _load(name: str):
-    spec = importlib.util.spec_from_file_location(name, ROOT / "benchmarks" / f"{name}.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
 
 
 def _row_sums(values: np.ndarray, nl) -> np.ndarray:
@@ -27,7 +16,7 @@ def _row_sums(values: np.ndarray, nl) -> np.ndarray:
 
 
 def test_the_floors_visit_the_same_neighbours_and_fields_as_the_passes():
-    bf = _load("bench_floor")
+    bf = load_benchmark("bench_floor")
     sim = bench_simulation(particles=900, threads=1)
     sim.step()
     st, s = sim.state, sim.scene

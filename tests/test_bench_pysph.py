@@ -7,27 +7,17 @@ separate venv and rebuilds our scene with numpy alone, so a change to
 
 from __future__ import annotations
 
-import importlib.util
 import math
-from pathlib import Path
 
 import numpy as np
 
+from benchmark_scripts import load_benchmark
 from pipeline.sph.kernels import kernel_value
 from pipeline.sph.setup import lattice, lattice_density
 
-ROOT = Path(__file__).resolve().parents[1]
-
-
-def _load(name: str):
-    spec = importlib.util.spec_from_file_location(name, ROOT / "benchmarks" / f"{name}.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
-
 
 def test_pysph_side_builds_our_scene():
-    bp = _load("bench_pysph")
+    bp = load_benchmark("bench_pysph")
     for n in (400, 2500, 2600):
         pos, side = bp.scene_positions(n)
         s = max(3, int(math.ceil(math.sqrt(n))))
@@ -43,7 +33,7 @@ def test_pysph_side_builds_our_scene():
 
 
 def test_side_by_side_without_pysph_says_how_to_install(capsys, tmp_path):
-    bs = _load("bench_sph")
+    bs = load_benchmark("bench_sph")
     assert bs.side_by_side(None, 400, 1, 1, [1]) is None
     assert bs.side_by_side(tmp_path / "no-python", 400, 1, 1, [1]) is None
     out = capsys.readouterr().out

@@ -132,6 +132,25 @@ def _kernel_row(kid, i, n, inv_h, alpha, h, gscale, wv, fv):
         fv[i, kk] = f
 
 
+@numba.njit(cache=True, inline="always")
+def wrap_cell(j, n, length):
+    """A periodic axis's cell index ``j`` (one beyond either end at most) brought into ``0..n-1``.
+
+    Returns ``(j, shift)``: ``shift`` is added to a particle's distance to those in cell ``j``
+    (a cell wrapped from the far end lies a box ``length`` away).
+
+    Examples
+    --------
+    >>> wrap_cell(-1, 10, 25.0), wrap_cell(10, 10, 25.0), wrap_cell(4, 10, 25.0)
+    ((9, 25.0), (0, -25.0), (4, 0.0))
+    """
+    if j < 0:
+        return j + n, length
+    if j >= n:
+        return j - n, -length
+    return j, 0.0
+
+
 @lru_cache(maxsize=None)
 def _search_pass(kid: int, px: bool, py: bool, kernel: bool = True):
     """Compile the neighbour search for one kernel and periodicity (constants).
@@ -162,26 +181,14 @@ def _search_pass(kid: int, px: bool, py: bool, kernel: bool = True):
                 jy = iy + dy_
                 sy = 0.0  # periodic shift of the whole cell row: no per-pair wrapping
                 if PY:
-                    if jy < 0:
-                        jy += ny
-                        sy = ly
-                    elif jy >= ny:
-                        jy -= ny
-                        sy = -ly
+                    jy, sy = wrap_cell(jy, ny, ly)
                 elif jy < 0 or jy >= ny:
                     continue
                 row = jy * nx
                 if PX and (ix == 0 or ix == nx - 1):
                     # the row wraps: scan its three cells one by one, each with its shift
                     for dx_ in range(-1, 2):
-                        jx = ix + dx_
-                        sx = 0.0
-                        if jx < 0:
-                            jx += nx
-                            sx = lx
-                        elif jx >= nx:
-                            jx -= nx
-                            sx = -lx
+                        jx, sx = wrap_cell(ix + dx_, nx, lx)
                         s0, s1 = start[row + jx], start[row + jx + 1]
                         if dy_ == 0 and dx_ == 0:  # its own cell: all but its own slot
                             c = _scan(i, xi, yi, sx, sy, s0, p, xs, ys, order, r2max, index, wv, c, k)
