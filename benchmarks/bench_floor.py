@@ -20,7 +20,8 @@ neighbour list, one array per field) can be faster:
 taken as it is on both sides. The floor step is the floors plus the rest. With PySPH installed
 (``make bench-pysph``), its step on the same scene is timed in the same run (``bench_pysph.py``),
 and ``PySPH / floor`` is the most any code of this layout could gain over it here. Each entry is
-the median over ``--rounds`` rounds of the median of 5 calls, in ms; in each round our four passes run\nin sequence five times, as a step runs them, then the four floors the same way, then five steps.
+the median over ``--rounds`` rounds of the median of 5 calls, in ms; in each round our four passes run
+in sequence five times, as a step runs them, then the four floors the same way, then five steps.
 """
 
 from __future__ import annotations
@@ -38,7 +39,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))  # bench_sph, also when this file is loaded from elsewhere
 
-from bench_sph import pysph_python, run_pysph  # noqa: E402
+from bench_sph import PYSPH_HINT, pysph_python, run_pysph  # noqa: E402
 
 from pipeline.sph import equations as eq  # noqa: E402
 from pipeline.sph.bench import bench_simulation  # noqa: E402
@@ -181,7 +182,8 @@ def main() -> int:
         print("bench_floor: error: need --particles >= 100, --rounds >= 1 and thread counts >= 1", file=sys.stderr)
         return 2
     python = None if a.no_pysph else pysph_python(a.pysph_python)
-    if python is not None and not Path(python).exists():
+    if not a.no_pysph and (python is None or not Path(python).exists()):
+        print(f"no PySPH, so no PySPH column: {PYSPH_HINT}")
         python = None
     if python is not None:
         run_pysph(python, 400, 1, 1)  # PySPH compiles its generated code on a first run
