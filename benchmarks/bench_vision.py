@@ -9,8 +9,8 @@ Uses the bundled plain photos of ``data/hands`` (``asl_*.jpg``) resized to
 with decoding from JPEG), then the bundled indoor photos (``indoor_*.jpg``,
 640x480) and the detector's own share (resize, network, decoding).
 ``--against REF`` (a git commit or branch) also times that commit's vision
-stage, alternating call by call in this one process, and prints the ratio:
-on a noisy machine the only comparison that holds.
+stage, alternating call by call in this one process, and prints the ratios
+(plain photos, indoor photos): on a noisy machine the only comparison that holds.
 """
 
 from __future__ import annotations
@@ -40,9 +40,16 @@ DATA = ROOT / "data" / "hands"
 
 
 def perceive_at(ref: str, into: Path):
-    """``perceive`` of the package as it was at git ``ref``, imported as ``pipeline_ref``."""
+    """``perceive`` of the package as it was at git ``ref``, imported as ``pipeline_ref``.
+
+    Its networks come from ``ref`` too (``data/models``, where the package looks for them):
+    without them the reference's ``auto`` segmenter falls back to the classical path and the
+    comparison is not of like with like (before the 12th session it was, from the detector on).
+    """
     try:
-        blob = subprocess.run(["git", "-C", str(ROOT), "archive", ref, "pipeline"], check=True,
+        files = subprocess.run(["git", "-C", str(ROOT), "ls-tree", "--name-only", ref, "data/models/"],
+                               check=True, capture_output=True, text=True).stdout.split()
+        blob = subprocess.run(["git", "-C", str(ROOT), "archive", ref, "pipeline", *files], check=True,
                               capture_output=True).stdout
     except subprocess.CalledProcessError as e:
         raise SystemExit(f"bench_vision: cannot read {ref!r} from git: {e.stderr.decode().strip()}")
@@ -99,18 +106,22 @@ def main() -> int:
     if det:
         print(f"  the detector alone (resize, network, decoding) median {1e3 * statistics.median(det):6.2f} ms")
     if ref is not None:
-        ref(photos[0])
-        now, then = [], []
-        for _ in range(a.repeats):
-            for img in photos:
-                for f, out in ((lambda x: perceive(x, segmenter=seg), now), (ref, then)):
-                    t = time.perf_counter()
-                    f(img)
-                    out.append(time.perf_counter() - t)
+        for img in (photos[0], *indoor[:1]):
+            ref(img)
+        for name, imgs in (("plain", photos), ("indoor", indoor)):
+            now, then = [], []
+            pair = ((lambda x: perceive(x, segmenter=seg), now), (ref, then))
+            for rep in range(a.repeats):
+                for img in imgs:
+                    for f, out in (pair if rep % 2 == 0 else pair[::-1]):  # each goes first half the time
+                        t = time.perf_counter()
+                        f(img)
+                        out.append(time.perf_counter() - t)
+            if now:
+                m_now, m_then = statistics.median(now), statistics.median(then)
+                print(f"  interleaved, {name} photos: this tree {1e3 * m_now:6.2f} ms, {a.against} {1e3 * m_then:6.2f} ms, "
+                      f"ratio {m_now / m_then:.3f}")
         tmp.cleanup()
-        m_now, m_then = statistics.median(now), statistics.median(then)
-        print(f"  interleaved: this tree {1e3 * m_now:6.2f} ms, {a.against} {1e3 * m_then:6.2f} ms, "
-              f"ratio {m_now / m_then:.3f}")
     return 0
 
 
