@@ -3,7 +3,7 @@
 Usage::
 
     python benchmarks/eval_vision.py DATASET_DIR [--limit K] [--out DIR] [--work-side N] [--method tutorial]
-        [--segmenter auto|learned|learned-colour|classical] [--sessions S1,S2] [--paint-out]
+        [--segmenter auto|learned|learned-colour|classical] [--no-count-network] [--sessions S1,S2] [--paint-out]
 
 ``DATASET_DIR/labels.csv`` has columns ``file`` and ``finger_count`` (``none``:
 no hand in view; empty: not labelled, the photo then counts only for its
@@ -20,7 +20,9 @@ and the median time per image; writes ``DIR/vision_eval.csv``.
 
 ``--sessions`` keeps only those sessions (the held-out ones of the detector's
 training: ``55,996``); ``--paint-out`` paints every labelled box out of its
-photo (:func:`cv2.inpaint`, the hands-free rooms that measure "no hand").
+photo (:func:`cv2.inpaint`, the hands-free rooms that measure "no hand");
+``--no-count-network`` leaves the learned path's count to the geometry (the count
+network does not run: the version before it, for comparison).
 """
 
 from __future__ import annotations
@@ -39,7 +41,22 @@ import numpy as np  # noqa: E402
 
 from pipeline.errors import FluidhandError  # noqa: E402
 from pipeline.vision import load_image, perceive  # noqa: E402
-from pipeline.vision.segmenters import Learned  # noqa: E402
+from pipeline.vision.segmenters import Learned, choose  # noqa: E402
+
+
+class WithoutCounter:
+    """The segmenter ``method`` would choose, its learned path without the finger-count network."""
+
+    name = "without-counter"
+
+    def __init__(self, method: str):
+        self.method = method
+
+    def find(self, rgb, binary, work_side):
+        chosen = choose(binary, "learned" if self.method == "learned-colour" else self.method)
+        if isinstance(chosen, Learned):
+            chosen = Learned(masker=None if self.method == "learned-colour" else "default", counter=None)
+        return chosen.find(rgb, binary, work_side)
 from tutorial_counter import count_fingers  # noqa: E402
 from tables import write_csv  # noqa: E402
 
@@ -112,6 +129,8 @@ def main() -> int:
                     help="tutorial: the fixed-threshold baseline of benchmarks/tutorial_counter.py")
     ap.add_argument("--segmenter", choices=("auto", "learned", "learned-colour", "classical"), default="auto",
                     help="learned-colour: the detector's crop cut by the colour score, without the mask network")
+    ap.add_argument("--no-count-network", action="store_true",
+                    help="the learned path without the finger-count network: the geometry's count")
     ap.add_argument("--sessions", default=None, help="comma-separated sessions to keep")
     ap.add_argument("--paint-out", action="store_true", help="paint the labelled boxes out: empty rooms")
     a = ap.parse_args()
@@ -133,6 +152,8 @@ def main() -> int:
     kw = {"work_side": a.work_side} if a.work_side else {}
     if a.method == "fluidhand":
         kw["segmenter"] = Learned(masker=None) if a.segmenter == "learned-colour" else a.segmenter
+        if a.no_count_network:
+            kw["segmenter"] = WithoutCounter(a.segmenter)
     for r in rows:
         path = a.dataset / r["file"]
         truth = truth_of(r, a.paint_out)
@@ -183,6 +204,7 @@ def main() -> int:
                          "palm_in_box": inside, "box_iou": round(biou, 4),
                          "path": "" if hand is None else hand.path,
                          "detection": "" if hand is None or hand.detection is None else round(hand.detection, 3),
+                         "network_count": "" if hand is None or hand.network_count is None else hand.network_count,
                          "ms": round(1e3 * times[-1], 2)})
     n = sum(conf.values())
     print(f"dataset {a.dataset}  images {len(rows)}  (finger count scored on {n})"

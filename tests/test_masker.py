@@ -245,3 +245,5 @@ def test_an_upright_answer_gives_way_to_a_turn_only_when_the_turn_is_surer(up, t
     assert sure == pytest.approx(turned if taken else up, abs=1e-6)
     assert int((prob > 0.5).sum()) == int((m.predict(None, None, taken) > 0.5).sum())  # that turn's own answer
     assert m.sure_of(np.zeros((10, 10, 3), np.uint8), (0, 0, 10, 10)) == (sure >= SURE_MASK)  # the detector's judge
+    m.runs = []
+    assert m.surest_turn(np.zeros((10, 10, 3), np.uint8), (0, 0, 10, 10))[1:] == (sure, taken)  # and at which turn

@@ -83,6 +83,11 @@ def inpaint_boxes(img: np.ndarray, boxes: np.ndarray, grow: float = 0.15) -> np.
 
 def digit_hands(root: Path, every: int = 2) -> list[tuple[np.ndarray, np.ndarray]]:
     """``(rgb, alpha)`` cut-outs of every ``every``-th plain photo (mask by the classical stage, wrist kept)."""
+    return [(rgb, alpha) for rgb, alpha, _ in counted_digit_hands(root, every)]
+
+
+def counted_digit_hands(root: Path, every: int = 2) -> list[tuple[np.ndarray, np.ndarray, int]]:
+    """:func:`digit_hands` with each photo's labelled finger count: ``(rgb, alpha, count)``."""
     from pipeline.errors import FluidhandError
     from pipeline.vision.io import load_image
     from pipeline.vision.segment import segment
@@ -99,7 +104,7 @@ def digit_hands(root: Path, every: int = 2) -> list[tuple[np.ndarray, np.ndarray
         ys, xs = np.nonzero(m)
         x0, x1, y0, y1 = xs.min(), xs.max() + 1, ys.min(), ys.max() + 1
         alpha = cv2.GaussianBlur(m.astype(np.float32), (5, 5), 1.0)[y0:y1, x0:x1]
-        out.append((rgb[y0:y1, x0:x1].copy(), alpha))
+        out.append((rgb[y0:y1, x0:x1].copy(), alpha, int(r["finger_count"])))
     return out
 
 

@@ -59,7 +59,7 @@ def pseudo_masks(root: Path, records: list[dict]) -> list[dict]:
     from pipeline.vision.perceive import finger_features
     from pipeline.vision.segmenters import Learned
 
-    cutter = Learned(detector=object(), fallback=object(), masker=None)  # only its cut() is used
+    cutter = Learned(detector=object(), fallback=object(), masker=None, counter=None)  # only its cut() is used
     out = []
     for i, r in enumerate(records):
         rgb = cv2.cvtColor(cv2.imread(str(root / r["file"])), cv2.COLOR_BGR2RGB)
@@ -111,8 +111,47 @@ def _warp_mask(m: np.ndarray, M: np.ndarray) -> np.ndarray:
                            borderMode=cv2.BORDER_CONSTANT, borderValue=0) > 0.5).astype(np.float32)
 
 
-def _paste(rng, room: np.ndarray, hand: tuple[np.ndarray, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
-    """A hand cut-out pasted into ``room`` at a random size, place and angle: image and 0/1 mask."""
+#: share of composites centred on a skin-coloured pixel of the room (a face, an arm) where it has one
+#: (``--skin-share``): the hands in front of a face that the colour stage's pseudo-masks miss.
+SKIN_SHARE = 0.0
+#: share of composites smeared by a motion blur, hand and alpha together (``--motion-share``).
+MOTION_SHARE = 0.0
+
+
+def skin_points(room: np.ndarray, most: int = 400, seed: int = 0) -> np.ndarray:
+    """Up to ``most`` (x, y) pixels of ``room`` (RGB) with a broadly skin-like colour (YCrCb box), eroded.
+
+    Where a composite is centred so that it lies over a face or an arm: the hardest background.
+    """
+    ycc = cv2.cvtColor(room, cv2.COLOR_RGB2YCrCb)
+    m = cv2.inRange(ycc, (40, 138, 77), (245, 178, 127))
+    m = cv2.erode(m, np.ones((9, 9), np.uint8))
+    ys, xs = np.nonzero(m)
+    if xs.size == 0:
+        return np.zeros((0, 2), np.float32)
+    pick = np.random.default_rng(seed).choice(xs.size, min(most, xs.size), replace=False)
+    return np.stack([xs[pick], ys[pick]], 1).astype(np.float32)
+
+
+def motion_blur(rng, rgb: np.ndarray, alpha: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``rgb`` premultiplied by ``alpha`` and ``alpha`` smeared along one random direction, 4-20 px."""
+    n = int(rng.integers(4, 21))
+    k = np.zeros((n, n), np.float32)
+    k[n // 2] = 1.0
+    k = cv2.warpAffine(k, cv2.getRotationMatrix2D(((n - 1) / 2, (n - 1) / 2), rng.uniform(0, 180), 1.0), (n, n))
+    k /= max(k.sum(), 1e-6)
+    pre = cv2.filter2D(rgb.astype(np.float32) * alpha[..., None], -1, k)
+    a = cv2.filter2D(alpha, -1, k)
+    return pre / np.maximum(a, 1e-3)[..., None], a
+
+
+def _paste(rng, room: np.ndarray, hand: tuple[np.ndarray, np.ndarray], skin: np.ndarray | None = None,
+           skin_share: float = 0.0, motion_share: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """A hand cut-out pasted into ``room`` at a random size, place and angle: image and 0/1 mask.
+
+    With probability ``skin_share`` (where ``skin`` has points) the hand is centred on one of the
+    room's skin-coloured pixels; with probability ``motion_share`` it is smeared by :func:`motion_blur`.
+    """
     rgb, alpha = hand
     h, w = room.shape[:2]
     s = rng.uniform(0.25, 0.75) * h / rgb.shape[0]
@@ -121,10 +160,15 @@ def _paste(rng, room: np.ndarray, hand: tuple[np.ndarray, np.ndarray]) -> tuple[
     if rng.random() < 0.5:
         A[0] *= -1
     centre = np.array([rng.uniform(0.2, 0.8) * w, rng.uniform(0.3, 0.85) * h])
+    if skin_share > 0 and skin is not None and len(skin) and rng.random() < skin_share:  # no draw at 0
+        centre = skin[int(rng.integers(len(skin)))] + rng.normal(0, 0.05 * h, 2)
     t = centre - A @ np.array([rgb.shape[1] / 2, rgb.shape[0] / 2])
     M = np.hstack([A, t[:, None]]).astype(np.float32)
     warped = cv2.warpAffine(rgb, M, (w, h), flags=cv2.INTER_LINEAR)
-    al = cv2.warpAffine(alpha, M, (w, h), flags=cv2.INTER_LINEAR)[..., None]
+    al = cv2.warpAffine(alpha, M, (w, h), flags=cv2.INTER_LINEAR)
+    if motion_share > 0 and rng.random() < motion_share:
+        warped, al = motion_blur(rng, warped, al)
+    al = al[..., None]
     gain = np.clip(rng.normal(1.0, 0.15) * (room.mean() / 255.0 + 0.5), 0.5, 1.4)
     img = room.astype(np.float32) * (1 - al) + np.clip(warped.astype(np.float32) * gain, 0, 255) * al
     return img.astype(np.uint8), (al[..., 0] > 0.5).astype(np.uint8)
@@ -134,23 +178,26 @@ class MaskSampler:
     """Draws ``(crop uint8 SIDE x SIDE x 3, target float32 (SIDE, SIDE), weight float32 (SIDE, SIDE))``."""
 
     def __init__(self, indoor_root: Path, digits_root: Path, records: list[dict], mix=(0.5, 0.4, 0.1),
-                 turn: float = TURN_SHARE):
-        self.turn = turn
-        self.imgs, self.rooms = [], []
+                 turn: float = TURN_SHARE, skin_share: float = SKIN_SHARE, motion_share: float = MOTION_SHARE):
+        self.turn, self.skin_share, self.motion_share = turn, skin_share, motion_share
+        self.imgs, self.rooms, self.skin = [], [], []
         for r in records:
             img = cv2.cvtColor(cv2.imread(str(indoor_root / r["file"])), cv2.COLOR_BGR2RGB)
             self.imgs.append(img)
             self.rooms.append(paint_out(img, r["boxes"]))
+            self.skin.append(skin_points(self.rooms[-1]) if skin_share > 0 else None)
         self.pseudo = pseudo_masks(indoor_root, records)
         self.hands = digit_hands(digits_root)
         self.mix = np.cumsum(mix) / np.sum(mix)
 
-    def _room(self, rng) -> np.ndarray:
+    def _room(self, rng) -> tuple[np.ndarray, np.ndarray | None]:
+        """A training room and its skin-coloured points (None for a plain wall)."""
         if rng.random() < 0.1:  # a plain wall, maybe coloured, with a brightness ramp
             col = rng.uniform(90, 250, 3) if rng.random() < 0.4 else np.full(3, rng.uniform(150, 250))
             ramp = np.linspace(rng.uniform(0.8, 1.0), rng.uniform(0.9, 1.1), 480)[:, None, None]
-            return np.clip(np.broadcast_to(col, (480, 640, 3)) * ramp, 0, 255).astype(np.uint8)
-        return self.rooms[int(rng.integers(len(self.rooms)))]
+            return np.clip(np.broadcast_to(col, (480, 640, 3)) * ramp, 0, 255).astype(np.uint8), None
+        i = int(rng.integers(len(self.rooms)))
+        return self.rooms[i], self.skin[i]
 
     def sample(self, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         u = rng.random()
@@ -163,14 +210,16 @@ class MaskSampler:
             valid[max(0, y0):max(0, y1), max(0, x0):max(0, x1)] = 1
             target, weight = _warp_mask(p["mask"], M), _warp_mask(valid, M)
         elif u < self.mix[1]:
-            img, m = _paste(rng, self._room(rng), self.hands[int(rng.integers(len(self.hands)))])
+            room, skin = self._room(rng)
+            img, m = _paste(rng, room, self.hands[int(rng.integers(len(self.hands)))], skin,
+                            self.skin_share, self.motion_share)
             ys, xs = np.nonzero(m)
             if xs.size < 30:
                 return self.sample(rng)
             M = jittered_affine(rng, (xs.min(), ys.min(), xs.max() + 1, ys.max() + 1), self.turn)
             target, weight = _warp_mask(m, M), _warp_mask(np.ones(m.shape, np.uint8), M)
         else:
-            img = self._room(rng)
+            img = self._room(rng)[0]
             h, w = img.shape[:2]
             bw, bh = rng.uniform(0.12, 0.45) * w, rng.uniform(0.2, 0.7) * h
             x0, y0 = rng.uniform(0, w - bw), rng.uniform(0, h - bh)

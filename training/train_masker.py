@@ -34,7 +34,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from masker_data import TURN_SHARE, MaskSampler, pseudo_masks  # noqa: E402
+from masker_data import MOTION_SHARE, SKIN_SHARE, TURN_SHARE, MaskSampler, pseudo_masks  # noqa: E402
 from train_detector import arguments, dws, finish, prefetched, prepare  # noqa: E402
 
 from pipeline.vision.masker import SIDE, crop, crop_affine, to_blob  # noqa: E402
@@ -129,12 +129,16 @@ def validate(model: MaskNet, root: Path, recs: list[dict]) -> None:
     model.train()
 
 
-def export(model: MaskNet, out: Path) -> None:
-    """Write the ONNX file and the reference crop/probability; check ``cv2.dnn`` against torch."""
+def export(model: nn.Module, out: Path, stem: str = "hand_mask", output: str = "mask") -> None:
+    """Write ``STEM.onnx`` (a network over :func:`crop` blobs) and ``STEM_reference.npz``; check ``cv2.dnn``.
+
+    The reference is a crop of a bundled photo and what torch gave for it (key ``output``),
+    which the tests compare ``cv2.dnn``'s answer against.
+    """
     model.eval()
-    onnx_path = out / "hand_mask.onnx"
+    onnx_path = out / f"{stem}.onnx"
     torch.onnx.export(model, (torch.zeros(1, 3, SIDE, SIDE),), str(onnx_path), dynamo=False, opset_version=13,
-                      input_names=["image"], output_names=["mask"], do_constant_folding=True)
+                      input_names=["image"], output_names=[output], do_constant_folding=True)
     rgb = cv2.cvtColor(cv2.imread(str(REFERENCE_PHOTO)), cv2.COLOR_BGR2RGB)
     h, w = rgb.shape[:2]
     small = crop(rgb, crop_affine((0.15 * w, 0.1 * h, 0.85 * w, 0.95 * h)))
@@ -143,9 +147,33 @@ def export(model: MaskNet, out: Path) -> None:
         prob = model(torch.from_numpy(blob)).numpy()
     net = cv2.dnn.readNetFromONNX(str(onnx_path))
     net.setInput(blob)
-    err = np.abs(net.forward("mask") - prob).max()
-    np.savez_compressed(out / "hand_mask_reference.npz", image=small, mask=prob)
+    err = np.abs(net.forward(output) - prob).max()
+    np.savez_compressed(out / f"{stem}_reference.npz", image=small, **{output: prob})
     print(f"\nwrote {onnx_path} ({onnx_path.stat().st_size / 1024:.0f} KB); cv2.dnn vs torch max |diff| {err:.2e}")
+
+
+def optimiser(model: nn.Module, a) -> tuple:
+    """AdamW and its one-cycle schedule over ``a.steps`` (peak ``a.lr``), and the weights' moving average (a copy)."""
+    opt = torch.optim.AdamW(model.parameters(), lr=a.lr, weight_decay=1e-4)
+    sched = torch.optim.lr_scheduler.OneCycleLR(opt, max_lr=a.lr, total_steps=a.steps, pct_start=0.05)
+    return opt, sched, copy.deepcopy(model)
+
+
+def step_averaged(opt, sched, loss: torch.Tensor, model: nn.Module, ema: nn.Module, step: int, decay: float) -> None:
+    """One optimiser and schedule step on ``loss``, then ``ema`` moved towards ``model`` (the exported weights).
+
+    The average's decay ramps up to ``decay`` over the first steps; buffers (batch-norm statistics) are copied.
+    """
+    opt.zero_grad()
+    loss.backward()
+    opt.step()
+    sched.step()
+    with torch.no_grad():
+        d = min(decay, (1 + step) / (10 + step))
+        for pe, pm in zip(ema.parameters(), model.parameters()):
+            pe.mul_(d).add_(pm.detach(), alpha=1 - d)
+        for be, bm in zip(ema.buffers(), model.buffers()):
+            be.copy_(bm)
 
 
 def dump_samples(sampler: MaskSampler, seed: int, path: Path, n: int = 16) -> None:
@@ -168,6 +196,10 @@ def main() -> int:
     ap.add_argument("--samples", type=Path, default=None, help="write a grid of training samples to this PNG")
     ap.add_argument("--turn-share", type=float, default=TURN_SHARE,
                     help="share of crops turned by any angle (default %(default)s; the others within 12 degrees)")
+    ap.add_argument("--skin-share", type=float, default=SKIN_SHARE,
+                    help="share of pasted hands centred on a skin-coloured pixel of the room (default %(default)s)")
+    ap.add_argument("--motion-share", type=float, default=MOTION_SHARE,
+                    help="share of pasted hands smeared by a motion blur (default %(default)s)")
     a = ap.parse_args()
     ready = prepare(a, "train_masker")
     if ready is None:
@@ -175,7 +207,8 @@ def main() -> int:
     indoor, digits, train, val = ready
     val_sessions = set(a.val_sessions.split(","))
     t0 = time.time()
-    sampler = MaskSampler(indoor, digits, train, tuple(float(v) for v in a.mix.split(",")), a.turn_share)
+    sampler = MaskSampler(indoor, digits, train, tuple(float(v) for v in a.mix.split(",")), a.turn_share,
+                          a.skin_share, a.motion_share)
     n_hands = sum(len(r["counts"]) for r in train)
     print(f"train photos {len(train)} ({len({r['session'] for r in train})} sessions), held out {len(val)} "
           f"(sessions {sorted(val_sessions)}); pseudo-masks {len(sampler.pseudo)} of {n_hands} hands, "
@@ -184,27 +217,16 @@ def main() -> int:
         dump_samples(sampler, a.seed, a.samples)
     model = MaskNet()
     print(f"parameters {sum(p.numel() for p in model.parameters()):,}")
-    opt = torch.optim.AdamW(model.parameters(), lr=a.lr, weight_decay=1e-4)
-    sched = torch.optim.lr_scheduler.OneCycleLR(opt, max_lr=a.lr, total_steps=a.steps, pct_start=0.05)
+    opt, sched, ema = optimiser(model, a)  # the exported weights: the moving average (steadier run to run)
     global _SAMPLER
     _SAMPLER = sampler
     pool = multiprocessing.get_context("fork").Pool(1)  # draws the next batches while this process trains
     jobs = prefetched(pool, _batch_job, a.steps, a.seed, a.batch)
-    ema = copy.deepcopy(model)  # the exported weights: an exponential moving average (steadier run to run)
     t0, run = time.time(), []
     for step, (x, t, w) in enumerate(jobs):
         bce, dice = loss_fn(model.logits(x), t, w)
         loss = bce + 0.5 * dice
-        opt.zero_grad()
-        loss.backward()
-        opt.step()
-        sched.step()
-        with torch.no_grad():
-            d = min(a.ema, (1 + step) / (10 + step))
-            for pe, pm in zip(ema.parameters(), model.parameters()):
-                pe.mul_(d).add_(pm.detach(), alpha=1 - d)
-            for be, bm in zip(ema.buffers(), model.buffers()):
-                be.copy_(bm)
+        step_averaged(opt, sched, loss, model, ema, step, a.ema)
         run.append([loss.item(), bce.item(), dice.item()])
         if (step + 1) % 250 == 0 or step in (0, 49):
             m = np.mean(run[-250:], axis=0)

@@ -316,15 +316,27 @@ def split_pressed(tips_widths: list[tuple["Tip", float]], p: Palm) -> list["Tip"
     out = []
     for t, wd in tips_widths:
         if np.isfinite(wd) and wd >= PRESSED_WIDTHS * typical:
-            # across the finger: perpendicular to its direction from the palm centre
-            d = (t.point - p.center) / max(np.hypot(*(t.point - p.center)), 1e-9)
-            off = PRESSED_OFFSET * wd * p.radius * np.array([-d[1], d[0]])
-            da = PRESSED_OFFSET * wd / max(t.reach, 1e-9)
-            out.append(Tip(t.point - off, t.reach, t.prominence, t.angle - da))
-            out.append(Tip(t.point + off, t.reach, t.prominence, t.angle + da))
+            out += halves(t, wd, p)
         else:
             out.append(t)
     return sorted(out, key=lambda u: u.angle)
+
+
+def halves(t: Tip, width: float, p: Palm) -> list[Tip]:
+    """Tip ``t`` of a finger ``width`` palm radii wide as two pressed fingers' tips, :data:`PRESSED_OFFSET` aside.
+
+    Examples
+    --------
+    >>> p = Palm(np.zeros(2), 10.0, np.array([0.0, 1.0]))
+    >>> [u.point.round(1).tolist() for u in halves(Tip(np.array([0.0, -30.0]), 3.0, 1.0, 0.0), 0.8, p)]
+    [[-2.0, -30.0], [2.0, -30.0]]
+    """
+    # across the finger: perpendicular to its direction from the palm centre
+    d = (t.point - p.center) / max(np.hypot(*(t.point - p.center)), 1e-9)
+    off = PRESSED_OFFSET * width * p.radius * np.array([-d[1], d[0]])
+    da = PRESSED_OFFSET * width / max(t.reach, 1e-9)
+    return [Tip(t.point - off, t.reach, t.prominence, t.angle - da),
+            Tip(t.point + off, t.reach, t.prominence, t.angle + da)]
 
 
 def drop_short(tips: list[Tip], fraction: float | None = None) -> list[Tip]:

@@ -113,16 +113,22 @@ class Masker(OnnxNet):
         ever rises above the upright one, so whether a box holds a hand (under ``sure``) is
         decided as with turns under ``sure`` alone.
         """
+        prob, best, _ = self.surest_turn(rgb, box, sure, try_below)
+        return prob, best
+
+    def surest_turn(self, rgb: np.ndarray, box: tuple[float, float, float, float],
+                    sure: float = SURE_MASK, try_below: float = TRY_TURNS_BELOW) -> tuple[np.ndarray, float, int]:
+        """:meth:`surest`, and the quarter turns (0-3, anticlockwise) its answer was read at."""
         prob = self.predict(rgb, box)
-        best = confidence(prob)
+        best, turn = confidence(prob), 0
         if best < max(sure, try_below):
             margin = TURN_MARGIN if best >= sure else 0.0
             for k in (1, 3, 2):
                 p = self.predict(rgb, box, quarter_turns=k)
                 c = confidence(p)
                 if c > best + margin:
-                    prob, best = p, c
-        return prob, best
+                    prob, best, turn = p, c, k
+        return prob, best, turn
 
     def sure_of(self, rgb: np.ndarray, box: tuple[float, float, float, float], sure: float = SURE_MASK) -> bool:
         """Whether the network is sure of a hand in ``box``: :meth:`surest`'s confidence is at least ``sure``.

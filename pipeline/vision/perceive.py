@@ -24,8 +24,10 @@ import cv2
 import numpy as np
 
 from . import classify, features
+from .counter import CountReading
 from .features import Tip
 from .io import load_image
+from .recount import tips_for_count
 from .segment import Segmentation, is_binary
 from .segmenters import Found, Segmenter, choose
 from .shape import Finger, HandShape
@@ -77,7 +79,7 @@ def perceive(source: str | Path | np.ndarray, work_side: int = WORK_SIDE,
     watch.lap("load")
     found = find_hand(rgb, work_side, segmenter)
     watch.lap("segment")
-    feats = finger_features(found.seg)
+    feats = finger_features(found.seg, found.count)
     watch.lap("features")
     mask = mask_at_input(found, rgb.shape[:2])
     return hand_shape(found, feats, mask, outline(mask), rgb.shape[:2], watch)
@@ -119,10 +121,16 @@ class Features:
     lines: list[np.ndarray]  # one skeleton polyline per tip, palm -> tip
 
 
-def finger_features(seg: Segmentation) -> Features:
-    """Holes, extended fingertips, the thumb and each finger's skeleton on the segmented hand."""
+def finger_features(seg: Segmentation, count: CountReading | None = None) -> Features:
+    """Holes, extended fingertips, the thumb and each finger's skeleton on the segmented hand.
+
+    With a sure ``count`` (the count network's reading, :attr:`.counter.CountReading.sure`), the
+    tips are made to agree with it (:func:`.recount.tips_for_count`).
+    """
     hole_list = features.holes(seg.hand)
     tips = extended_tips(seg.hand, seg.palm, hole_list)
+    if count is not None and count.sure:
+        tips = tips_for_count(tips, count.count, seg.hand, seg.palm, hole_list)
     lines = finger_polylines(seg.hand, seg.palm.center, [t.point for t in tips])
     side = [i for i, t in enumerate(tips) if t.side_thumb]
     return Features(hole_list, tips, side[0] if side else features.thumb_index(tips), lines)
@@ -223,5 +231,7 @@ def hand_shape(found: Found, feats: Features, mask: np.ndarray, out: Outline, si
         path=found.path,
         detection=None if det is None else det.score,
         detection_box=None if det is None else tuple(round(v, 1) for v in det.box),
+        network_count=None if found.count is None else found.count.count,
+        network_confidence=None if found.count is None else found.count.confidence,
         timings=watch.timings(),
     )

@@ -30,6 +30,7 @@ import cv2
 import numpy as np
 
 from ..errors import NoHandFound
+from .counter import CountReading, Counter, default_counter
 from .detector import NO_HAND_BELOW, Detection, Detector, default_detector
 from .masker import SURE_MASK, Masker, default_masker, onto
 from .segment import Segmentation, segment
@@ -79,7 +80,8 @@ class Found:
 
     ``box`` is the input-pixel rectangle ``(x0, y0, x1, y1)`` the segmented image shows and
     ``scale`` its working pixels per input pixel; ``path`` is ``'classical'`` or ``'learned'``;
-    ``detection`` the detector's find (``None`` when the detector did not run).
+    ``detection`` the detector's find (``None`` when the detector did not run); ``count`` the
+    count network's reading of the detector's box (``None`` when it did not run).
     """
 
     seg: Segmentation
@@ -87,6 +89,7 @@ class Found:
     scale: float
     path: str
     detection: Detection | None = None
+    count: CountReading | None = None
 
 
 class Segmenter(Protocol):
@@ -196,10 +199,11 @@ class Learned:
     name = "learned"
 
     def __init__(self, detector: Detector | None = None, fallback: Segmenter | None = None,
-                 masker: Masker | None | str = "default"):
+                 masker: Masker | None | str = "default", counter: Counter | None | str = "default"):
         self.detector = detector or default_detector()
         self.fallback = fallback or Classical()
         self.masker = default_masker() if masker == "default" else masker
+        self.counter = default_counter() if counter == "default" else counter
 
     def find(self, rgb: np.ndarray, binary: bool, work_side: int) -> Found:
         """Detect, keep a plain photo's classical find, else segment the crop around the box."""
@@ -261,15 +265,18 @@ class Learned:
             return out
 
         roi = None if ROI_GROW is None else grown(ROI_GROW)
-        prob = None
+        prob, turn = None, 0
         if self.masker is not None and self.masker.available:
-            crop_prob, sure = self.masker.surest(rgb, det.box)  # a sideways hand: shown upright too
+            crop_prob, sure, turn = self.masker.surest_turn(rgb, det.box)  # a sideways hand: shown upright too
             if sure < SURE_MASK:
                 raise NoHandHere(f"no hand found: the mask network's confidence in the detector's box, at its "
                                  f"best quarter turn, is {sure:.2f} (below {SURE_MASK})")
             prob = onto(crop_prob, det.box, (cx0, cy0, cx1, cy1), scale, work.shape[:2])
         seg = segment(work, False, roi=roi, grabcut=GRABCUT_ITERATIONS, prior=grown(PRIOR_GROW), score=prob)
-        return Found(seg, (cx0, cy0, cx1, cy1), scale, self.name, det)
+        count = None
+        if self.counter is not None and self.counter.available:
+            count = self.counter.read(rgb, det.box, turn)  # the crop as the mask network saw it
+        return Found(seg, (cx0, cy0, cx1, cy1), scale, self.name, det, count)
 
     def _fallback(self, rgb, binary, work_side, det) -> Found:
         """The fallback segmenter's find, with the detector's ``det`` recorded on it."""

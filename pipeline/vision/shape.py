@@ -74,6 +74,10 @@ class HandShape:
     path, detection, detection_box
         Which segmenter ran (``'learned'`` or ``'classical'``), the detector's confidence
         (0..1) and box, ``None`` when the detector did not run.
+    network_count, network_confidence
+        The count network's reading of the detector's box (0-5) and its probability, ``None``
+        when it did not run; where that probability reaches ``counter.COUNT_SURE`` the fingers
+        were made to agree with it where the mask allowed (:mod:`.recount`).
     """
 
     mask: np.ndarray
@@ -93,6 +97,8 @@ class HandShape:
     path: str = "classical"  # which segmenter ran: 'learned' (detector + crop) or 'classical'
     detection: float | None = None  # the detector's confidence (heat-map peak, 0..1); None: it did not run
     detection_box: tuple[float, float, float, float] | None = None  # its box (x0, y0, x1, y1), input pixels
+    network_count: int | None = None  # the count network's reading of that box; None: it did not run
+    network_confidence: float | None = None  # ... and its probability
     timings: dict = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -192,5 +198,7 @@ class HandShape:
             "path": self.path,
             "detection": None if self.detection is None else round(self.detection, 3),
             "detection_box": None if self.detection_box is None else list(self.detection_box),
+            "network_count": self.network_count,
+            "network_confidence": None if self.network_confidence is None else round(self.network_confidence, 3),
             "timings_ms": {k: round(v * 1e3, 2) for k, v in self.timings.items()},
         }

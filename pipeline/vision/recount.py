@@ -1,0 +1,85 @@
+"""Fingertips made to agree with a finger count read elsewhere (the count network, :mod:`.counter`).
+
+The geometry finds fingertips on the mask; the count network reads the count from
+the photo. Where the network is sure and the two differ, the geometry proposes and
+the count decides, so that the hand's fingers (tips and skeleton) and its count stay
+one thing:
+
+- **fewer** fingers than tips: the ``k`` that reach farthest from the palm are kept
+  (what the geometry over-counts is a wrist, a knuckle or a split lone finger, each
+  shorter than a real finger beside it);
+- **more** fingers than tips: peaks of the radial profile the strict rules turned down
+  (:data:`LOOSE_EXTENDED`, :data:`LOOSE_PROMINENCE`) are added, farthest first; then the
+  widest tips are split in two as pressed fingers (:func:`.features.halves`).
+
+When neither gives enough tips, the tips found stand: the count is never made up
+without a place on the hand to put the finger.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from . import features
+from .features import Palm, Tip
+
+#: The looser radial-profile peaks proposed when the count asks for more fingers: this reach ...
+LOOSE_EXTENDED = 1.3
+#: ... and this prominence (palm radii; the strict rules use ``features.EXTENDED`` and ``PROMINENCE``).
+LOOSE_PROMINENCE = 0.1
+#: A proposed tip closer than this (palm radii) to a tip already kept is the same finger.
+SAME_FINGER = 0.45
+
+
+def tips_for_count(tips: list[Tip], count: int, hand: np.ndarray, p: Palm,
+                   hole_list: list[np.ndarray] | None = None) -> list[Tip]:
+    """``tips`` (ordered by angle) changed to ``count`` tips where the mask allows; ordered by angle.
+
+    Parameters
+    ----------
+    tips : list of Tip
+        The fingertips the geometry found (:func:`.perceive.extended_tips`).
+    count : int
+        The count to agree with, 0-5.
+    hand : (h, w) uint8
+        The hand mask the tips were found on.
+    p : Palm
+        Its palm.
+    hole_list : list of arrays, optional
+        Its real holes (:func:`.features.holes`): a proposed tip curling round one is not a finger.
+
+    Examples
+    --------
+    >>> import cv2
+    >>> hand = np.zeros((200, 200), np.uint8)
+    >>> _ = cv2.circle(hand, (100, 130), 30, 1, -1)
+    >>> _ = cv2.rectangle(hand, (92, 20), (108, 110), 1, -1)
+    >>> p = features.palm(hand)
+    >>> tips = features.fingertips(features.outer_contour(hand), p, mask=hand)
+    >>> len(tips), len(tips_for_count(tips, 0, hand, p))
+    (1, 0)
+    """
+    if not 0 <= count <= 5:
+        raise ValueError(f"tips_for_count: a count of 0-5 fingers, got {count!r}")
+    if count <= len(tips):
+        keep = sorted(tips, key=lambda t: t.reach, reverse=True)[:count]
+        return sorted(keep, key=lambda t: t.angle)
+    out = list(tips)
+    contour = features.outer_contour(hand)
+    loose = features.fingertips(contour, p, extended=LOOSE_EXTENDED, prominence=LOOSE_PROMINENCE, mask=hand)
+    loose = [t for t in loose if not features.closed_by_hole(t, p, hole_list or [])]
+    for t in sorted(loose, key=lambda u: u.reach, reverse=True):
+        if len(out) >= count:
+            break
+        if all(np.hypot(*(t.point - u.point)) >= SAME_FINGER * p.radius for u in out):
+            out.append(t)
+    while len(out) < count:
+        widths = features.finger_widths(hand, p, out)
+        known = [(wd, i) for i, wd in enumerate(widths) if np.isfinite(wd)]
+        if not known:
+            break
+        wd, i = max(known)
+        if wd < features.SINGLE_WIDTH:  # no tip wide enough to hold two fingers
+            break
+        out[i:i + 1] = features.halves(out[i], wd, p)
+    return sorted(out, key=lambda t: t.angle)

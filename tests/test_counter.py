@@ -1,0 +1,166 @@
+"""The finger-count network (ONNX through cv2.dnn) and the fingertips made to agree with it (recount)."""
+
+import importlib
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+
+from pipeline.vision import features, load_image, perceive
+from pipeline.vision.counter import COUNT_SURE, MODEL_PATH, Counter, CountReading, default_counter
+from pipeline.vision.detector import default_detector
+from pipeline.vision.masker import SIDE
+from pipeline.vision.recount import LOOSE_EXTENDED, tips_for_count
+from pipeline.vision.segmenters import Learned
+
+ROOT = Path(__file__).resolve().parents[1]
+DATA = ROOT / "data" / "hands"
+REFERENCE = ROOT / "data" / "models" / "finger_count_reference.npz"
+
+
+def test_the_committed_count_network_is_small_and_gives_what_torch_gave_at_training_time():
+    assert MODEL_PATH.is_file() and MODEL_PATH.stat().st_size < 1_000_000
+    ref = np.load(REFERENCE)
+    assert ref["image"].shape == (SIDE, SIDE, 3)
+    from pipeline.vision.masker import to_blob
+
+    p = Counter().forward(to_blob(ref["image"]))
+    assert p.shape == (1, 6) == ref["count"].shape
+    np.testing.assert_allclose(p, ref["count"], atol=1e-5)
+    assert p.sum() == pytest.approx(1.0, abs=1e-5)
+
+
+@pytest.mark.parametrize("name,count", [("indoor_3_brick_wall.jpg", 3), ("indoor_4_tshirt.jpg", 4)])
+def test_the_network_reads_the_bundled_indoor_hands_counts_and_is_sure_of_them(name, count):
+    img = load_image(DATA / name)
+    reading = default_counter().read(img, default_detector().detect(img).box)
+    assert reading.count == count and reading.sure
+    hand = perceive(img)
+    assert (hand.network_count, hand.finger_count, len(hand.fingers)) == (count, count, count)
+    assert hand.network_confidence == pytest.approx(reading.confidence, abs=1e-6)
+    assert hand.to_json()["network_count"] == count
+
+
+def test_a_reading_needs_finite_probabilities():
+    with pytest.raises(ValueError, match="finite"):
+        CountReading.from_probabilities([0.5, np.nan])
+    assert not CountReading.from_probabilities([1 - COUNT_SURE + 1e-3, COUNT_SURE - 1e-3]).sure
+    assert CountReading.from_probabilities([1 - COUNT_SURE, COUNT_SURE]).sure
+
+
+class _Says(Counter):
+    """A count network that reads ``count`` with probability ``p`` in any box, and records the turns it saw."""
+
+    def __init__(self, count: int, p: float):
+        super().__init__(path=MODEL_PATH)
+        self.count, self.p, self.turns = count, p, []
+
+    def read(self, rgb, box, quarter_turns=0):
+        self.turns.append(quarter_turns)
+        probs = np.full(6, (1 - self.p) / 5)
+        probs[self.count] = self.p
+        return CountReading.from_probabilities(probs)
+
+
+@pytest.mark.parametrize("says,p,expect", [(2, 0.95, 2), (2, COUNT_SURE - 0.05, 3), (3, 0.99, 3), (0, 0.9, 0)])
+def test_a_sure_reading_sets_the_fingers_and_an_unsure_one_leaves_the_geometrys(says, p, expect):
+    img = load_image(DATA / "indoor_3_brick_wall.jpg")  # the geometry counts 3
+    counter = _Says(says, p)
+    hand = perceive(img, segmenter=Learned(counter=counter))
+    assert counter.turns == [0]  # upright: the mask network was sure of the upright crop
+    assert hand.finger_count == len(hand.fingers) == len(hand.skeleton) == expect
+    assert hand.network_count == says and hand.network_confidence == pytest.approx(p)
+    if expect == 2:  # the two kept are the two longest of the three
+        full = perceive(img, segmenter=Learned(counter=None))
+        assert full.network_count is None and full.finger_count == 3
+        kept = sorted(f.reach for f in hand.fingers)
+        assert kept == pytest.approx(sorted(f.reach for f in full.fingers)[1:])
+
+
+def test_the_count_network_sees_the_crop_at_the_turn_the_mask_network_took():
+    img = np.ascontiguousarray(np.rot90(load_image(DATA / "indoor_4_tshirt.jpg"), 1))
+    counter = _Says(4, 0.99)
+    hand = perceive(img, segmenter=Learned(counter=counter))
+    assert counter.turns and counter.turns[-1] != 0  # the sideways hand was shown upright
+    assert hand.finger_count == 4
+
+
+def _hand(fingers, r=30, centre=(150, 220)):
+    """A mask: a palm disc of radius ``r`` and upright fingers ``(x offset, width, reach in radii)``, an arm below."""
+    m = np.zeros((400, 300), np.uint8)
+    cx, cy = centre
+    cv2.circle(m, centre, r, 1, -1)
+    cv2.rectangle(m, (cx - 22, cy), (cx + 22, 399), 1, -1)
+    for dx, w, reach in fingers:
+        top = int(cy - reach * r)
+        cv2.rectangle(m, (cx + dx - w // 2, top), (cx + dx + w // 2, cy), 1, -1)
+        cv2.circle(m, (cx + dx, top), w // 2, 1, -1)
+    return m
+
+
+def _tips(m):
+    """The geometry's fingertips on mask ``m`` (as ``perceive`` finds them) and its palm."""
+    p = features.palm(m, thick_arm=True)
+    return importlib.import_module("pipeline.vision.perceive").extended_tips(m, p, []), p
+
+
+def test_more_fingers_than_tips_adds_a_short_finger_the_strict_rules_turned_down():
+    m = _hand([(-21, 12, 3.0), (-7, 12, 3.3), (7, 12, 3.1), (24, 11, 1.5)])
+    tips, p = _tips(m)
+    assert len(tips) == 3  # the short one is dropped beside the long ones (features.drop_short)
+    out = tips_for_count(tips, 4, m, p)
+    assert len(out) == 4
+    new = [t for t in out if all(np.hypot(*(t.point - u.point)) > 1 for u in tips)]
+    assert len(new) == 1 and abs(new[0].point[0] - 174) < 8  # on the short finger
+    longest = max(t.reach for t in tips)
+    assert LOOSE_EXTENDED <= new[0].reach and new[0].reach - 1 < features.MIN_RELATIVE_LENGTH * (longest - 1)
+    assert [t.angle for t in out] == sorted(t.angle for t in out)
+
+
+def test_more_fingers_than_tips_splits_a_wide_finger_into_two_pressed_ones():
+    m = _hand([(0, 24, 3.0)])  # 0.8 palm radii wide: one finger to the geometry, two pressed to the count
+    tips, p = _tips(m)
+    assert len(tips) == 1
+    out = tips_for_count(tips, 2, m, p)
+    assert len(out) == 2
+    xs = sorted(t.point[0] for t in out)
+    assert xs[0] < 150 < xs[1] and xs[1] - xs[0] < 24  # one tip in each half of the finger
+
+
+def test_fewer_fingers_keeps_the_longest_and_a_count_is_never_made_up():
+    m = _hand([(-14, 12, 3.0), (0, 12, 3.4), (14, 12, 2.2)])
+    tips, p = _tips(m)
+    assert len(tips) == 3
+    out = tips_for_count(tips, 2, m, p)
+    assert sorted(t.reach for t in out) == pytest.approx(sorted(t.reach for t in tips)[1:])
+    fist = _hand([])
+    tips, p = _tips(fist)
+    assert tips == [] and tips_for_count(tips, 3, fist, p) == []  # nowhere to put a finger
+    with pytest.raises(ValueError, match="0-5"):
+        tips_for_count(tips, 6, fist, p)
+
+
+def test_eval_vision_reads_the_counts_and_leaves_them_to_the_geometry_when_asked(tmp_path):
+    import csv
+    import shutil
+    import subprocess
+    import sys
+
+    (tmp_path / "images").mkdir()
+    rows = ["file,finger_count,xmin,ymin,xmax,ymax,session"]
+    for name, count, box in (("indoor_3_brick_wall.jpg", 3, "72,148,194,454"), ("indoor_4_tshirt.jpg", 4, "38,75,173,341")):
+        shutil.copy(DATA / name, tmp_path / "images" / name)
+        rows.append(f"images/{name},{count},{box},s")
+    (tmp_path / "labels.csv").write_text("\n".join(rows) + "\n")
+    script = ROOT / "benchmarks" / "eval_vision.py"
+    counts = {}
+    for flag in ([], ["--no-count-network"]):
+        out = tmp_path / ("o" + "".join(flag))
+        r = subprocess.run([sys.executable, str(script), str(tmp_path), "--out", str(out), *flag],
+                           capture_output=True, text=True, timeout=300)
+        assert r.returncode == 0, r.stderr
+        got = list(csv.DictReader((out / "vision_eval.csv").open()))
+        counts[bool(flag)] = [(g["predicted"], g["network_count"]) for g in got]
+    assert counts[False] == [("3", "3"), ("4", "4")]
+    assert counts[True] == [("3", ""), ("4", "")]  # the network did not run; the geometry counts alike

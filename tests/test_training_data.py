@@ -1,0 +1,82 @@
+"""The mask network's training data (``training/masker_data.py``): the parts that need no torch."""
+
+import sys
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "training"))
+
+from masker_data import _paste, motion_blur, skin_points  # noqa: E402
+
+SKIN = (205, 150, 125)  # RGB of a light skin tone
+WALL = (70, 110, 200)  # a blue wall
+
+
+def _room(patch=None):
+    room = np.empty((480, 640, 3), np.uint8)
+    room[:] = WALL
+    if patch is not None:
+        x0, y0, x1, y1 = patch
+        room[y0:y1, x0:x1] = SKIN
+    return room
+
+
+def _hand(side=60):
+    """A flat skin-coloured disc as a hand cut-out: RGB (black outside, as a warped cut-out is) and alpha."""
+    alpha = np.zeros((side, side), np.float32)
+    cv2.circle(alpha, (side // 2, side // 2), side // 2 - 2, 1.0, -1)
+    rgb = np.zeros((side, side, 3), np.uint8)
+    rgb[alpha > 0] = SKIN
+    return rgb, alpha
+
+
+def test_skin_points_lie_on_the_skin_coloured_patch_and_a_wall_has_none():
+    patch = (400, 100, 520, 260)
+    pts = skin_points(_room(patch), most=200)
+    assert len(pts) == 200
+    assert (pts[:, 0] >= patch[0]).all() and (pts[:, 0] < patch[2]).all()
+    assert (pts[:, 1] >= patch[1]).all() and (pts[:, 1] < patch[3]).all()
+    assert skin_points(_room()).shape == (0, 2)
+
+
+def test_motion_blur_keeps_the_hands_mass_and_colour_and_smears_it_one_way():
+    rgb, alpha = _hand(80)
+    rng = np.random.default_rng(3)
+    out, a = motion_blur(rng, rgb, alpha)
+    assert abs(a.sum() - alpha.sum()) < 0.02 * alpha.sum()
+    # premultiplied: no dark fringe where the smeared hand is faint
+    faint = (a > 0.05) & (a < 0.5)
+    assert faint.any()
+    assert np.abs(out[faint] - np.array(SKIN, np.float32)).max() < 2.0
+    # smeared: the soft edge is wider than the sharp one, and the blur is not round
+    assert np.count_nonzero((a > 0.05) & (a < 0.95)) > 2 * np.count_nonzero((alpha > 0.05) & (alpha < 0.95))
+    ys, xs = np.nonzero(a > 0.05)
+    cov = np.cov(np.stack([xs, ys]).astype(float))
+    ev = np.linalg.eigvalsh(cov)
+    assert ev[1] > 1.05 * ev[0]
+
+
+def test_a_paste_with_skin_share_one_lands_on_the_rooms_skin():
+    patch = (440, 120, 560, 280)
+    room = _room(patch)
+    pts = skin_points(room)
+    hits = 0
+    for seed in range(20):
+        _, m = _paste(np.random.default_rng(seed), room, _hand(), pts, skin_share=1.0)
+        ys, xs = np.nonzero(m)
+        cx, cy = xs.mean(), ys.mean()
+        hits += patch[0] - 40 <= cx <= patch[2] + 40 and patch[1] - 40 <= cy <= patch[3] + 40
+    assert hits >= 18  # the centre is a skin point moved by 5 % of the height (24 px) at most a few sigma
+
+
+def test_shares_of_zero_draw_nothing_so_the_default_samples_are_unchanged():
+    room = _room((440, 120, 560, 280))
+    pts = skin_points(room)
+    a_img, a_m = _paste(np.random.default_rng(7), room, _hand())
+    b_img, b_m = _paste(np.random.default_rng(7), room, _hand(), pts, skin_share=0.0, motion_share=0.0)
+    np.testing.assert_array_equal(a_img, b_img)
+    np.testing.assert_array_equal(a_m, b_m)
+    c_img, _ = _paste(np.random.default_rng(7), room, _hand(), pts, skin_share=1.0)
+    assert not np.array_equal(a_img, c_img)
