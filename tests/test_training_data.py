@@ -8,7 +8,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "training"))
 
-from masker_data import _paste, motion_blur, skin_points  # noqa: E402
+from masker_data import motion_blur, paste_into_room, skin_points  # noqa: E402
 
 SKIN = (205, 150, 125)  # RGB of a light skin tone
 WALL = (70, 110, 200)  # a blue wall
@@ -64,7 +64,7 @@ def test_a_paste_with_skin_share_one_lands_on_the_rooms_skin():
     pts = skin_points(room)
     hits = 0
     for seed in range(20):
-        _, m = _paste(np.random.default_rng(seed), room, _hand(), pts, skin_share=1.0)
+        _, m = paste_into_room(np.random.default_rng(seed), room, _hand(), pts, skin_share=1.0)
         ys, xs = np.nonzero(m)
         cx, cy = xs.mean(), ys.mean()
         hits += patch[0] - 40 <= cx <= patch[2] + 40 and patch[1] - 40 <= cy <= patch[3] + 40
@@ -74,9 +74,9 @@ def test_a_paste_with_skin_share_one_lands_on_the_rooms_skin():
 def test_shares_of_zero_draw_nothing_so_the_default_samples_are_unchanged():
     room = _room((440, 120, 560, 280))
     pts = skin_points(room)
-    a_img, a_m = _paste(np.random.default_rng(7), room, _hand())
-    b_img, b_m = _paste(np.random.default_rng(7), room, _hand(), pts, skin_share=0.0, motion_share=0.0)
+    a_img, a_m = paste_into_room(np.random.default_rng(7), room, _hand())
+    b_img, b_m = paste_into_room(np.random.default_rng(7), room, _hand(), pts, skin_share=0.0, motion_share=0.0)
     np.testing.assert_array_equal(a_img, b_img)
     np.testing.assert_array_equal(a_m, b_m)
-    c_img, _ = _paste(np.random.default_rng(7), room, _hand(), pts, skin_share=1.0)
+    c_img, _ = paste_into_room(np.random.default_rng(7), room, _hand(), pts, skin_share=1.0)
     assert not np.array_equal(a_img, c_img)

@@ -13,7 +13,7 @@ Sources
   front of a face and a blurred hand are all here (the pseudo-masks of the mask network
   keep only the hands the colour stage counts right);
 - **composite**: a hand cut from a plain Sign-Language-Digits photo pasted into a training
-  room (:func:`masker_data._paste`), with that photo's labelled count.
+  room (:func:`masker_data.paste_into_room`), with that photo's labelled count.
 """
 
 from __future__ import annotations
@@ -23,7 +23,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 from detector_data import counted_digit_hands, paint_out, photometric
-from masker_data import _paste, jittered_affine, skin_points
+from masker_data import jittered_affine, paste_into_room, skin_points
 
 from pipeline.vision.masker import crop
 
@@ -53,7 +53,7 @@ class CountSampler:
         else:
             j = int(rng.integers(len(self.rooms)))
             rgb, alpha, count = self.cutouts[int(rng.integers(len(self.cutouts)))]
-            img, m = _paste(rng, self.rooms[j], (rgb, alpha), self.skin[j], self.skin_share)
+            img, m = paste_into_room(rng, self.rooms[j], (rgb, alpha), self.skin[j], self.skin_share)
             ys, xs = np.nonzero(m)
             if xs.size < 30:
                 return self.sample(rng)

@@ -145,8 +145,8 @@ def motion_blur(rng, rgb: np.ndarray, alpha: np.ndarray) -> tuple[np.ndarray, np
     return pre / np.maximum(a, 1e-3)[..., None], a
 
 
-def _paste(rng, room: np.ndarray, hand: tuple[np.ndarray, np.ndarray], skin: np.ndarray | None = None,
-           skin_share: float = 0.0, motion_share: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+def paste_into_room(rng, room: np.ndarray, hand: tuple[np.ndarray, np.ndarray], skin: np.ndarray | None = None,
+                    skin_share: float = 0.0, motion_share: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
     """A hand cut-out pasted into ``room`` at a random size, place and angle: image and 0/1 mask.
 
     With probability ``skin_share`` (where ``skin`` has points) the hand is centred on one of the
@@ -211,7 +211,7 @@ class MaskSampler:
             target, weight = _warp_mask(p["mask"], M), _warp_mask(valid, M)
         elif u < self.mix[1]:
             room, skin = self._room(rng)
-            img, m = _paste(rng, room, self.hands[int(rng.integers(len(self.hands)))], skin,
+            img, m = paste_into_room(rng, room, self.hands[int(rng.integers(len(self.hands)))], skin,
                             self.skin_share, self.motion_share)
             ys, xs = np.nonzero(m)
             if xs.size < 30:

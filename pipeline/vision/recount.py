@@ -6,8 +6,8 @@ the count decides, so that the hand's fingers (tips and skeleton) and its count 
 one thing:
 
 - **fewer** fingers than tips: the ``k`` that reach farthest from the palm are kept
-  (what the geometry over-counts is a wrist, a knuckle or a split lone finger, each
-  shorter than a real finger beside it);
+  (what the geometry over-counts is mostly a wrist or a knuckle, shorter than a real
+  finger beside it; of a lone finger split in two, one half is kept);
 - **more** fingers than tips: peaks of the radial profile the strict rules turned down
   (:data:`LOOSE_EXTENDED`, :data:`LOOSE_PROMINENCE`) are added, farthest first; then the
   widest tips are split in two as pressed fingers (:func:`.features.halves`).
