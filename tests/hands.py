@@ -1,9 +1,26 @@
-"""Synthetic hand silhouettes with known finger counts (drawn, not loaded)."""
+"""Hands for the tests: synthetic silhouettes with known finger counts (drawn), and the bundled indoor photos."""
 
 from __future__ import annotations
 
+import shutil
+from pathlib import Path
+
 import cv2
 import numpy as np
+
+DATA = Path(__file__).resolve().parents[1] / "data" / "hands"
+#: The two bundled indoor photos (held-out sessions): their finger count and labelled hand box (x0, y0, x1, y1).
+INDOOR = {"indoor_3_brick_wall.jpg": (3, (72, 148, 194, 454)), "indoor_4_tshirt.jpg": (4, (38, 75, 173, 341))}
+
+
+def indoor_folder(folder: Path, extra_rows: list[str] = ()) -> None:
+    """A hands-indoor-like folder: the two bundled indoor photos, one hand each, session ``s``."""
+    (folder / "images").mkdir()
+    rows = ["file,label,finger_count,xmin,ymin,xmax,ymax,width,height,hands_in_image,session"]
+    for name, (count, box) in sorted(INDOOR.items()):
+        shutil.copy(DATA / name, folder / "images" / name)
+        rows.append(f"images/{name},{count}-hand,{count},{','.join(map(str, box))},640,480,1,s")
+    (folder / "labels.csv").write_text("\n".join(rows + list(extra_rows)) + "\n")
 
 
 def synthetic_hand(fingers: int = 5, ring: bool = False, size: int = 200, angle_deg: float = 0.0) -> np.ndarray:

@@ -7,10 +7,11 @@ import cv2
 import numpy as np
 import pytest
 
+from hands import indoor_folder
 from pipeline.vision import features, load_image, perceive
-from pipeline.vision.counter import COUNT_SURE, MODEL_PATH, Counter, CountReading, default_counter
+from pipeline.vision.counter import COUNT_SURE, MODEL_PATH, SIDE, Counter, CountReading, default_counter
 from pipeline.vision.detector import default_detector
-from pipeline.vision.masker import SIDE
+
 from pipeline.vision.recount import LOOSE_EXTENDED, tips_for_count
 from pipeline.vision.segmenters import Learned
 
@@ -40,6 +41,44 @@ def test_the_network_reads_the_bundled_indoor_hands_counts_and_is_sure_of_them(n
     assert (hand.network_count, hand.finger_count, len(hand.fingers)) == (count, count, count)
     assert hand.network_confidence == pytest.approx(reading.confidence, abs=1e-6)
     assert hand.to_json()["network_count"] == count
+
+
+def test_the_reading_averages_the_crop_and_its_mirror_image():
+    img = load_image(DATA / "indoor_4_tshirt.jpg")
+    box = default_detector().detect(img).box
+    from pipeline.vision.masker import crop, crop_affine, to_blob
+
+    net = default_counter()
+    c = crop(img, crop_affine(box, side=SIDE), SIDE)
+    plain, mirror = net.forward(to_blob(c))[0], net.forward(to_blob(np.ascontiguousarray(c[:, ::-1])))[0]
+    assert np.abs(plain - mirror).max() > 1e-4  # the two views differ, so the mean is not one of them
+    np.testing.assert_allclose(net.read(img, box).probabilities, (plain + mirror) / 2, atol=1e-6)
+    np.testing.assert_allclose(net.read(img, box, mirrored=False).probabilities, plain, atol=1e-6)
+    # a mirrored photo (its box mirrored too) reads the same fingers with the same probabilities
+    w = img.shape[1]
+    flipped = net.read(np.ascontiguousarray(img[:, ::-1]), (w - box[2], box[1], w - box[0], box[3]))
+    assert flipped.count == 4
+    np.testing.assert_allclose(flipped.probabilities, (plain + mirror) / 2, atol=0.02)
+
+
+def test_the_counter_table_script_reads_each_labelled_hand_both_ways(tmp_path):
+    import subprocess
+    import sys
+
+    indoor_folder(tmp_path)
+    script = ROOT / "benchmarks" / "eval_counter.py"
+    r = subprocess.run([sys.executable, str(script), str(tmp_path), "--sessions", "s"],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    assert "2 hands of 2 photos" in r.stdout
+    rows = {line.split("|")[1].strip(): line.split("|")[2:-1] for line in r.stdout.splitlines()
+            if line.startswith("| as it is") or line.startswith("| mirror")}
+    assert set(rows) == {"as it is", "mirror-averaged"}
+    for cells in rows.values():  # both bundled hands read right, the 3 and the 4
+        assert [c.strip() for c in cells[:4]] == ["100.0 %", "100.0 %", "100.0 %", "100.0 %"]
+    r = subprocess.run([sys.executable, str(script), str(tmp_path), "--sessions", "nope"],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2 and "no photo of sessions nope" in r.stderr and "Traceback" not in r.stderr
 
 
 def test_a_reading_needs_finite_probabilities():

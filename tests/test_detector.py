@@ -7,6 +7,7 @@ import cv2
 import numpy as np
 import pytest
 
+from hands import INDOOR
 from pipeline.errors import NoHandFound
 from pipeline.vision import load_image, perceive
 from pipeline.vision.detector import (INPUT_H, INPUT_W, MODEL_PATH, NO_HAND_BELOW, Detection, Detector, decode,
@@ -17,9 +18,6 @@ segmenters = importlib.import_module("pipeline.vision.segmenters")
 ROOT = Path(__file__).resolve().parents[1]
 DATA = ROOT / "data" / "hands"
 REFERENCE = ROOT / "data" / "models" / "hand_detector_reference.npz"
-#: The labelled hand boxes of the two bundled indoor photos (data/hands/SOURCE.md).
-INDOOR = {"indoor_3_brick_wall.jpg": (3, (72, 148, 194, 454)), "indoor_4_tshirt.jpg": (4, (38, 75, 173, 341))}
-
 
 def _inpaint(img: np.ndarray, box) -> np.ndarray:
     x0, y0, x1, y1 = box

@@ -6,6 +6,7 @@ import cv2
 import numpy as np
 import pytest
 
+from hands import INDOOR, indoor_folder
 from pipeline.errors import NoHandFound
 from pipeline.vision import load_image, perceive
 from pipeline.vision.detector import Detection, default_detector
@@ -17,7 +18,6 @@ from pipeline.vision.segmenters import Learned
 ROOT = Path(__file__).resolve().parents[1]
 DATA = ROOT / "data" / "hands"
 REFERENCE = ROOT / "data" / "models" / "hand_mask_reference.npz"
-INDOOR = {"indoor_3_brick_wall.jpg": (3, (72, 148, 194, 454)), "indoor_4_tshirt.jpg": (4, (38, 75, 173, 341))}
 
 
 def test_the_committed_model_is_small_and_gives_the_output_torch_gave():
@@ -140,23 +140,11 @@ def test_an_unsure_mask_says_no_hand_and_tries_no_fallback():
         Learned(fallback=Spy(), masker=_Unsure(0.99)).find(img, False, 256)
 
 
-def _indoor_folder(folder: Path, extra_rows: list[str] = ()) -> None:
-    """A hands-indoor-like folder: the two bundled indoor photos, one hand each, session ``s``."""
-    import shutil
-
-    (folder / "images").mkdir()
-    rows = ["file,label,finger_count,xmin,ymin,xmax,ymax,width,height,hands_in_image,session"]
-    for name, (count, box) in sorted(INDOOR.items()):
-        shutil.copy(DATA / name, folder / "images" / name)
-        rows.append(f"images/{name},{count}-hand,{count},{','.join(map(str, box))},640,480,1,s")
-    (folder / "labels.csv").write_text("\n".join(rows + list(extra_rows)) + "\n")
-
-
 def test_the_threshold_table_script_runs_on_a_labelled_folder(tmp_path):
     import subprocess
     import sys
 
-    _indoor_folder(tmp_path)
+    indoor_folder(tmp_path)
     script = ROOT / "benchmarks" / "no_hand_threshold.py"
     r = subprocess.run([sys.executable, str(script), str(tmp_path), "--sessions", "s", "--every", "1"],
                        capture_output=True, text=True, timeout=120)
@@ -174,7 +162,7 @@ def test_eval_variants_takes_the_one_hand_photos_of_chosen_sessions(tmp_path):
     import sys
 
     # and a two-hand photo of another session, which is left out
-    _indoor_folder(tmp_path, [f"images/indoor_4_tshirt.jpg,4-hand,4,"
+    indoor_folder(tmp_path, [f"images/indoor_4_tshirt.jpg,4-hand,4,"
                               f"{','.join(map(str, INDOOR['indoor_4_tshirt.jpg'][1]))},640,480,2,t"])
     script = ROOT / "benchmarks" / "eval_variants.py"
     r = subprocess.run([sys.executable, str(script), str(tmp_path), "--sessions", "s,t", "--out", str(tmp_path / "o")],

@@ -5,10 +5,13 @@ from pathlib import Path
 
 import cv2
 import numpy as np
+import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "training"))
 
-from masker_data import motion_blur, paste_into_room, skin_points  # noqa: E402
+from masker_data import jittered_affine, motion_blur, paste_into_room, skin_points  # noqa: E402
+
+from pipeline.vision.masker import CROP_GROW, SIDE, crop_affine  # noqa: E402
 
 SKIN = (205, 150, 125)  # RGB of a light skin tone
 WALL = (70, 110, 200)  # a blue wall
@@ -80,3 +83,18 @@ def test_shares_of_zero_draw_nothing_so_the_default_samples_are_unchanged():
     np.testing.assert_array_equal(a_m, b_m)
     c_img, _ = paste_into_room(np.random.default_rng(7), room, _hand(), pts, skin_share=1.0)
     assert not np.array_equal(a_img, c_img)
+
+
+def test_a_jittered_crop_is_the_crop_of_its_side_moved_and_scaled_as_a_detector_errs():
+    box = (300.0, 100.0, 380.0, 300.0)  # 80 x 200 pixels
+    for side in (SIDE, 192):
+        centres, scales = [], []
+        for seed in range(200):
+            M = jittered_affine(np.random.default_rng(seed), box, side=side)
+            centres.append(M @ [340.0, 200.0, 1.0])
+            scales.append(np.sqrt(abs(np.linalg.det(M[:, :2]))))
+        # the box's centre goes near the crop's centre, the crop holds the box grown by CROP_GROW
+        assert np.allclose(np.median(centres, axis=0), side / 2, atol=0.03 * side)
+        assert np.max(np.abs(np.array(centres) - side / 2)) < 0.45 * side
+        assert np.median(scales) == pytest.approx(side / (200 * (1 + 2 * CROP_GROW)), rel=0.05)
+        np.testing.assert_allclose(crop_affine(box, side=side) @ [340.0, 200.0, 1.0], side / 2, atol=1e-3)

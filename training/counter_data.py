@@ -25,18 +25,18 @@ import numpy as np
 from detector_data import counted_digit_hands, paint_out, photometric
 from masker_data import jittered_affine, paste_into_room, skin_points
 
-from pipeline.vision.masker import crop
+from pipeline.vision.masker import SIDE, crop
 
 #: Finger counts the network tells apart: 0 .. 5.
 CLASSES = 6
 
 
 class CountSampler:
-    """Draws ``(crop uint8 SIDE x SIDE x 3, count)``; ``mix`` is the share of indoor hands (the rest composites)."""
+    """Draws ``(crop uint8 side x side x 3, count)``; ``mix`` is the share of indoor hands (the rest composites)."""
 
     def __init__(self, indoor_root: Path, digits_root: Path, records: list[dict], mix: float = 0.6,
-                 skin_share: float = 0.3):
-        self.mix, self.skin_share = mix, skin_share
+                 skin_share: float = 0.3, side: int = SIDE):
+        self.mix, self.skin_share, self.side = mix, skin_share, side
         self.imgs, self.rooms, self.skin, self.hands = [], [], [], []
         for i, r in enumerate(records):
             img = cv2.cvtColor(cv2.imread(str(indoor_root / r["file"])), cv2.COLOR_BGR2RGB)
@@ -58,4 +58,4 @@ class CountSampler:
             if xs.size < 30:
                 return self.sample(rng)
             box = (xs.min(), ys.min(), xs.max() + 1, ys.max() + 1)
-        return photometric(crop(img, jittered_affine(rng, box)), rng), count
+        return photometric(crop(img, jittered_affine(rng, box, side=self.side), self.side), rng), count

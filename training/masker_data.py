@@ -88,21 +88,21 @@ def pseudo_masks(root: Path, records: list[dict]) -> list[dict]:
 TURN_SHARE = 0.0
 
 
-def jittered_affine(rng: np.random.Generator, box, turn: float = TURN_SHARE) -> np.ndarray:
+def jittered_affine(rng: np.random.Generator, box, turn: float = TURN_SHARE, side: int = SIDE) -> np.ndarray:
     """:func:`crop_affine` of ``box`` moved and resized as a detector errs, then rotated and maybe mirrored.
 
-    The rotation is within ±12°, or by any angle with probability ``turn``.
+    The rotation is within ±12°, or by any angle with probability ``turn``; ``side`` is the crop's.
     """
     x0, y0, x1, y1 = box
     bw, bh = x1 - x0, y1 - y0
-    side = max(bw, bh)
-    cx, cy = (x0 + x1) / 2 + rng.normal(0, 0.07) * side, (y0 + y1) / 2 + rng.normal(0, 0.07) * side
+    longer = max(bw, bh)
+    cx, cy = (x0 + x1) / 2 + rng.normal(0, 0.07) * longer, (y0 + y1) / 2 + rng.normal(0, 0.07) * longer
     bw, bh = bw * np.exp(rng.normal(0, 0.12)), bh * np.exp(rng.normal(0, 0.12))
-    M = np.vstack([crop_affine((cx - bw / 2, cy - bh / 2, cx + bw / 2, cy + bh / 2)), [0, 0, 1]])
+    M = np.vstack([crop_affine((cx - bw / 2, cy - bh / 2, cx + bw / 2, cy + bh / 2), side=side), [0, 0, 1]])
     a = np.radians(rng.uniform(-180, 180) if rng.random() < turn else rng.uniform(-12, 12))
-    R = cv2.getRotationMatrix2D((SIDE / 2, SIDE / 2), np.degrees(a), 1.0)
+    R = cv2.getRotationMatrix2D((side / 2, side / 2), np.degrees(a), 1.0)
     if rng.random() < 0.5:
-        R = np.array([[-1, 0, SIDE], [0, 1, 0]], np.float64) @ np.vstack([R, [0, 0, 1]])
+        R = np.array([[-1, 0, side], [0, 1, 0]], np.float64) @ np.vstack([R, [0, 0, 1]])
     return (np.vstack([R, [0, 0, 1]]) @ M)[:2].astype(np.float32)
 
 

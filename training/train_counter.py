@@ -37,6 +37,7 @@ from counter_data import CLASSES, CountSampler  # noqa: E402
 from train_detector import arguments, dws, finish, prefetched, prepare  # noqa: E402
 from train_masker import export, optimiser, step_averaged  # noqa: E402
 
+from pipeline.vision.counter import SIDE  # noqa: E402
 from pipeline.vision.masker import crop, crop_affine, to_blob  # noqa: E402
 
 class CountNet(nn.Module):
@@ -78,14 +79,15 @@ def batch(sampler: CountSampler, seed: int, step: int, size: int):
 
 
 @torch.no_grad()
-def validate(model: CountNet, root: Path, recs: list[dict]) -> None:
+def validate(model: CountNet, root: Path, recs: list[dict], side: int) -> None:
     """Held-out sessions: the count read from the crop around each hand's true box, exact and per count."""
     model.eval()
     true, pred, conf = [], [], []
     for r in recs:
         img = cv2.cvtColor(cv2.imread(str(root / r["file"])), cv2.COLOR_BGR2RGB)
         for box, c in zip(r["boxes"], r["counts"]):
-            p = model(torch.from_numpy(to_blob(crop(img, crop_affine(tuple(float(v) for v in box))))))[0].numpy()
+            blob = to_blob(crop(img, crop_affine(tuple(float(v) for v in box), side=side), side))
+            p = model(torch.from_numpy(blob))[0].numpy()
             true.append(c), pred.append(int(p.argmax())), conf.append(float(p.max()))
     true, pred, conf = np.array(true), np.array(pred), np.array(conf)
     print(f"\nheld-out hands {len(true)}: count exact {100 * np.mean(true == pred):.1f} %, "
@@ -102,13 +104,14 @@ def validate(model: CountNet, root: Path, recs: list[dict]) -> None:
 def main() -> int:
     ap = arguments(__doc__.split("\n")[0], 3000, 32, "0.6", "share of indoor hands (the rest composites)")
     ap.add_argument("--ema", type=float, default=0.998, help="decay of the weights' moving average (exported)")
+    ap.add_argument("--side", type=int, default=SIDE, help="the crop's side in pixels (pipeline.vision.counter.SIDE)")
     a = ap.parse_args()
     ready = prepare(a, "train_counter")
     if ready is None:
         return 2
     indoor, digits, train, val = ready
     t0 = time.time()
-    sampler = CountSampler(indoor, digits, train, float(a.mix))
+    sampler = CountSampler(indoor, digits, train, float(a.mix), side=a.side)
     print(f"train photos {len(train)} ({len({r['session'] for r in train})} sessions), held out {len(val)}; "
           f"hands {len(sampler.hands)}, pasted hands {len(sampler.cutouts)}; data ready in {time.time() - t0:.0f} s",
           flush=True)
@@ -130,8 +133,8 @@ def main() -> int:
             print(f"step {step + 1:5d}/{a.steps}  loss {m[0]:.3f}  batch accuracy {m[1]:.3f}  {time.time() - t0:.0f} s",
                   flush=True)
     finish(pool, a, t0, ema, "finger_count")
-    validate(ema, indoor, val)
-    export(ema, a.out, "finger_count", "count")
+    validate(ema, indoor, val, a.side)
+    export(ema, a.out, "finger_count", "count", a.side)
     return 0
 
 

@@ -129,7 +129,7 @@ def validate(model: MaskNet, root: Path, recs: list[dict]) -> None:
     model.train()
 
 
-def export(model: nn.Module, out: Path, stem: str = "hand_mask", output: str = "mask") -> None:
+def export(model: nn.Module, out: Path, stem: str = "hand_mask", output: str = "mask", side: int = SIDE) -> None:
     """Write ``STEM.onnx`` (a network over :func:`crop` blobs) and ``STEM_reference.npz``; check ``cv2.dnn``.
 
     The reference is a crop of a bundled photo and what torch gave for it (key ``output``),
@@ -137,11 +137,11 @@ def export(model: nn.Module, out: Path, stem: str = "hand_mask", output: str = "
     """
     model.eval()
     onnx_path = out / f"{stem}.onnx"
-    torch.onnx.export(model, (torch.zeros(1, 3, SIDE, SIDE),), str(onnx_path), dynamo=False, opset_version=13,
+    torch.onnx.export(model, (torch.zeros(1, 3, side, side),), str(onnx_path), dynamo=False, opset_version=13,
                       input_names=["image"], output_names=[output], do_constant_folding=True)
     rgb = cv2.cvtColor(cv2.imread(str(REFERENCE_PHOTO)), cv2.COLOR_BGR2RGB)
     h, w = rgb.shape[:2]
-    small = crop(rgb, crop_affine((0.15 * w, 0.1 * h, 0.85 * w, 0.95 * h)))
+    small = crop(rgb, crop_affine((0.15 * w, 0.1 * h, 0.85 * w, 0.95 * h), side=side), side)
     blob = to_blob(small)
     with torch.no_grad():
         prob = model(torch.from_numpy(blob)).numpy()

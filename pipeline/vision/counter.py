@@ -28,6 +28,9 @@ MODEL_PATH = Path(__file__).resolve().parents[2] / "data" / "models" / "finger_c
 #: Chosen before looking at the pipeline's results, from the training script's held-out table
 #: (the hands it was this sure of it counted right on 100 %, at 0.6 on 96.6 %).
 COUNT_SURE = 0.8
+#: The side of the square crop the network reads (pixels): the crop is the mask network's
+#: (:func:`.masker.crop_affine`, the same place and extent), sampled at this resolution.
+SIDE = 144
 
 
 @dataclass(frozen=True)
@@ -69,12 +72,22 @@ class Counter(OnnxNet):
         """Probabilities ``(1, 6)`` of 0-5 fingers for a blob of :func:`.masker.to_blob`."""
         return self.run(blob, ["count"])[0]
 
-    def read(self, rgb: np.ndarray, box: tuple[float, float, float, float], quarter_turns: int = 0) -> CountReading:
-        """The count in the crop around ``box``, shown turned ``quarter_turns`` anticlockwise (as the mask network)."""
-        c = crop(rgb, crop_affine(box))
+    def read(self, rgb: np.ndarray, box: tuple[float, float, float, float], quarter_turns: int = 0,
+             mirrored: bool = True) -> CountReading:
+        """The count in the crop around ``box``, shown turned ``quarter_turns`` anticlockwise (as the mask network).
+
+        With ``mirrored`` (the default) the probabilities are the mean of the crop's and its mirror
+        image's: a left hand and a right hand hold up the same fingers, and the network, trained on
+        both, errs differently on the two (``benchmarks/eval_counter.py``: on the true boxes of
+        hands of sessions it never saw, 72.6 -> 75.8 % exact). It costs a second run of the network.
+        """
+        c = crop(rgb, crop_affine(box, side=SIDE), SIDE)
         if quarter_turns % 4:
             c = np.ascontiguousarray(np.rot90(c, quarter_turns))
-        return CountReading.from_probabilities(self.forward(to_blob(c))[0])
+        p = self.forward(to_blob(c))[0]
+        if mirrored:
+            p = 0.5 * (p + self.forward(to_blob(np.ascontiguousarray(c[:, ::-1])))[0])
+        return CountReading.from_probabilities(p)
 
 
 @lru_cache(maxsize=1)
