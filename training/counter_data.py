@@ -35,7 +35,7 @@ class CountSampler:
     """Draws ``(crop uint8 side x side x 3, count)``; ``mix`` is the share of indoor hands (the rest composites)."""
 
     def __init__(self, indoor_root: Path, digits_root: Path, records: list[dict], mix: float = 0.6,
-                 skin_share: float = 0.3, side: int = SIDE):
+                 skin_share: float = 0.3, side: int = SIDE, digits_every: int = 2):
         self.mix, self.skin_share, self.side = mix, skin_share, side
         self.imgs, self.rooms, self.skin, self.hands = [], [], [], []
         for i, r in enumerate(records):
@@ -44,7 +44,7 @@ class CountSampler:
             self.rooms.append(paint_out(img, r["boxes"]))
             self.skin.append(skin_points(self.rooms[-1]))
             self.hands += [(i, tuple(float(v) for v in b), int(c)) for b, c in zip(r["boxes"], r["counts"])]
-        self.cutouts = counted_digit_hands(digits_root)
+        self.cutouts = counted_digit_hands(digits_root, digits_every)
 
     def sample(self, rng: np.random.Generator) -> tuple[np.ndarray, int]:
         if rng.random() < self.mix:

@@ -105,13 +105,14 @@ def main() -> int:
     ap = arguments(__doc__.split("\n")[0], 3000, 32, "0.6", "share of indoor hands (the rest composites)")
     ap.add_argument("--ema", type=float, default=0.998, help="decay of the weights' moving average (exported)")
     ap.add_argument("--side", type=int, default=SIDE, help="the crop's side in pixels (pipeline.vision.counter.SIDE)")
+    ap.add_argument("--digits-every", type=int, default=2, help="paste every k-th Sign-Language-Digits photo")
     a = ap.parse_args()
     ready = prepare(a, "train_counter")
     if ready is None:
         return 2
     indoor, digits, train, val = ready
     t0 = time.time()
-    sampler = CountSampler(indoor, digits, train, float(a.mix), side=a.side)
+    sampler = CountSampler(indoor, digits, train, float(a.mix), side=a.side, digits_every=a.digits_every)
     print(f"train photos {len(train)} ({len({r['session'] for r in train})} sessions), held out {len(val)}; "
           f"hands {len(sampler.hands)}, pasted hands {len(sampler.cutouts)}; data ready in {time.time() - t0:.0f} s",
           flush=True)
