@@ -11,7 +11,7 @@ from hands import indoor_folder
 from pipeline.vision import features, load_image, perceive
 from pipeline.vision.counter import COUNT_SURE, MODEL_PATH, SIDE, Counter, CountReading, default_counter
 from pipeline.vision.detector import default_detector
-
+from pipeline.vision.masker import crop, crop_affine, to_blob
 from pipeline.vision.recount import LOOSE_EXTENDED, tips_for_count
 from pipeline.vision.segmenters import Learned
 
@@ -24,8 +24,6 @@ def test_the_committed_count_network_is_small_and_gives_what_torch_gave_at_train
     assert MODEL_PATH.is_file() and MODEL_PATH.stat().st_size < 1_000_000
     ref = np.load(REFERENCE)
     assert ref["image"].shape == (SIDE, SIDE, 3)
-    from pipeline.vision.masker import to_blob
-
     p = Counter().forward(to_blob(ref["image"]))
     assert p.shape == (1, 6) == ref["count"].shape
     np.testing.assert_allclose(p, ref["count"], atol=1e-5)
@@ -46,8 +44,6 @@ def test_the_network_reads_the_bundled_indoor_hands_counts_and_is_sure_of_them(n
 def test_the_reading_averages_the_crop_and_its_mirror_image():
     img = load_image(DATA / "indoor_4_tshirt.jpg")
     box = default_detector().detect(img).box
-    from pipeline.vision.masker import crop, crop_affine, to_blob
-
     net = default_counter()
     c = crop(img, crop_affine(box, side=SIDE), SIDE)
     plain, mirror = net.forward(to_blob(c))[0], net.forward(to_blob(np.ascontiguousarray(c[:, ::-1])))[0]
