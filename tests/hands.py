@@ -13,6 +13,19 @@ DATA = Path(__file__).resolve().parents[1] / "data" / "hands"
 INDOOR = {"indoor_3_brick_wall.jpg": (3, (72, 148, 194, 454)), "indoor_4_tshirt.jpg": (4, (38, 75, 173, 341))}
 
 
+def committed_reference(stem: str, most_bytes: int, side: int) -> dict:
+    """The reference of the committed network ``data/models/STEM.onnx``: the crop and what torch gave for it.
+
+    Checks first that the ONNX file is there and under ``most_bytes``, and that the crop is ``side`` square.
+    """
+    models = DATA.parent / "models"
+    onnx = models / f"{stem}.onnx"
+    assert onnx.is_file() and onnx.stat().st_size < most_bytes
+    ref = dict(np.load(models / f"{stem}_reference.npz"))
+    assert ref["image"].shape == (side, side, 3)
+    return ref
+
+
 def indoor_folder(folder: Path, extra_rows: list[str] = ()) -> None:
     """A hands-indoor-like folder: the two bundled indoor photos, one hand each, session ``s``."""
     (folder / "images").mkdir()

@@ -7,7 +7,7 @@ import cv2
 import numpy as np
 import pytest
 
-from hands import indoor_folder
+from hands import committed_reference, indoor_folder
 from pipeline.vision import features, load_image, perceive
 from pipeline.vision.counter import COUNT_SURE, MODEL_PATH, SIDE, Counter, CountReading, default_counter
 from pipeline.vision.detector import default_detector
@@ -17,13 +17,10 @@ from pipeline.vision.segmenters import Learned
 
 ROOT = Path(__file__).resolve().parents[1]
 DATA = ROOT / "data" / "hands"
-REFERENCE = ROOT / "data" / "models" / "finger_count_reference.npz"
 
 
 def test_the_committed_count_network_is_small_and_gives_what_torch_gave_at_training_time():
-    assert MODEL_PATH.is_file() and MODEL_PATH.stat().st_size < 1_000_000
-    ref = np.load(REFERENCE)
-    assert ref["image"].shape == (SIDE, SIDE, 3)
+    ref = committed_reference("finger_count", 1_000_000, SIDE)
     p = Counter().forward(to_blob(ref["image"]))
     assert p.shape == (1, 6) == ref["count"].shape
     np.testing.assert_allclose(p, ref["count"], atol=1e-5)

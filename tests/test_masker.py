@@ -6,7 +6,7 @@ import cv2
 import numpy as np
 import pytest
 
-from hands import INDOOR, indoor_folder
+from hands import INDOOR, committed_reference, indoor_folder
 from pipeline.errors import NoHandFound
 from pipeline.vision import load_image, perceive
 from pipeline.vision.detector import Detection, default_detector
@@ -17,13 +17,10 @@ from pipeline.vision.segmenters import Learned
 
 ROOT = Path(__file__).resolve().parents[1]
 DATA = ROOT / "data" / "hands"
-REFERENCE = ROOT / "data" / "models" / "hand_mask_reference.npz"
 
 
 def test_the_committed_model_is_small_and_gives_the_output_torch_gave():
-    assert MODEL_PATH.is_file() and MODEL_PATH.stat().st_size < 2_000_000
-    ref = np.load(REFERENCE)
-    assert ref["image"].shape == (SIDE, SIDE, 3)
+    ref = committed_reference("hand_mask", 2_000_000, SIDE)
     prob = Masker().forward(to_blob(ref["image"]))
     assert prob.shape == ref["mask"].shape == (1, 1, SIDE, SIDE)
     np.testing.assert_allclose(prob, ref["mask"], atol=1e-4)
