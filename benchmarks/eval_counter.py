@@ -6,9 +6,11 @@ Usage::
 
 For every hand of the given sessions (default: the two held out from the
 committed networks' training) reads the count from the crop the segmenter would
-give the network (:func:`pipeline.vision.masker.crop_affine` of the true box),
-once as it is and once averaged with its mirror image
-(:meth:`pipeline.vision.counter.Counter.read`'s ``mirrored``), and prints a
+give the network (:func:`pipeline.vision.masker.crop_affine` of the true box)
+three ways (:meth:`pipeline.vision.counter.Counter.read`'s ``mirrored`` and
+``tilts``): as it is, averaged with its mirror image, and averaged over those
+and the crop tilted by :data:`~pipeline.vision.counter.TILTS` (the pipeline's
+reading), and prints a
 Markdown table: exact, within one, per count, and the share of hands it is at
 least :data:`~pipeline.vision.counter.COUNT_SURE` sure of with its accuracy
 there. The vision stage's own numbers (the detector's box, the recount) come
@@ -48,24 +50,26 @@ def main() -> int:
         print(f"eval_counter: error: no photo of sessions {a.sessions}", file=sys.stderr)
         return 2
     net = Counter(path=a.model)
-    truth, read = [], {False: [], True: []}
+    ways = {"as it is": dict(mirrored=False, tilts=()), "mirror-averaged": dict(mirrored=True, tilts=()),
+            "mirrored and tilted": dict(mirrored=True)}
+    truth, read = [], {w: [] for w in ways}
     for r in recs:
         img = load_image(a.dataset / r["file"])
         for box, c in zip(r["boxes"], r["counts"]):
             truth.append(c)
-            for m in read:
-                read[m].append(net.read(img, tuple(float(v) for v in box), mirrored=m))
+            for w, how in ways.items():
+                read[w].append(net.read(img, tuple(float(v) for v in box), **how))
     truth = np.array(truth)
     counts = [k for k in range(6) if np.any(truth == k)]
     print(f"{len(truth)} hands of {len(recs)} photos, sessions {a.sessions}, {a.model.name}\n")
     print("| reading | exact | within 1 | " + " | ".join(f"count {k} ({np.sum(truth == k)})" for k in counts)
           + f" | sure (>= {COUNT_SURE}) | exact where sure |")
     print("|---" * (5 + len(counts)) + "|")
-    for m, rs in read.items():
+    for w, rs in read.items():
         pred = np.array([x.count for x in rs])
         sure = np.array([x.sure for x in rs])
         right = f"{100 * np.mean(pred[sure] == truth[sure]):.1f} %" if sure.any() else "-"
-        print(f"| {'mirror-averaged' if m else 'as it is'} | {100 * np.mean(pred == truth):.1f} % | "
+        print(f"| {w} | {100 * np.mean(pred == truth):.1f} % | "
               f"{100 * np.mean(abs(pred - truth) <= 1):.1f} % | "
               + " | ".join(f"{100 * np.mean(pred[truth == k] == k):.1f} %" for k in counts)
               + f" | {100 * sure.mean():.1f} % | {right} |")

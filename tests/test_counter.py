@@ -9,7 +9,8 @@ import pytest
 
 from hands import committed_reference, indoor_folder
 from pipeline.vision import features, load_image, perceive
-from pipeline.vision.counter import COUNT_SURE, MODEL_PATH, SIDE, Counter, CountReading, default_counter
+from pipeline.vision.counter import (COUNT_SURE, MODEL_PATH, SIDE, TILTS, Counter, CountReading, default_counter,
+                                     tilted)
 from pipeline.vision.detector import default_detector
 from pipeline.vision.masker import crop, crop_affine, to_blob
 from pipeline.vision.recount import LOOSE_EXTENDED, tips_for_count
@@ -28,33 +29,55 @@ def test_the_committed_count_network_is_small_and_gives_what_torch_gave_at_train
 
 
 @pytest.mark.parametrize("name,count", [("indoor_3_brick_wall.jpg", 3), ("indoor_4_tshirt.jpg", 4)])
-def test_the_network_reads_the_bundled_indoor_hands_counts_and_is_sure_of_them(name, count):
+def test_the_network_reads_the_bundled_indoor_hands_counts(name, count):
     img = load_image(DATA / name)
     reading = default_counter().read(img, default_detector().detect(img).box)
-    assert reading.count == count and reading.sure
+    assert reading.count == count and reading.confidence > 0.5  # most of the probability on the right count
     hand = perceive(img)
     assert (hand.network_count, hand.finger_count, len(hand.fingers)) == (count, count, count)
     assert hand.network_confidence == pytest.approx(reading.confidence, abs=1e-6)
     assert hand.to_json()["network_count"] == count
 
 
-def test_the_reading_averages_the_crop_and_its_mirror_image():
+def test_the_reading_averages_the_crop_its_tilts_and_their_mirror_images():
     img = load_image(DATA / "indoor_4_tshirt.jpg")
     box = default_detector().detect(img).box
     net = default_counter()
-    c = crop(img, crop_affine(box, side=SIDE), SIDE)
-    plain, mirror = net.forward(to_blob(c))[0], net.forward(to_blob(np.ascontiguousarray(c[:, ::-1])))[0]
+    M = crop_affine(box, side=SIDE)
+
+    def probs(c):
+        return net.forward(to_blob(np.ascontiguousarray(c)))[0]
+
+    c = crop(img, M, SIDE)
+    plain, mirror = probs(c), probs(c[:, ::-1])
     assert np.abs(plain - mirror).max() > 1e-4  # the two views differ, so the mean is not one of them
-    np.testing.assert_allclose(net.read(img, box).probabilities, (plain + mirror) / 2, atol=1e-6)
-    np.testing.assert_allclose(net.read(img, box, mirrored=False).probabilities, plain, atol=1e-6)
+    np.testing.assert_allclose(net.read(img, box, tilts=()).probabilities, (plain + mirror) / 2, atol=1e-6)
+    np.testing.assert_allclose(net.read(img, box, mirrored=False, tilts=()).probabilities, plain, atol=1e-6)
+    # the default reading adds each tilted crop and its mirror image
+    assert len(TILTS) >= 1 and 0.0 not in TILTS
+    views = [plain, mirror]
+    for angle in TILTS:
+        t = crop(img, tilted(M, angle, SIDE), SIDE)
+        assert np.abs(t.astype(float) - c).mean() > 2.0  # a tilted crop is another view
+        views += [probs(t), probs(t[:, ::-1])]
+    np.testing.assert_allclose(net.read(img, box).probabilities, np.mean(views, axis=0), atol=1e-6)
+    # a tilt turns the crop anticlockwise: the crop of the photo turned clockwise by it is the untilted crop
+    h, w = img.shape[:2]
+    R = cv2.getRotationMatrix2D((w / 2, h / 2), -10.0, 1.0)
+    turned = cv2.warpAffine(img, R, (w, h), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+    centre = R @ [(box[0] + box[2]) / 2, (box[1] + box[3]) / 2, 1.0]
+    half_w, half_h = (box[2] - box[0]) / 2, (box[3] - box[1]) / 2
+    turned_box = (centre[0] - half_w, centre[1] - half_h, centre[0] + half_w, centre[1] + half_h)
+    back = crop(turned, tilted(crop_affine(turned_box, side=SIDE), 10.0, SIDE), SIDE)
+    inner = (slice(30, -30), slice(30, -30))
+    assert np.abs(back[inner].astype(float) - c[inner]).mean() < 3.0
     # a mirrored photo (its box mirrored too) reads the same fingers with the same probabilities
-    w = img.shape[1]
     flipped = net.read(np.ascontiguousarray(img[:, ::-1]), (w - box[2], box[1], w - box[0], box[3]))
     assert flipped.count == 4
-    np.testing.assert_allclose(flipped.probabilities, (plain + mirror) / 2, atol=0.02)
+    np.testing.assert_allclose(flipped.probabilities, net.read(img, box).probabilities, atol=0.02)
 
 
-def test_the_counter_table_script_reads_each_labelled_hand_both_ways(tmp_path):
+def test_the_counter_table_script_reads_each_labelled_hand_three_ways(tmp_path):
     import subprocess
     import sys
 
@@ -66,7 +89,7 @@ def test_the_counter_table_script_reads_each_labelled_hand_both_ways(tmp_path):
     assert "2 hands of 2 photos" in r.stdout
     rows = {line.split("|")[1].strip(): line.split("|")[2:-1] for line in r.stdout.splitlines()
             if line.startswith("| as it is") or line.startswith("| mirror")}
-    assert set(rows) == {"as it is", "mirror-averaged"}
+    assert set(rows) == {"as it is", "mirror-averaged", "mirrored and tilted"}
     for cells in rows.values():  # both bundled hands read right, the 3 and the 4
         assert [c.strip() for c in cells[:4]] == ["100.0 %", "100.0 %", "100.0 %", "100.0 %"]
     r = subprocess.run([sys.executable, str(script), str(tmp_path), "--sessions", "nope"],

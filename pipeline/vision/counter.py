@@ -18,6 +18,7 @@ from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
 
+import cv2
 import numpy as np
 
 from .detector import OnnxNet
@@ -25,12 +26,19 @@ from .masker import crop, crop_affine, to_blob
 
 MODEL_PATH = Path(__file__).resolve().parents[2] / "data" / "models" / "finger_count.onnx"
 #: The count network's reading replaces the geometric count when its probability is at least this.
-#: Chosen before looking at the pipeline's results, from the training script's held-out table
-#: (the hands it was this sure of it counted right on 100 %, at 0.6 on 96.6 %).
-COUNT_SURE = 0.8
+#: Chosen by the network's own readings of the hands of sessions it never saw: averaged over its
+#: views (:data:`TILTS`, mirrored), the hands it is at least 0.75 sure of it counts right as often
+#: (96.4 %) as the hands it was 0.8 sure of when it read only the crop and its mirror (96.7 %), and
+#: there are more of them (46 against 43 %). (The vision stage on session ``2``, networks trained
+#: without it: 0.7 / 0.75 / 0.8 gave 74.7 / 75.1 / 74.4 %, within a few photos of each other.)
+COUNT_SURE = 0.75
 #: The side of the square crop the network reads (pixels): the crop is the mask network's
 #: (:func:`.masker.crop_affine`, the same place and extent), sampled at this resolution.
 SIDE = 144
+#: The crop is also read tilted by these angles (degrees, about its centre), and all readings are
+#: averaged: a hand held a little askew is counted as one held straight
+#: (``benchmarks/eval_counter.py``: on hands of sessions the network never saw, 75.8 -> 77.1 % exact).
+TILTS = (-10.0, 10.0)
 
 
 @dataclass(frozen=True)
@@ -73,21 +81,46 @@ class Counter(OnnxNet):
         return self.run(blob, ["count"])[0]
 
     def read(self, rgb: np.ndarray, box: tuple[float, float, float, float], quarter_turns: int = 0,
-             mirrored: bool = True) -> CountReading:
+             mirrored: bool = True, tilts: tuple[float, ...] | None = None) -> CountReading:
         """The count in the crop around ``box``, shown turned ``quarter_turns`` anticlockwise (as the mask network).
 
-        With ``mirrored`` (the default) the probabilities are the mean of the crop's and its mirror
-        image's: a left hand and a right hand hold up the same fingers, and the network, trained on
-        both, errs differently on the two (``benchmarks/eval_counter.py``: on the true boxes of
-        hands of sessions it never saw, 72.6 -> 75.8 % exact). It costs a second run of the network.
+        The probabilities are the mean over the views of the crop: as it is, tilted by each angle of
+        ``tilts`` (degrees anticlockwise about its centre; default :data:`TILTS`, ``()`` for none),
+        and, with ``mirrored`` (the default), each of those mirrored. A left hand and a right hand,
+        a hand held straight and one held a little askew, hold up the same fingers, and the network,
+        trained on all of them, errs differently on each view (``benchmarks/eval_counter.py``: on the
+        true boxes of hands of sessions it never saw, as it is 72.6 %, mirrored 75.8 %, mirrored and
+        tilted 77.1 % exact). Each view is one run of the network.
         """
-        c = crop(rgb, crop_affine(box, side=SIDE), SIDE)
-        if quarter_turns % 4:
-            c = np.ascontiguousarray(np.rot90(c, quarter_turns))
-        p = self.forward(to_blob(c))[0]
-        if mirrored:
-            p = 0.5 * (p + self.forward(to_blob(np.ascontiguousarray(c[:, ::-1])))[0])
+        tilts = TILTS if tilts is None else tuple(tilts)
+        M = crop_affine(box, side=SIDE)
+        views = []
+        for angle in (0.0, *tilts):
+            T = M if angle == 0 else tilted(M, angle, SIDE)
+            c = crop(rgb, T, SIDE)
+            if quarter_turns % 4:
+                c = np.ascontiguousarray(np.rot90(c, quarter_turns))
+            views.append(c)
+            if mirrored:
+                views.append(np.ascontiguousarray(c[:, ::-1]))
+        p = np.mean([self.forward(to_blob(v))[0] for v in views], axis=0)
         return CountReading.from_probabilities(p)
+
+
+def tilted(M: np.ndarray, angle: float, side: int) -> np.ndarray:
+    """The 2x3 affine ``M`` followed by a turn of ``angle`` degrees anticlockwise about the ``side`` x ``side`` crop's centre.
+
+    Examples
+    --------
+    >>> M = crop_affine((100, 50, 140, 150), side=144)
+    >>> T = tilted(M, 90.0, 144)
+    >>> (T @ [120, 100, 1]).round(3).tolist()   # the box's centre stays at the crop's centre
+    [72.0, 72.0]
+    >>> (T @ [120, 50, 1] - T @ [120, 100, 1]).round(3).tolist()   # "up" in the photo becomes "left" in the crop
+    [-51.429, 0.0]
+    """
+    R = cv2.getRotationMatrix2D((side / 2.0, side / 2.0), float(angle), 1.0)
+    return (np.vstack([R, [0.0, 0.0, 1.0]]) @ np.vstack([M, [0.0, 0.0, 1.0]]))[:2].astype(np.float32)
 
 
 @lru_cache(maxsize=1)
