@@ -258,3 +258,44 @@ def test_a_turned_or_corner_find_between_the_thresholds_is_taken_when_the_judge_
     assert len(boxes) == asked
     if taken != scores[0]:  # a turned or corner find: its box mapped back into the photo's pixels (64 x 48)
         assert found.box != (10.0, 20.0, 30.0, 60.0)
+
+
+class BoxedDetector(Detector):
+    """Peaks and boxes (each in its own image) in call order: upright, the turns 1, 3, 2, the four corners."""
+
+    def __init__(self, finds):
+        super().__init__()
+        self.finds, self.calls = list(finds), 0
+
+    def detect(self, rgb):
+        s, box = self.finds[self.calls] if self.calls < len(self.finds) else (0.1, (1.0, 1.0, 2.0, 2.0))
+        self.calls += 1
+        return Detection(s, box, ((box[0] + box[2]) / 2, (box[1] + box[3]) / 2))
+
+
+@pytest.mark.parametrize("upright_box,corner_box,corner,expect", [
+    # the corner's find runs past its bottom edge, inside the photo: the hand's box is the upright one's
+    ((8.0, 4.0, 30.0, 46.0), (10.0, 0.0, 30.0, 28.0), 2, "upright"),
+    # ... and where the upright box lies elsewhere, the cut find is passed over
+    ((40.0, 4.0, 60.0, 20.0), (10.0, 0.0, 30.0, 28.0), 2, None),
+    # a find lying whole in its corner (down to the photo's edges) is taken with its own box
+    ((8.0, 4.0, 30.0, 46.0), (10.0, 8.0, 30.0, 28.0), 3, "corner"),
+])
+def test_a_corner_find_the_corner_cuts_takes_the_whole_hands_box(upright_box, corner_box, corner, expect):
+    """A 64 x 48 photo, corners 38 x 28 (the bottom ones from y = 20, the right ones from x = 26)."""
+    from pipeline.vision.detector import ZOOM_TILE, cut_by_corner
+
+    assert (int(ZOOM_TILE * 64), int(ZOOM_TILE * 48)) == (38, 28)
+    assert cut_by_corner((10.0, 0.0, 30.0, 28.0), (0, 20, 38, 28), 64, 48)
+    assert not cut_by_corner((10.0, 8.0, 30.0, 28.0), (26, 20, 38, 28), 64, 48)
+    finds = [(0.5, upright_box)] + [(0.3, (1.0, 1.0, 2.0, 2.0))] * 7
+    finds[4 + corner] = (0.9, corner_box)
+    found = BoxedDetector(finds).surest(np.zeros((48, 64, 3), np.uint8))
+    if expect is None:
+        assert found.score == pytest.approx(0.5) and found.box == upright_box
+    elif expect == "upright":
+        assert found.score == pytest.approx(0.9) and found.box == upright_box
+    else:
+        x0, y0 = (0, 26)[corner % 2], 20
+        assert found.score == pytest.approx(0.9)
+        assert found.box == (corner_box[0] + x0, corner_box[1] + y0, corner_box[2] + x0, corner_box[3] + y0)

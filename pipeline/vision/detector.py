@@ -42,6 +42,10 @@ JUDGED_AT_LEAST = 0.65
 ZOOM_TILE = 0.6
 #: ... and takes a corner's find this sure (chosen with the turns' threshold, on the training sessions).
 ZOOMED_AT_LEAST = 0.7
+#: A corner's find whose box reaches, to within this fraction of the corner's side, an edge of the
+#: corner that lies inside the photo is a hand the corner cuts (fingers above a bottom corner), not a
+#: far one: it is taken with the upright find's box, the whole hand's, where the two overlap.
+CUT_BY_CORNER = 0.02
 
 
 @dataclass(frozen=True)
@@ -143,10 +147,12 @@ class Detector(OnnxNet):
         is tried first (and so for the corners below). Still under ``below``, the four corners of the photo
         (:data:`ZOOM_TILE` of its sides each) are looked at too, each seen larger: a hand far from
         the camera, smaller than the network saw in training; a corner's find of at least
-        :data:`ZOOMED_AT_LEAST` is taken. An upright peak of at least ``below`` costs one run, an
-        unsure photo up to eight, and the judge is asked only about finds between the two thresholds.
+        :data:`ZOOMED_AT_LEAST` is taken; one the corner cuts (:func:`cut_by_corner`) is taken with the
+        upright find's box where the two overlap, and passed over where they do not. An upright
+        peak of at least ``below`` costs one run, an unsure photo up to eight, and the judge is
+        asked only about finds between the two thresholds.
         """
-        best = self.detect(rgb)
+        best = upright = self.detect(rgb)
         if best.score >= below:
             return best
         h, w = rgb.shape[:2]
@@ -160,9 +166,38 @@ class Detector(OnnxNet):
             for x0 in (0, w - tw):
                 d = self.detect(np.ascontiguousarray(rgb[y0:y0 + th, x0:x0 + tw]))
                 x_0, y_0, x_1, y_1 = d.box
-                corners.append(Detection(d.score, (x_0 + x0, y_0 + y0, x_1 + x0, y_1 + y0),
-                                         (d.centre[0] + x0, d.centre[1] + y0)))
+                found = Detection(d.score, (x_0 + x0, y_0 + y0, x_1 + x0, y_1 + y0),
+                                  (d.centre[0] + x0, d.centre[1] + y0))
+                if cut_by_corner(d.box, (x0, y0, tw, th), w, h):
+                    if not _overlap(found.box, upright.box):
+                        continue
+                    found = Detection(d.score, upright.box, upright.centre)  # the whole hand's box
+                corners.append(found)
         return _stronger(best, corners, ZOOMED_AT_LEAST, judge)
+
+
+def _overlap(a: tuple[float, float, float, float], b: tuple[float, float, float, float]) -> bool:
+    return min(a[2], b[2]) > max(a[0], b[0]) and min(a[3], b[3]) > max(a[1], b[1])
+
+
+def cut_by_corner(box: tuple[float, float, float, float], tile: tuple[int, int, int, int], width: int,
+                  height: int, near: float = CUT_BY_CORNER) -> bool:
+    """Whether ``box`` (in the pixels of the corner ``tile`` = x0, y0, w, h of a ``width`` x ``height``
+    photo) reaches an edge of the corner that lies inside the photo: the hand goes on beyond the corner.
+
+    Examples
+    --------
+    >>> tile = (0, 192, 384, 288)   # the bottom-left corner of a 640 x 480 photo
+    >>> cut_by_corner((80.0, 0.0, 200.0, 150.0), tile, 640, 480)   # its top is the corner's top: cut
+    True
+    >>> cut_by_corner((80.0, 40.0, 200.0, 288.0), tile, 640, 480)  # down to the photo's bottom: whole
+    False
+    """
+    x0, y0, tw, th = tile
+    bx0, by0, bx1, by1 = box
+    mx, my = near * tw, near * th
+    return bool((x0 > 0 and bx0 <= mx) or (y0 > 0 and by0 <= my)
+                or (x0 + tw < width and bx1 >= tw - mx) or (y0 + th < height and by1 >= th - my))
 
 
 def _stronger(best: Detection, finds: list[Detection], at_least: float,
