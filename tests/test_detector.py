@@ -219,17 +219,26 @@ def test_a_hand_far_from_the_camera_is_found_in_a_corner_seen_larger():
     assert d.score >= ZOOMED_AT_LEAST and _iou(d.box, truth) > 0.6
 
 
-class ScriptedDetector(Detector):
-    """Peaks in call order: upright, then the turns 1, 3, 2, then the four corners (each box in its own image)."""
+class BoxedDetector(Detector):
+    """Peaks and boxes (each in its own image) in call order: upright, the turns 1, 3, 2, the four corners;
+    ``rest`` (a peak and a box) for every call after them."""
 
-    def __init__(self, scores):
+    def __init__(self, finds, rest=(0.1, (1.0, 1.0, 2.0, 2.0))):
         super().__init__()
-        self.scores, self.calls = list(scores), 0
+        self.finds, self.rest, self.calls = list(finds), rest, 0
 
     def detect(self, rgb):
-        s = self.scores[self.calls] if self.calls < len(self.scores) else 0.1
+        s, box = self.finds[self.calls] if self.calls < len(self.finds) else self.rest
         self.calls += 1
-        return Detection(s, (10.0, 20.0, 30.0, 60.0), (20.0, 40.0))
+        return Detection(s, box, ((box[0] + box[2]) / 2, (box[1] + box[3]) / 2))
+
+
+class ScriptedDetector(BoxedDetector):
+    """Peaks in call order, every one with the box (10, 20, 30, 60) in its own image."""
+
+    def __init__(self, scores):
+        box = (10.0, 20.0, 30.0, 60.0)
+        super().__init__([(s, box) for s in scores], rest=(0.1, box))
 
 
 @pytest.mark.parametrize("scores,accept,taken,asked", [
@@ -258,19 +267,6 @@ def test_a_turned_or_corner_find_between_the_thresholds_is_taken_when_the_judge_
     assert len(boxes) == asked
     if taken != scores[0]:  # a turned or corner find: its box mapped back into the photo's pixels (64 x 48)
         assert found.box != (10.0, 20.0, 30.0, 60.0)
-
-
-class BoxedDetector(Detector):
-    """Peaks and boxes (each in its own image) in call order: upright, the turns 1, 3, 2, the four corners."""
-
-    def __init__(self, finds):
-        super().__init__()
-        self.finds, self.calls = list(finds), 0
-
-    def detect(self, rgb):
-        s, box = self.finds[self.calls] if self.calls < len(self.finds) else (0.1, (1.0, 1.0, 2.0, 2.0))
-        self.calls += 1
-        return Detection(s, box, ((box[0] + box[2]) / 2, (box[1] + box[3]) / 2))
 
 
 @pytest.mark.parametrize("upright_box,corner_box,corner,expect", [
