@@ -59,3 +59,18 @@ def test_the_wrist_is_cut_from_a_palm_inside_the_frame():
     assert hand[260:].sum() == 0 and hand[150, 100] == 1  # the sleeve is cut away, the palm kept
     tips = features.fingertips(features.outer_contour(hand), p, mask=hand)
     assert len(tips) == 1 and tips[0].point[1] < 50
+
+
+def test_fingers_the_top_of_the_frame_cuts_are_not_the_arm():
+    """Three fingers reach the photo's top; the forearm ends where the detector's box cut it."""
+    m = np.zeros((300, 200), np.uint8)
+    cv2.circle(m, (100, 170), 35, 1, -1)
+    for x in (70, 94, 118):
+        cv2.rectangle(m, (x, 0), (x + 12, 170), 1, -1)  # 13 px of the top border each, under a palm radius
+    cv2.rectangle(m, (70, 170), (130, 260), 1, -1)  # the forearm, short of the bottom
+    assert features.arm_entry(m) is not None and features.arm_entry(m, least=35) is None
+    hand, p = features.hand_and_palm(m, thick_arm=True)
+    assert p.arm[1] > 0.95  # down, to the forearm, not up to the frame the fingers touch
+    assert hand[:60].sum() > 0.9 * m[:60].sum()  # the fingers are kept
+    tips = features.fingertips(features.outer_contour(hand), p, mask=hand)
+    assert len(tips) == 3 and all(t.point[1] < 10 for t in tips)

@@ -21,8 +21,8 @@ import numpy as np
 from scipy.ndimage import gaussian_filter1d
 
 from .palm import (  # noqa: F401 - the palm and the arm, part of this module's interface
-    ARM_AXIS_REACH, ARM_CUT_REACH, ARM_END, ARM_THICKER, Palm, arm_entry, away_from_mass, crop_to_blob, cut_wrist,
-    floating_arm, hand_and_palm, palm)
+    ARM_AXIS_REACH, ARM_CUT_REACH, ARM_END, ARM_RUN, ARM_THICKER, Palm, arm_entry, away_from_mass, crop_to_blob,
+    cut_wrist, floating_arm, hand_and_palm, palm)
 from .peaks import find_peaks  # scipy.signal's selection, without its 0.7 s import
 
 #: A fingertip reaches at least this many palm radii from the palm centre.

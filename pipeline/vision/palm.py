@@ -10,6 +10,10 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+#: A stretch of image border the blob touches is where the arm comes in when it is at least this many
+#: palm radii long; a shorter one is a finger the frame cuts (a forearm or a wrist is wider than a
+#: palm radius, a finger half of one). The training sessions, 1.0: 88.7 -> 90.2 % exact.
+ARM_RUN = 1.0
 # The arm of a blob that touches no border (:func:`floating_arm`), in palm radii:
 #: the blob must pass the palm centre by this much along its long axis for the axis to decide ...
 ARM_AXIS_REACH = 2.0
@@ -33,10 +37,12 @@ class Palm:
 def palm(mask: np.ndarray, thick_arm: bool = False, within_frame: bool = False) -> Palm:
     """Palm centre and radius (largest inscribed disc), and the direction of the arm.
 
-    The arm is where the blob meets the image border (:func:`arm_entry`). A blob that meets
-    none is "floating": with ``thick_arm`` (a photo, where a sleeve or the frame cuts the forearm
-    square) the arm is found along the long axis (:func:`floating_arm`), else it is opposite to
-    the mass beyond the palm (a silhouette's wrist tapers, so its thin end may be either).
+    The arm is where the blob meets the image border (:func:`arm_entry`) along at least
+    :data:`ARM_RUN` palm radii. A blob that meets none so widely (fingers that reach the top of
+    the photo, a forearm the detector's box cuts short of the frame) is "floating": with
+    ``thick_arm`` (a photo, where a sleeve or the frame cuts the forearm square) the arm is found
+    along the long axis (:func:`floating_arm`), else it is opposite to the mass beyond the palm
+    (a silhouette's wrist tapers, so its thin end may be either).
 
     OpenCV's distance transform takes what lies beyond the image for the blob, so a disc may
     run out of the frame, and where the frame cuts a part wider than the palm (a fist or a
@@ -60,7 +66,7 @@ def palm(mask: np.ndarray, thick_arm: bool = False, within_frame: bool = False) 
     iy, ix = np.unravel_index(int(np.argmax(dt)), dt.shape)
     r = float(dt[iy, ix])
     c = np.array([ix, iy], float)
-    entry = arm_entry(mask)
+    entry = arm_entry(mask, least=max(3, int(np.ceil(ARM_RUN * r))))
     if entry is not None:
         a = entry - c
     elif thick_arm:
@@ -108,8 +114,11 @@ def away_from_mass(mask: np.ndarray, c: np.ndarray, r: float) -> np.ndarray:
     return a
 
 
-def arm_entry(mask: np.ndarray) -> np.ndarray | None:
-    """Middle of the longest stretch of image border the mask touches (where the arm comes in)."""
+def arm_entry(mask: np.ndarray, least: int = 3) -> np.ndarray | None:
+    """Middle of the longest stretch of image border the mask touches (where the arm comes in).
+
+    ``None`` when it touches none of at least ``least`` pixels.
+    """
     h, w = mask.shape
     xs = np.r_[np.arange(w), np.full(h, w - 1), np.arange(w - 1, -1, -1), np.zeros(h, int)]
     ys = np.r_[np.zeros(w, int), np.arange(h), np.full(w, h - 1), np.arange(h - 1, -1, -1)]
@@ -123,7 +132,7 @@ def arm_entry(mask: np.ndarray) -> np.ndarray | None:
     edges = np.diff(np.r_[0, on.astype(int), 0])
     starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
     i = int(np.argmax(ends - starts))
-    if ends[i] - starts[i] < 3:
+    if ends[i] - starts[i] < least:
         return None
     sl = slice(starts[i], ends[i])
     return np.array([xs[sl].mean(), ys[sl].mean()])
