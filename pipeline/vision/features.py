@@ -307,12 +307,29 @@ def split_pressed(tips_widths: list[tuple["Tip", float]], p: Palm) -> list["Tip"
     """Two fingers pressed together show one peak of twice a finger's width: split it in two.
 
     The typical width is the median of the clearly single fingers (under
-    :data:`SINGLE_WIDTH`, else :data:`FINGER_WIDTH`); a tip at least
+    :data:`SINGLE_WIDTH`); with none, the narrowest of two or more tips (at least
+    :data:`FINGER_WIDTH`: where every finger measures wide, the palm disc is what is small,
+    and a lone wide tip is still two fingers); else :data:`FINGER_WIDTH`. A tip at least
     :data:`PRESSED_WIDTHS` times as wide is two fingers, whose tips are placed
     :data:`PRESSED_OFFSET` of the width to either side.
+
+    Examples
+    --------
+    >>> p = Palm(np.zeros(2), 10.0, np.array([0.0, 1.0]))
+    >>> tip = lambda x: Tip(np.array([x, -30.0]), 3.0, 1.0, np.arctan2(x, 30.0))
+    >>> len(split_pressed([(tip(0.0), 0.9)], p)), len(split_pressed([(tip(-8.0), 0.9), (tip(8.0), 0.85)], p))
+    (2, 2)
+    >>> len(split_pressed([(tip(-8.0), 0.5), (tip(8.0), 0.9)], p))
+    3
     """
-    singles = [wd for _, wd in tips_widths if np.isfinite(wd) and wd < SINGLE_WIDTH]
-    typical = float(np.median(singles)) if singles else FINGER_WIDTH
+    finite = [wd for _, wd in tips_widths if np.isfinite(wd)]
+    singles = [wd for wd in finite if wd < SINGLE_WIDTH]
+    if singles:
+        typical = float(np.median(singles))
+    elif len(finite) >= 2:
+        typical = max(FINGER_WIDTH, min(finite))
+    else:
+        typical = FINGER_WIDTH
     out = []
     for t, wd in tips_widths:
         if np.isfinite(wd) and wd >= PRESSED_WIDTHS * typical:
