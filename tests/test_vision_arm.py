@@ -74,3 +74,20 @@ def test_fingers_the_top_of_the_frame_cuts_are_not_the_arm():
     assert hand[:60].sum() > 0.9 * m[:60].sum()  # the fingers are kept
     tips = features.fingertips(features.outer_contour(hand), p, mask=hand)
     assert len(tips) == 3 and all(t.point[1] < 10 for t in tips)
+
+
+@pytest.mark.parametrize("width, is_tip", [(22, True), (30, False)])
+def test_a_thumb_the_box_cuts_is_a_finger_and_a_forearm_it_cuts_is_not(width, is_tip):
+    """A bar 30 degrees below the horizontal, cut square by the box's left edge (a cut 0.85 or 1.15 palm radii long)."""
+    m = np.zeros((220, 200), np.uint8)
+    cv2.circle(m, (100, 100), 30, 1, -1)
+    m[100:, 78:123] = 1  # the forearm, down to the bottom of the frame: the arm
+    end = (100 - 100 * np.cos(np.pi / 6), 100 + 100 * np.sin(np.pi / 6))
+    cv2.line(m, (100, 100), (int(end[0]), int(end[1])), 1, width)
+    m[:, :25] = 0  # the box's edge: a straight cut, not the frame
+    p = features.palm(m)
+    assert abs(p.radius - 30) < 1 and p.arm[1] > 0.99
+    tips = features.fingertips(features.outer_contour(m), p, mask=m)
+    assert len(tips) == (1 if is_tip else 0)
+    if is_tip:
+        assert tips[0].point[0] == 25 and tips[0].angle < -np.pi / 2  # at the cut, pointing back
