@@ -183,6 +183,19 @@ def test_more_fingers_than_tips_splits_a_wide_finger_into_two_pressed_ones():
     assert xs[0] < 150 < xs[1] and xs[1] - xs[0] < 24  # one tip in each half of the finger
 
 
+def test_more_fingers_than_tips_takes_a_finger_a_ring_of_wall_closed_last():
+    m = _hand([(-20, 12, 3.0), (0, 12, 3.3), (20, 12, 3.1)])
+    m[150:185, 100:125] = 1
+    m[155:180, 105:124] = 0  # a loop of wall against the left finger: a ring, as a thumb and finger close
+    p = features.palm(m, thick_arm=True)
+    holes = features.holes(m)
+    tips = importlib.import_module("pipeline.vision.perceive").extended_tips(m, p, holes)
+    assert len(holes) == 1 and len(tips) == 2  # the left finger is taken to curl round the ring
+    assert len(tips_for_count(tips, 2, m, p, holes)) == 2  # a count that agrees changes nothing
+    out = tips_for_count(tips, 3, m, p, holes)
+    assert len(out) == 3 and min(t.point[0] for t in out) == pytest.approx(130, abs=3)  # the left finger, back
+
+
 def test_fewer_fingers_keeps_the_longest_and_a_count_is_never_made_up():
     m = _hand([(-14, 12, 3.0), (0, 12, 3.4), (14, 12, 2.2)])
     tips, p = _tips(m)

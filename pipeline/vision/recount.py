@@ -9,8 +9,10 @@ one thing:
   (what the geometry over-counts is mostly a wrist or a knuckle, shorter than a real
   finger beside it; of a lone finger split in two, one half is kept);
 - **more** fingers than tips: peaks of the radial profile the strict rules turned down
-  (:data:`LOOSE_EXTENDED`, :data:`LOOSE_PROMINENCE`) are added, farthest first; then the
-  widest tips are split in two as pressed fingers (:func:`.features.halves`).
+  (:data:`LOOSE_EXTENDED`, :data:`LOOSE_PROMINENCE`) are added, farthest first; then those
+  curling round a hole (a ring the mask closed against the background, where no thumb
+  touches a finger); then the widest tips are split in two as pressed fingers
+  (:func:`.features.halves`).
 
 When neither gives enough tips, the tips found stand: the count is never made up
 without a place on the hand to put the finger.
@@ -46,7 +48,7 @@ def tips_for_count(tips: list[Tip], count: int, hand: np.ndarray, p: Palm,
     p : Palm
         Its palm.
     hole_list : list of arrays, optional
-        Its real holes (:func:`.features.holes`): a proposed tip curling round one is not a finger.
+        Its real holes (:func:`.features.holes`): a proposed tip curling round one is taken last.
 
     Examples
     --------
@@ -67,12 +69,13 @@ def tips_for_count(tips: list[Tip], count: int, hand: np.ndarray, p: Palm,
     out = list(tips)
     contour = features.outer_contour(hand)
     loose = features.fingertips(contour, p, extended=LOOSE_EXTENDED, prominence=LOOSE_PROMINENCE, mask=hand)
-    loose = [t for t in loose if not features.closed_by_hole(t, p, hole_list or [])]
-    for t in sorted(loose, key=lambda u: u.reach, reverse=True):
-        if len(out) >= count:
-            break
-        if all(np.hypot(*(t.point - u.point)) >= SAME_FINGER * p.radius for u in out):
-            out.append(t)
+    ringed = [features.closed_by_hole(t, p, hole_list or []) for t in loose]
+    for group in ([t for t, r in zip(loose, ringed) if not r], [t for t, r in zip(loose, ringed) if r]):
+        for t in sorted(group, key=lambda u: u.reach, reverse=True):
+            if len(out) >= count:
+                break
+            if all(np.hypot(*(t.point - u.point)) >= SAME_FINGER * p.radius for u in out):
+                out.append(t)
     while len(out) < count:
         widths = features.finger_widths(hand, p, out)
         known = [(wd, i) for i, wd in enumerate(widths) if np.isfinite(wd)]
