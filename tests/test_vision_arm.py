@@ -39,28 +39,6 @@ def test_a_round_floating_blob_keeps_the_mass_rule(thick_arm):
     assert features.palm(m, thick_arm=thick_arm).arm[1] < -0.9  # away from it: up
 
 
-def _sleeve_at_the_frame() -> np.ndarray:
-    """A palm disc, one finger up, a wrist and, cut by the bottom edge, a sleeve wider than the palm."""
-    m = np.zeros((300, 200), np.uint8)
-    cv2.circle(m, (100, 150), 30, 1, -1)
-    cv2.rectangle(m, (93, 40), (107, 150), 1, -1)  # the finger, 110 px above the palm centre
-    cv2.rectangle(m, (85, 170), (115, 250), 1, -1)  # the wrist
-    m[250:, 20:180] = 1  # the sleeve: 160 wide, 50 tall, cut by the frame
-    return m
-
-
-def test_the_wrist_is_cut_from_a_palm_inside_the_frame():
-    m = _sleeve_at_the_frame()
-    # beyond the frame counted as the blob, the sleeve's edge is the widest place: the palm would lie on the frame
-    assert features.palm(m).center[1] == 299
-    hand, p = features.hand_and_palm(m, thick_arm=True)
-    assert p.arm[1] > 0.95  # down, to where the blob enters
-    assert np.hypot(*(p.center - (100, 150))) < 3 and abs(p.radius - 30) < 2
-    assert hand[260:].sum() == 0 and hand[150, 100] == 1  # the sleeve is cut away, the palm kept
-    tips = features.fingertips(features.outer_contour(hand), p, mask=hand)
-    assert len(tips) == 1 and tips[0].point[1] < 50
-
-
 def test_fingers_the_top_of_the_frame_cuts_are_not_the_arm():
     """Three fingers reach the photo's top; the forearm ends where the detector's box cut it."""
     m = np.zeros((300, 200), np.uint8)

@@ -34,7 +34,7 @@ class Palm:
     arm: np.ndarray  # unit vector from the palm towards the wrist/arm
 
 
-def palm(mask: np.ndarray, thick_arm: bool = False, within_frame: bool = False) -> Palm:
+def palm(mask: np.ndarray, thick_arm: bool = False) -> Palm:
     """Palm centre and radius (largest inscribed disc), and the direction of the arm.
 
     The arm is where the blob meets the image border (:func:`arm_entry`) along at least
@@ -43,26 +43,8 @@ def palm(mask: np.ndarray, thick_arm: bool = False, within_frame: bool = False) 
     ``thick_arm`` (a photo, where a sleeve or the frame cuts the forearm square) the arm is found
     along the long axis (:func:`floating_arm`), else it is opposite to the mass beyond the palm
     (a silhouette's wrist tapers, so its thin end may be either).
-
-    OpenCV's distance transform takes what lies beyond the image for the blob, so a disc may
-    run out of the frame, and where the frame cuts a part wider than the palm (a fist or a
-    sleeve held low) the largest disc is centred on the frame itself. With ``within_frame``
-    the frame is background: the disc lies inside the visible blob.
-
-    Examples
-    --------
-    >>> import cv2
-    >>> m = np.zeros((200, 200), np.uint8)
-    >>> _ = cv2.circle(m, (100, 100), 30, 1, -1)             # the palm
-    >>> m[120:150, 85:115] = 1                              # the wrist ...
-    >>> m[150:, 30:170] = 1                                 # ... and a sleeve the bottom edge cuts
-    >>> palm(m).center.tolist(), palm(m, within_frame=True).center.tolist()
-    ([99.0, 199.0], [100.0, 100.0])
     """
-    framed = cv2.copyMakeBorder(mask, 1, 1, 1, 1, cv2.BORDER_CONSTANT, value=0) if within_frame else mask
-    dt = cv2.distanceTransform(framed, cv2.DIST_L2, 5)
-    if within_frame:
-        dt = dt[1:-1, 1:-1]
+    dt = cv2.distanceTransform(mask, cv2.DIST_L2, 5)
     iy, ix = np.unravel_index(int(np.argmax(dt)), dt.shape)
     r = float(dt[iy, ix])
     c = np.array([ix, iy], float)
@@ -177,17 +159,11 @@ def crop_to_blob(mask: np.ndarray) -> tuple[np.ndarray, tuple[int, int]]:
 def hand_and_palm(mask: np.ndarray, thick_arm: bool = False) -> tuple[np.ndarray, Palm]:
     """The hand without its forearm, and its palm (centre and radius of the hand, arm direction of the whole).
 
-    The wrist is cut from the palm of the whole blob found inside the frame (``within_frame``):
-    the arm points from it to where the blob enters, so a palm centred on the frame, where the
-    entry is, gives the arm no direction and the cut a random one. The hand's own palm, on the
-    cut blob, is the plain :func:`palm`: the finger rules (reaches in palm radii) were measured
-    with it.
-
     Computed on the blob's bounding box (:func:`crop_to_blob`); the hand comes
     back at the size of ``mask``.
     """
     crop, (x0, y0) = crop_to_blob(mask)
-    p0 = palm(crop, thick_arm, within_frame=True)
+    p0 = palm(crop, thick_arm)
     hand = cut_wrist(crop, p0)
     p = palm(hand, thick_arm)
     if hand.shape != mask.shape:
