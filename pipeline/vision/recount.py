@@ -69,13 +69,12 @@ def tips_for_count(tips: list[Tip], count: int, hand: np.ndarray, p: Palm,
     out = list(tips)
     contour = features.outer_contour(hand)
     loose = features.fingertips(contour, p, extended=LOOSE_EXTENDED, prominence=LOOSE_PROMINENCE, mask=hand)
-    ringed = [features.closed_by_hole(t, p, hole_list or []) for t in loose]
-    for group in ([t for t, r in zip(loose, ringed) if not r], [t for t, r in zip(loose, ringed) if r]):
-        for t in sorted(group, key=lambda u: u.reach, reverse=True):
-            if len(out) >= count:
-                break
-            if all(np.hypot(*(t.point - u.point)) >= SAME_FINGER * p.radius for u in out):
-                out.append(t)
+    # farthest first, those curling round a hole after all the others
+    for t in sorted(loose, key=lambda u: (features.closed_by_hole(u, p, hole_list or []), -u.reach)):
+        if len(out) >= count:
+            break
+        if all(np.hypot(*(t.point - u.point)) >= SAME_FINGER * p.radius for u in out):
+            out.append(t)
     while len(out) < count:
         widths = features.finger_widths(hand, p, out)
         known = [(wd, i) for i, wd in enumerate(widths) if np.isfinite(wd)]
