@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from hands import committed_reference, indoor_folder
-from pipeline.vision import features, load_image, perceive
+from pipeline.vision import features, load_image, perceive, rings
 from pipeline.vision.counter import (COUNT_SURE, MODEL_PATH, SIDE, TILTS, Counter, CountReading, default_counter,
                                      tilted)
 from pipeline.vision.detector import default_detector
@@ -188,7 +188,7 @@ def test_more_fingers_than_tips_takes_a_finger_a_ring_of_wall_closed_last():
     m[150:185, 100:125] = 1
     m[155:180, 105:124] = 0  # a loop of wall against the left finger: a ring, as a thumb and finger close
     p = features.palm(m, thick_arm=True)
-    holes = features.holes(m)
+    holes = rings.holes(m)
     tips = importlib.import_module("pipeline.vision.perceive").extended_tips(m, p, holes)
     assert len(holes) == 1 and len(tips) == 2  # the left finger is taken to curl round the ring
     assert len(tips_for_count(tips, 2, m, p, holes)) == 2  # a count that agrees changes nothing

@@ -1,7 +1,8 @@
-"""Geometric hand features from a mask: fingertips, finger widths, holes, the thumb.
+"""Geometric hand features from a mask: fingertips, finger widths, the thumb.
 
 The palm, the arm's direction and the wrist cut they stand on are in :mod:`.palm`
-(imported here too, so ``features.palm`` and the rest still work).
+(imported here too, so ``features.palm`` and the rest still work); holes and the
+tips that curl round them (a ring) are in :mod:`.rings`.
 
 All lengths are measured in palm radii ``r`` (the largest inscribed circle,
 from the distance transform), so the rules hold at any image scale.
@@ -74,15 +75,6 @@ CUT_RUN = 1.0
 CUT_ASIDE = np.deg2rad(90)
 #: Contour points within this angle of the arm direction are the wrist, not fingers.
 ARM_HALF_ANGLE = np.deg2rad(55)
-#: Inner contours under this fraction of the hand's area are creases, not a ring (:func:`holes`).
-MIN_HOLE = 0.01
-# A tip curls round a hole (:func:`closed_by_hole`) when the hole's centre lies, in palm radii,
-#: beyond this along the line palm -> tip (outside the palm disc) ...
-RING_FROM = 0.6
-#: ... at most this beyond the tip ...
-RING_BEYOND_TIP = 0.5
-#: ... and within this across the line.
-RING_ACROSS = 1.0
 # The thumb (:func:`thumb_index`), angles from "up" (away from the arm):
 #: a lone finger is the thumb when it points further aside than this ...
 THUMB_ALONE = np.deg2rad(55)
@@ -379,38 +371,6 @@ def drop_short(tips: list[Tip], fraction: float | None = None) -> list[Tip]:
     thumb = thumb_index(tips)
     return [t for i, t in enumerate(tips)
             if t.side_thumb or t.reach - 1.0 >= (THUMB_RELATIVE_LENGTH if i == thumb else fraction) * top]
-
-
-def holes(mask: np.ndarray, min_fraction: float | None = None) -> list[np.ndarray]:
-    """Inner contours (real holes such as the ring of an OK sign) above ``min_fraction`` of the area.
-
-    ``min_fraction`` defaults to :data:`MIN_HOLE`.
-    """
-    min_fraction = MIN_HOLE if min_fraction is None else min_fraction
-    cnts, hier = cv2.findContours(mask, cv2.RETR_CCOMP, cv2.CHAIN_APPROX_NONE)
-    if hier is None:
-        return []
-    area = float(np.count_nonzero(mask))
-    return [c.reshape(-1, 2) for c, hh in zip(cnts, hier.reshape(-1, 4))
-            if hh[3] >= 0 and cv2.contourArea(c) >= min_fraction * area]
-
-
-def closed_by_hole(tip: Tip, p: Palm, hole_list: list[np.ndarray]) -> bool:
-    """Whether a tip curls round a hole (a finger closing a ring with the thumb, not extended).
-
-    True when a hole's centre lies near the segment palm -> tip, beyond the palm
-    (:data:`RING_FROM`, :data:`RING_BEYOND_TIP`, :data:`RING_ACROSS`).
-    """
-    seg = tip.point - p.center
-    length = max(np.hypot(*seg), 1e-9)
-    u = seg / length
-    for h in hole_list:
-        c = h.mean(axis=0) - p.center
-        along = c @ u
-        across = abs(c[0] * u[1] - c[1] * u[0])
-        if RING_FROM * p.radius < along < length + RING_BEYOND_TIP * p.radius and across < RING_ACROSS * p.radius:
-            return True
-    return False
 
 
 def thumb_index(tips: list[Tip]) -> int | None:

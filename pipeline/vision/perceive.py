@@ -23,7 +23,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from . import classify, features
+from . import classify, features, rings
 from .counter import CountReading
 from .features import Tip
 from .io import load_image
@@ -127,7 +127,7 @@ def finger_features(seg: Segmentation, count: CountReading | None = None) -> Fea
     With a sure ``count`` (the count network's reading, :attr:`.counter.CountReading.sure`), the
     tips are made to agree with it (:func:`.recount.tips_for_count`).
     """
-    hole_list = features.holes(seg.hand)
+    hole_list = rings.holes(seg.hand)
     tips = extended_tips(seg.hand, seg.palm, hole_list)
     if count is not None and count.sure:
         tips = tips_for_count(tips, count.count, seg.hand, seg.palm, hole_list)
@@ -139,7 +139,7 @@ def finger_features(seg: Segmentation, count: CountReading | None = None) -> Fea
 def extended_tips(hand: np.ndarray, p: features.Palm, hole_list: list[np.ndarray]) -> list[Tip]:
     """Fingertips, less those curling round a hole, at most five, less those short beside the longest."""
     tips = features.fingertips(features.outer_contour(hand), p, mask=hand)
-    tips = [t for t in tips if not features.closed_by_hole(t, p, hole_list)][:5]
+    tips = [t for t in tips if not rings.closed_by_hole(t, p, hole_list)][:5]
     return features.drop_short(tips)
 
 

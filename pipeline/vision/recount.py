@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import features
+from . import features, rings
 from .features import Palm, Tip
 
 #: The looser radial-profile peaks proposed when the count asks for more fingers: this reach ...
@@ -48,7 +48,7 @@ def tips_for_count(tips: list[Tip], count: int, hand: np.ndarray, p: Palm,
     p : Palm
         Its palm.
     hole_list : list of arrays, optional
-        Its real holes (:func:`.features.holes`): a proposed tip curling round one is taken last.
+        Its real holes (:func:`.rings.holes`): a proposed tip curling round one is taken last.
 
     Examples
     --------
@@ -70,7 +70,7 @@ def tips_for_count(tips: list[Tip], count: int, hand: np.ndarray, p: Palm,
     contour = features.outer_contour(hand)
     loose = features.fingertips(contour, p, extended=LOOSE_EXTENDED, prominence=LOOSE_PROMINENCE, mask=hand)
     # farthest first, those curling round a hole after all the others
-    for t in sorted(loose, key=lambda u: (features.closed_by_hole(u, p, hole_list or []), -u.reach)):
+    for t in sorted(loose, key=lambda u: (rings.closed_by_hole(u, p, hole_list or []), -u.reach)):
         if len(out) >= count:
             break
         if all(np.hypot(*(t.point - u.point)) >= SAME_FINGER * p.radius for u in out):
