@@ -94,6 +94,39 @@ def test_a_plain_photo_still_counts_as_before():
     assert classical.path == "classical" and classical.detection is None
 
 
+class _FixedDetector(Detector):
+    """Always sees the same hand, sure of it."""
+
+    def __init__(self, box, score=0.9):
+        super().__init__()
+        self.box, self.score = box, score
+
+    def detect(self, rgb):
+        b = self.box
+        return Detection(self.score, b, ((b[0] + b[2]) / 2, (b[1] + b[3]) / 2))
+
+
+def test_a_plain_border_round_a_face_and_a_far_hand_is_no_plain_photo():
+    """Plain edges pass the plain-photo gate; the classical find there is a face the detector's box misses."""
+    from hands import draw_face, skin_photo, synthetic_hand
+
+    mask = np.zeros((480, 640), np.uint8)
+    mask[340:, 420:560] = synthetic_hand(3, size=140)
+    img = skin_photo(mask, background=(150, 160, 170))
+    draw_face(img, (200, 250), 90)
+    assert segmenters.border_spread(img) < segmenters.PLAIN_BORDER
+    box = (440.0, 350.0, 540.0, 480.0)
+    classical = Classical().find(img, False, 256)
+    assert classical.seg.score >= segmenters.PLAIN_ACCEPT and not segmenters.palm_inside(classical, box)
+    hand = perceive(img, segmenter=Learned(detector=_FixedDetector(box), masker=None, counter=None))
+    assert hand.path == "learned" and hand.finger_count == 3
+    x, y = hand.palm_center
+    assert 440 <= x <= 540 and 350 <= y <= 480
+    # where the detector is unsure of any hand, the plain photo's classical find still stands
+    unsure = Learned(detector=_FixedDetector(box, score=NO_HAND_BELOW - 0.05), masker=None, counter=None)
+    assert perceive(img, segmenter=unsure).path == "classical"
+
+
 def test_a_silhouette_takes_the_classical_path_without_the_detector():
     hand = perceive(DATA / "silhouette_five.png")
     assert hand.path == "classical" and hand.detection is None and hand.detection_box is None

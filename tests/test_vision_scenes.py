@@ -192,7 +192,10 @@ def test_a_thin_seam_to_furniture_of_skin_colour_is_cut(fingers, monkeypatch):
     found = perceive(img)
     assert found.finger_count == fingers and _is_the_hand(found.mask, hand)
     monkeypatch.setattr(candidates_module, "OPEN_FRACTION", 0.0)  # the smallest opening, 3 px
-    assert not _is_the_hand(perceive(img).mask, hand)
+    assert not _is_the_hand(perceive(img, segmenter="classical").mask, hand)
+    # the plain photo's merged find has its palm outside the detector's box, so the box is cut instead
+    rescued = perceive(img)
+    assert rescued.path == "learned" and _is_the_hand(rescued.mask, hand)
 
 
 def test_nothing_found_at_the_working_size_is_looked_for_at_twice_the_size(monkeypatch):

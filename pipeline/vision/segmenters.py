@@ -66,8 +66,13 @@ FILLS_FRAME = 0.45
 #: at least, 66 median) is a plain photo, where the classical path was right 95 % of the time and
 #: the learned crop lost 8 % ...
 PLAIN_BORDER = 32.0
-#: ... so there the classical find is kept when at least this hand-like.
+#: ... so there the classical find is kept when at least this hand-like, and, where the detector is
+#: sure of a hand (:data:`NO_HAND_BELOW`), when its palm lies inside the detector's box grown by this
+#: fraction of its longer side on every side. A plain border round a busy middle (a plain wall or
+#: ceiling at the edges, a person far from the camera) is no plain photo: where the two disagree the
+#: detector's box is cut first, and the classical find stands only when nothing hand-like is there.
 PLAIN_ACCEPT = 0.15
+PLAIN_AGREE_GROW = 0.5
 
 
 class NoHandHere(NoHandFound):
@@ -111,6 +116,26 @@ def border_spread(rgb: np.ndarray) -> float:
     b = 6
     ring = np.vstack([lab[:b].reshape(-1, 3), lab[:, :b].reshape(-1, 3), lab[:, -b:].reshape(-1, 3)])
     return float(np.sqrt(ring.var(axis=0).sum()))
+
+
+def palm_inside(f: Found, box: tuple[float, float, float, float], grow: float | None = None) -> bool:
+    """Whether ``f``'s palm centre lies inside ``box`` (input pixels) grown by ``grow`` of its longer side.
+
+    ``grow`` defaults to :data:`PLAIN_AGREE_GROW`.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from types import SimpleNamespace as NS
+    >>> f = NS(box=(100, 50, 300, 250), scale=0.5, seg=NS(palm=NS(center=np.array([40.0, 60.0]))))
+    >>> palm_inside(f, (150, 150, 250, 250)), palm_inside(f, (0, 0, 60, 60))   # the palm is at (180, 170)
+    (True, False)
+    """
+    grow = PLAIN_AGREE_GROW if grow is None else grow
+    x = f.box[0] + f.seg.palm.center[0] / f.scale
+    y = f.box[1] + f.seg.palm.center[1] / f.scale
+    g = grow * max(box[2] - box[0], box[3] - box[1])
+    return bool(box[0] - g <= x <= box[2] + g and box[1] - g <= y <= box[3] + g)
 
 
 def resample(img: np.ndarray, scale: float) -> np.ndarray:
@@ -215,12 +240,14 @@ class Learned:
             def judge(box):
                 return self.masker.sure_of(rgb, box)
         det = self.detector.surest(rgb, judge=judge)
-        plain_miss = None
+        plain_miss = plain_find = None
         if border_spread(rgb) < PLAIN_BORDER:
             try:
                 f = self.fallback.find(rgb, binary, work_side)
                 if f.seg.score >= PLAIN_ACCEPT:
-                    return Found(f.seg, f.box, f.scale, f.path, det)
+                    plain_find = Found(f.seg, f.box, f.scale, f.path, det)
+                    if det.score < NO_HAND_BELOW or palm_inside(f, det.box):
+                        return plain_find
             except NoHandFound as e:
                 plain_miss = e
         if det.score < NO_HAND_BELOW:
@@ -228,6 +255,11 @@ class Learned:
                 raise plain_miss
             raise NoHandFound(f"no hand found: the detector's peak is {det.score:.2f} "
                               f"(below {NO_HAND_BELOW})")
+        if plain_find is not None:  # a plain border, and the detector sure of a hand elsewhere: its box first
+            try:
+                return self.cut(rgb, det)
+            except NoHandFound:  # nothing hand-like there after all: the plain photo's find stands
+                return plain_find
         x0, y0, x1, y1 = det.box
         if (x1 - x0) * (y1 - y0) >= FILLS_FRAME * W * H:
             return self._fallback(rgb, binary, work_side, det)
