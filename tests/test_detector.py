@@ -328,3 +328,84 @@ def test_a_corner_find_the_corner_cuts_takes_the_whole_hands_box(upright_box, co
         x0, y0 = (0, 26)[corner % 2], 20
         assert found.score == pytest.approx(0.9)
         assert found.box == (corner_box[0] + x0, corner_box[1] + y0, corner_box[2] + x0, corner_box[3] + y0)
+
+
+class _PeakedDetector(BoxedDetector):
+    """:class:`BoxedDetector` whose heat map peaks where it is told (centres in the photo's pixels)."""
+
+    def __init__(self, finds, peak_centres, rest=(0.1, (1.0, 1.0, 2.0, 2.0))):
+        super().__init__(finds, rest)
+        self.peak_centres = peak_centres
+
+    def peaks(self, rgb, most=3):
+        return [Detection(0.3, (0.0, 0.0, 1.0, 1.0), c) for c in self.peak_centres][:most]
+
+
+@pytest.mark.parametrize("tile_box,expect", [
+    ((80.0, 50.0, 110.0, 100.0), "taken"),    # a whole hand inside the closer tile, seen larger: taken
+    ((80.0, 50.0, 110.0, 144.0), None),       # it runs past the tile's bottom edge (inside the photo): passed over
+])
+def test_still_unsure_it_looks_closer_where_the_heat_map_peaks(tile_box, expect):
+    """A 640 x 480 photo: the upright find, the three turns and the four corners all unsure; the closer
+    tile (``CLOSER_TILE`` of the sides, 192 x 144) around the upright peak at (300, 400) sees the hand."""
+    from pipeline.vision.detector import CLOSER_AT_LEAST, CLOSER_TILE
+
+    assert (int(CLOSER_TILE * 640), int(CLOSER_TILE * 480)) == (192, 144)
+    finds = [(0.5, (280.0, 380.0, 320.0, 420.0))] + [(0.3, (1.0, 1.0, 2.0, 2.0))] * 7 + [(0.9, tile_box)]
+    assert 0.9 >= CLOSER_AT_LEAST
+    det = BoxedDetector(finds)  # the upright find is centred on (300, 400)
+    found = det.surest(np.zeros((480, 640, 3), np.uint8))
+    assert det.calls == 9  # upright, three turns, four corners, one closer tile
+    if expect is None:
+        assert found.score == pytest.approx(0.5)
+    else:  # the tile's corner is (300 - 96, 400 - 72), kept inside the photo: (204, 328)
+        assert found.score == pytest.approx(0.9)
+        assert found.box == (tile_box[0] + 204, tile_box[1] + 328, tile_box[2] + 204, tile_box[3] + 328)
+
+
+def test_with_more_peaks_each_gets_its_tile_and_a_peak_inside_one_is_passed_over(monkeypatch):
+    detector_module = importlib.import_module("pipeline.vision.detector")
+    monkeypatch.setattr(detector_module, "CLOSER_PEAKS", 3)
+    finds = [(0.5, (280.0, 380.0, 320.0, 420.0))] + [(0.3, (1.0, 1.0, 2.0, 2.0))] * 7
+    finds += [(0.3, (1.0, 1.0, 2.0, 2.0)), (0.9, (80.0, 50.0, 110.0, 100.0))]
+    # peaks: a face at (100, 100), a point inside its tile (150, 120), the far hand at (500, 300)
+    det = _PeakedDetector(finds, [(100.0, 100.0), (150.0, 120.0), (500.0, 300.0)])
+    found = det.surest(np.zeros((480, 640, 3), np.uint8))
+    assert det.calls == 10  # two closer tiles: the second peak lies in the first's
+    assert found.score == pytest.approx(0.9)
+    assert found.box == (80.0 + 404, 50.0 + 228, 110.0 + 404, 100.0 + 228)  # the tile at (500 - 96, 300 - 72)
+
+
+def test_a_hand_at_a_quarter_of_the_frame_is_found_looking_closer():
+    """The brick-wall photo shrunk to a quarter into the bottom middle of its own painted-out room:
+    under ``NO_HAND_BELOW`` upright, the corners cut it; the closer tile finds and counts it."""
+    from pipeline.vision.detector import CLOSER_AT_LEAST
+
+    photo = load_image(DATA / "indoor_3_brick_wall.jpg")
+    h, w = photo.shape[:2]
+    count, (bx0, by0, bx1, by1) = INDOOR["indoor_3_brick_wall.jpg"][0], INDOOR["indoor_3_brick_wall.jpg"][1]
+    s = 0.25
+    small = cv2.resize(photo, None, fx=s, fy=s, interpolation=cv2.INTER_AREA)
+    frame = _inpaint(photo, (bx0, by0, bx1, by1))
+    y0, x0 = h - small.shape[0], (w - small.shape[1]) // 2
+    frame[y0:, x0:x0 + small.shape[1]] = small
+    truth = (x0 + bx0 * s, y0 + by0 * s, x0 + bx1 * s, y0 + by1 * s)
+    assert default_detector().detect(frame).score < NO_HAND_BELOW
+    d = default_detector().surest(frame)
+    assert d.score >= CLOSER_AT_LEAST and _iou(d.box, truth) > 0.6
+    hand = perceive(frame)
+    assert hand.finger_count == count and hand.detection == pytest.approx(d.score)
+
+
+def test_the_heat_maps_peaks_start_with_the_detection_and_go_down():
+    from pipeline.vision.detector import CLOSER_FLOOR
+
+    det = default_detector()
+    photo = load_image(DATA / "indoor_3_brick_wall.jpg")
+    peaks, d = det.peaks(photo, 5), det.detect(photo)
+    assert 1 <= len(peaks) <= 5 and all(p.score >= CLOSER_FLOOR for p in peaks)
+    assert [p.score for p in peaks] == sorted((p.score for p in peaks), reverse=True)
+    assert peaks[0].score == pytest.approx(d.score) and peaks[0].centre == pytest.approx(d.centre)
+    wide = np.zeros((480, 800, 3), np.uint8)  # letterboxed: the centres come back in this image's pixels
+    wide[:, 80:720] = photo
+    assert det.peaks(wide, 1)[0].centre == pytest.approx((d.centre[0] + 80, d.centre[1]), abs=6)

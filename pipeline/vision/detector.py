@@ -42,6 +42,22 @@ JUDGED_AT_LEAST = 0.65
 ZOOM_TILE = 0.6
 #: ... and takes a corner's find this sure (chosen with the turns' threshold, on the training sessions).
 ZOOMED_AT_LEAST = 0.7
+#: Still unsure after the corners, it looks closer where the whole photo's heat map peaks: a tile this
+#: fraction of the photo's sides centred on a peak (kept inside the photo), seen at the network's input
+#: size (a hand at a quarter of the frame is a dozen pixels of the whole photo's input, and two corners
+#: cut it). Chosen on the training sessions (README, 16th session).
+CLOSER_TILE = 0.3
+#: ... where the tile is at least this many pixels on its shorter side (a photo too small to need it),
+CLOSER_LEAST = 96
+#: ... around each of the upright heat map's strongest local maxima (:meth:`Detector.peaks`), this
+#: many at most (1: the upright find's centre; 3 found a far hand beside a face, but took 2 of 300
+#: training rooms for a hand) ...
+CLOSER_PEAKS = 1
+#: ... of at least this peak ...
+CLOSER_FLOOR = 0.1
+#: ... and a find there is taken from this peak, no judge asked (judged from 0.65, a room's faces and
+#: arms seen this close passed as often as far hands: "no hand" on 300 training rooms 90.0 -> 89.3 %).
+CLOSER_AT_LEAST = 0.7
 #: A corner's find whose box reaches, to within this fraction of the corner's side, an edge of the
 #: corner that lies inside the photo is a hand the corner cuts (fingers above a bottom corner), not a
 #: far one: it is taken with the upright find's box, the whole hand's, where the two overlap.
@@ -65,12 +81,14 @@ def preprocess(rgb: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(small.transpose(2, 0, 1)[None], dtype=np.float32) / np.float32(255.0)
 
 
-def decode(heat: np.ndarray, reg: np.ndarray, width: int, height: int) -> Detection:
-    """The strongest peak of ``heat`` (``(gh, gw)``) with its box from ``reg`` (``(4, gh, gw)``).
+def decode(heat: np.ndarray, reg: np.ndarray, width: int, height: int,
+           at: tuple[int, int] | None = None) -> Detection:
+    """The strongest peak of ``heat`` (``(gh, gw)``), or its cell ``at`` (row, column), with its box from
+    ``reg`` (``(4, gh, gw)``).
 
     ``width`` and ``height`` are the input image's size; the box is clipped to it.
     """
-    iy, ix = np.unravel_index(int(np.argmax(heat)), heat.shape)
+    iy, ix = np.unravel_index(int(np.argmax(heat)), heat.shape) if at is None else at
     lw, lh, ox, oy = (float(v) for v in reg[:, iy, ix])
     sx, sy = width / INPUT_W, height / INPUT_H
     cx, cy = (ix + ox) * STRIDE * sx, (iy + oy) * STRIDE * sy
@@ -133,6 +151,20 @@ class Detector(OnnxNet):
                min(max(0.0, y1 - oy), h))
         return Detection(d.score, box, (d.centre[0] - ox, d.centre[1] - oy))
 
+    def peaks(self, rgb: np.ndarray, most: int = CLOSER_PEAKS) -> list[Detection]:
+        """Up to ``most`` local maxima of the heat map (strongest first, each at least :data:`CLOSER_FLOOR`),
+        in the pixels of ``rgb`` (centres only: their boxes are the network's guesses at that scale)."""
+        padded, (ox, oy) = letterbox(rgb)
+        heat, reg = self.forward(preprocess(padded))
+        hm = heat[0, 0]
+        top = (hm >= cv2.dilate(hm, np.ones((3, 3), np.uint8))) & (hm >= CLOSER_FLOOR)
+        cells = sorted(zip(*np.nonzero(top)), key=lambda c: -hm[c])[:most]
+        out = []
+        for iy, ix in cells:
+            d = decode(hm, reg[0], padded.shape[1], padded.shape[0], at=(int(iy), int(ix)))
+            out.append(Detection(d.score, d.box, (d.centre[0] - ox, d.centre[1] - oy)))
+        return out
+
     def surest(self, rgb: np.ndarray, below: float = TRY_TURNS_BELOW, at_least: float = TURNED_AT_LEAST,
                judge: Callable[[tuple[float, float, float, float]], bool] | None = None) -> Detection:
         """:meth:`detect`; under ``below``, also in the photo turned by one, three and two quarter turns.
@@ -148,9 +180,13 @@ class Detector(OnnxNet):
         (:data:`ZOOM_TILE` of its sides each) are looked at too, each seen larger: a hand far from
         the camera, smaller than the network saw in training; a corner's find of at least
         :data:`ZOOMED_AT_LEAST` is taken; one the corner cuts (:func:`cut_by_corner`) is taken with the
-        upright find's box where the two overlap, and passed over where they do not. An upright
-        peak of at least ``below`` costs one run, an unsure photo up to eight, and the judge is
-        asked only about finds between the two thresholds.
+        upright find's box where the two overlap, and passed over where they do not. Still under
+        ``below``, tiles of :data:`CLOSER_TILE` of the photo's sides around the upright heat map's
+        :data:`CLOSER_PEAKS` strongest local maxima are looked at, seen larger still (a hand at a
+        quarter of the frame, which two corners cut), and a find there of at least
+        :data:`CLOSER_AT_LEAST` taken (passed over where its tile cuts it). An upright peak of at least
+        ``below`` costs one run, an unsure photo up to nine (with one closer tile), and the judge is asked only about finds
+        between the two thresholds.
         """
         best = upright = self.detect(rgb)
         if best.score >= below:
@@ -173,7 +209,24 @@ class Detector(OnnxNet):
                         continue
                     found = Detection(d.score, upright.box, upright.centre)  # the whole hand's box
                 corners.append(found)
-        return _stronger(best, corners, ZOOMED_AT_LEAST, judge)
+        best = _stronger(best, corners, ZOOMED_AT_LEAST, judge)
+        cw, ch = int(CLOSER_TILE * w), int(CLOSER_TILE * h)
+        if best.score >= below or min(cw, ch) < CLOSER_LEAST:
+            return best
+        closer, tiles = [], []
+        centres = [upright.centre] if CLOSER_PEAKS == 1 else [p.centre for p in self.peaks(rgb, CLOSER_PEAKS)]
+        for px, py in centres:
+            if any(tx <= px < tx + cw and ty <= py < ty + ch for tx, ty in tiles):
+                continue  # seen in a tile already
+            x0, y0 = int(np.clip(px - cw / 2, 0, w - cw)), int(np.clip(py - ch / 2, 0, h - ch))
+            tiles.append((x0, y0))
+            d = self.detect(np.ascontiguousarray(rgb[y0:y0 + ch, x0:x0 + cw]))
+            if cut_by_corner(d.box, (x0, y0, cw, ch), w, h):  # a hand larger than the tile: not a far one
+                continue
+            x_0, y_0, x_1, y_1 = d.box
+            closer.append(Detection(d.score, (x_0 + x0, y_0 + y0, x_1 + x0, y_1 + y0),
+                                    (d.centre[0] + x0, d.centre[1] + y0)))
+        return _stronger(best, closer, CLOSER_AT_LEAST, None)
 
 
 def _overlap(a: tuple[float, float, float, float], b: tuple[float, float, float, float]) -> bool:
