@@ -72,7 +72,7 @@ PLAIN_BORDER = 32.0
 #: ceiling at the edges, a person far from the camera) is no plain photo: where the two disagree the
 #: detector's box is cut first, and the classical find stands only when nothing hand-like is there.
 PLAIN_ACCEPT = 0.15
-PLAIN_AGREE_GROW = 0.5
+PLAIN_AGREE_GROW = 0.1  # as PRIOR_GROW; chosen on the training sessions (README, 16th session)
 
 
 class NoHandHere(NoHandFound):
