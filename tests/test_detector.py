@@ -232,21 +232,26 @@ def test_a_sure_upright_find_is_kept_and_a_weak_turned_one_is_not():
     assert det.surest(turned, at_least=1.01) == det.detect(turned)  # no turned peak reaches 1.01
 
 
+def _shrunk_into_its_room(name: str, s: float, middle: bool):
+    """A bundled indoor photo shrunk by ``s`` into the bottom left (or bottom middle) of itself with its
+    hand painted out (a hand far from the camera): the frame and the small hand's true box."""
+    photo = load_image(DATA / name)
+    h, w = photo.shape[:2]
+    bx0, by0, bx1, by1 = INDOOR[name][1]
+    small = cv2.resize(photo, None, fx=s, fy=s, interpolation=cv2.INTER_AREA)
+    frame = _inpaint(photo, (bx0, by0, bx1, by1))
+    y0, x0 = h - small.shape[0], (w - small.shape[1]) // 2 if middle else 0
+    frame[y0:, x0:x0 + small.shape[1]] = small
+    return frame, (x0 + bx0 * s, y0 + by0 * s, x0 + bx1 * s, y0 + by1 * s)
+
+
 def test_a_hand_far_from_the_camera_is_found_in_a_corner_seen_larger():
     """The t-shirt photo shrunk to 0.35 into the bottom-left corner of its own painted-out room: the
     detector is unsure of the whole frame, sure of the corner seen larger (``ZOOM_TILE``), and the box
     lands on the small hand."""
     from pipeline.vision.detector import TRY_TURNS_BELOW, ZOOMED_AT_LEAST
 
-    photo = load_image(DATA / "indoor_4_tshirt.jpg")
-    h, w = photo.shape[:2]
-    bx0, by0, bx1, by1 = INDOOR["indoor_4_tshirt.jpg"][1]
-    s = 0.35
-    small = cv2.resize(photo, None, fx=s, fy=s, interpolation=cv2.INTER_AREA)
-    frame = _inpaint(photo, (bx0, by0, bx1, by1))
-    y0 = h - small.shape[0]
-    frame[y0:, :small.shape[1]] = small
-    truth = (bx0 * s, y0 + by0 * s, bx1 * s, y0 + by1 * s)
+    frame, truth = _shrunk_into_its_room("indoor_4_tshirt.jpg", 0.35, middle=False)
     assert default_detector().detect(frame).score < TRY_TURNS_BELOW
     d = default_detector().surest(frame)
     assert d.score >= ZOOMED_AT_LEAST and _iou(d.box, truth) > 0.6
@@ -381,15 +386,8 @@ def test_a_hand_at_a_quarter_of_the_frame_is_found_looking_closer():
     under ``NO_HAND_BELOW`` upright, the corners cut it; the closer tile finds and counts it."""
     from pipeline.vision.detector import CLOSER_AT_LEAST
 
-    photo = load_image(DATA / "indoor_3_brick_wall.jpg")
-    h, w = photo.shape[:2]
-    count, (bx0, by0, bx1, by1) = INDOOR["indoor_3_brick_wall.jpg"][0], INDOOR["indoor_3_brick_wall.jpg"][1]
-    s = 0.25
-    small = cv2.resize(photo, None, fx=s, fy=s, interpolation=cv2.INTER_AREA)
-    frame = _inpaint(photo, (bx0, by0, bx1, by1))
-    y0, x0 = h - small.shape[0], (w - small.shape[1]) // 2
-    frame[y0:, x0:x0 + small.shape[1]] = small
-    truth = (x0 + bx0 * s, y0 + by0 * s, x0 + bx1 * s, y0 + by1 * s)
+    count = INDOOR["indoor_3_brick_wall.jpg"][0]
+    frame, truth = _shrunk_into_its_room("indoor_3_brick_wall.jpg", 0.25, middle=True)
     assert default_detector().detect(frame).score < NO_HAND_BELOW
     d = default_detector().surest(frame)
     assert d.score >= CLOSER_AT_LEAST and _iou(d.box, truth) > 0.6

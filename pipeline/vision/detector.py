@@ -140,30 +140,21 @@ class Detector(OnnxNet):
 
     def detect(self, rgb: np.ndarray) -> Detection:
         """The strongest hand in an RGB uint8 image (of any shape: see :func:`letterbox`)."""
-        padded, (ox, oy) = letterbox(rgb)
+        padded, offset = letterbox(rgb)
         heat, reg = self.forward(preprocess(padded))
         d = decode(heat[0, 0], reg[0], padded.shape[1], padded.shape[0])
-        if (ox, oy) == (0, 0):
-            return d
-        h, w = rgb.shape[:2]
-        x0, y0, x1, y1 = d.box
-        box = (min(max(0.0, x0 - ox), w), min(max(0.0, y0 - oy), h), min(max(0.0, x1 - ox), w),
-               min(max(0.0, y1 - oy), h))
-        return Detection(d.score, box, (d.centre[0] - ox, d.centre[1] - oy))
+        return _unpadded(d, offset, rgb.shape[1], rgb.shape[0])
 
     def peaks(self, rgb: np.ndarray, most: int = CLOSER_PEAKS) -> list[Detection]:
-        """Up to ``most`` local maxima of the heat map (strongest first, each at least :data:`CLOSER_FLOOR`),
-        in the pixels of ``rgb`` (centres only: their boxes are the network's guesses at that scale)."""
-        padded, (ox, oy) = letterbox(rgb)
+        """Up to ``most`` local maxima of the heat map, strongest first, each at least :data:`CLOSER_FLOOR`,
+        in the pixels of ``rgb`` as :meth:`detect` gives its one (the first of them)."""
+        padded, offset = letterbox(rgb)
         heat, reg = self.forward(preprocess(padded))
         hm = heat[0, 0]
         top = (hm >= cv2.dilate(hm, np.ones((3, 3), np.uint8))) & (hm >= CLOSER_FLOOR)
         cells = sorted(zip(*np.nonzero(top)), key=lambda c: -hm[c])[:most]
-        out = []
-        for iy, ix in cells:
-            d = decode(hm, reg[0], padded.shape[1], padded.shape[0], at=(int(iy), int(ix)))
-            out.append(Detection(d.score, d.box, (d.centre[0] - ox, d.centre[1] - oy)))
-        return out
+        return [_unpadded(decode(hm, reg[0], padded.shape[1], padded.shape[0], at=(int(iy), int(ix))),
+                          offset, rgb.shape[1], rgb.shape[0]) for iy, ix in cells]
 
     def surest(self, rgb: np.ndarray, below: float = TRY_TURNS_BELOW, at_least: float = TURNED_AT_LEAST,
                judge: Callable[[tuple[float, float, float, float]], bool] | None = None) -> Detection:
@@ -184,9 +175,9 @@ class Detector(OnnxNet):
         ``below``, tiles of :data:`CLOSER_TILE` of the photo's sides around the upright heat map's
         :data:`CLOSER_PEAKS` strongest local maxima are looked at, seen larger still (a hand at a
         quarter of the frame, which two corners cut), and a find there of at least
-        :data:`CLOSER_AT_LEAST` taken (passed over where its tile cuts it). An upright peak of at least
-        ``below`` costs one run, an unsure photo up to nine (with one closer tile), and the judge is asked only about finds
-        between the two thresholds.
+        :data:`CLOSER_AT_LEAST` taken (passed over where its tile cuts it). An upright peak of at
+        least ``below`` costs one run, an unsure photo up to nine (with one closer tile), and the
+        judge is asked only about finds between the two thresholds.
         """
         best = upright = self.detect(rgb)
         if best.score >= below:
@@ -201,9 +192,7 @@ class Detector(OnnxNet):
         for y0 in (0, h - th):
             for x0 in (0, w - tw):
                 d = self.detect(np.ascontiguousarray(rgb[y0:y0 + th, x0:x0 + tw]))
-                x_0, y_0, x_1, y_1 = d.box
-                found = Detection(d.score, (x_0 + x0, y_0 + y0, x_1 + x0, y_1 + y0),
-                                  (d.centre[0] + x0, d.centre[1] + y0))
+                found = _moved(d, x0, y0)
                 if cut_by_corner(d.box, (x0, y0, tw, th), w, h):
                     if not _overlap(found.box, upright.box):
                         continue
@@ -223,10 +212,26 @@ class Detector(OnnxNet):
             d = self.detect(np.ascontiguousarray(rgb[y0:y0 + ch, x0:x0 + cw]))
             if cut_by_corner(d.box, (x0, y0, cw, ch), w, h):  # a hand larger than the tile: not a far one
                 continue
-            x_0, y_0, x_1, y_1 = d.box
-            closer.append(Detection(d.score, (x_0 + x0, y_0 + y0, x_1 + x0, y_1 + y0),
-                                    (d.centre[0] + x0, d.centre[1] + y0)))
+            closer.append(_moved(d, x0, y0))
         return _stronger(best, closer, CLOSER_AT_LEAST, None)
+
+
+def _moved(d: Detection, dx: float, dy: float) -> Detection:
+    """``d`` with its box and centre moved by ``(dx, dy)`` (a tile's find, in the whole photo's pixels)."""
+    x0, y0, x1, y1 = d.box
+    return Detection(d.score, (x0 + dx, y0 + dy, x1 + dx, y1 + dy), (d.centre[0] + dx, d.centre[1] + dy))
+
+
+def _unpadded(d: Detection, offset: tuple[int, int], width: int, height: int) -> Detection:
+    """``d``, found in a :func:`letterbox` of a ``width`` x ``height`` image padded by ``offset``, in
+    that image's pixels, its box clipped to it."""
+    if tuple(offset) == (0, 0):
+        return d
+    m = _moved(d, -offset[0], -offset[1])
+    x0, y0, x1, y1 = m.box
+    box = (min(max(0.0, x0), width), min(max(0.0, y0), height), min(max(0.0, x1), width),
+           min(max(0.0, y1), height))
+    return Detection(m.score, box, m.centre)
 
 
 def _overlap(a: tuple[float, float, float, float], b: tuple[float, float, float, float]) -> bool:
