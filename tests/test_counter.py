@@ -9,11 +9,11 @@ import pytest
 
 from hands import committed_reference, indoor_folder
 from pipeline.vision import features, load_image, perceive, rings
-from pipeline.vision.counter import (COUNT_SURE, MODEL_PATH, SIDE, TILTS, Counter, CountReading, default_counter,
-                                     tilted)
+from pipeline.vision.counter import (COUNT_LIKELY, COUNT_SURE, FOUND_UNLIKELY, MODEL_PATH, SIDE, TILTS, Counter,
+                                     CountReading, default_counter, tilted)
 from pipeline.vision.detector import default_detector
 from pipeline.vision.masker import crop, crop_affine, to_blob
-from pipeline.vision.recount import LOOSE_EXTENDED, tips_for_count
+from pipeline.vision.recount import ANY_EXTENDED, ANY_PROMINENCE, LOOSE_EXTENDED, LOOSE_PROMINENCE, tips_for_count
 from pipeline.vision.segmenters import Learned
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -105,15 +105,23 @@ def test_a_reading_needs_finite_probabilities():
 
 
 class _Says(Counter):
-    """A count network that reads ``count`` with probability ``p`` in any box, and records the turns it saw."""
+    """A count network that reads ``count`` with probability ``p`` in any box, and records the turns it saw.
 
-    def __init__(self, count: int, p: float):
+    The other counts share the rest evenly, or are given as ``{count: probability}`` in ``others``.
+    """
+
+    def __init__(self, count: int, p: float, others: dict | None = None):
         super().__init__(path=MODEL_PATH)
-        self.count, self.p, self.turns = count, p, []
+        self.count, self.p, self.others, self.turns = count, p, others, []
 
     def read(self, rgb, box, quarter_turns=0):
         self.turns.append(quarter_turns)
         probs = np.full(6, (1 - self.p) / 5)
+        if self.others:
+            rest = [k for k in range(6) if k != self.count and k not in self.others]
+            probs[rest] = (1 - self.p - sum(self.others.values())) / len(rest)
+            for k, q in self.others.items():
+                probs[k] = q
         probs[self.count] = self.p
         return CountReading.from_probabilities(probs)
 
@@ -131,6 +139,16 @@ def test_a_sure_reading_sets_the_fingers_and_an_unsure_one_leaves_the_geometrys(
         assert full.network_count is None and full.finger_count == 3
         kept = sorted(f.reach for f in hand.fingers)
         assert kept == pytest.approx(sorted(f.reach for f in full.fingers)[1:])
+
+
+@pytest.mark.parametrize("p_three,expect", [(FOUND_UNLIKELY / 2, 2), (0.3, 3)])
+def test_an_unsure_reading_overrules_a_count_it_all_but_rules_out(p_three, expect):
+    img = load_image(DATA / "indoor_3_brick_wall.jpg")  # the geometry counts 3
+    p = max(COUNT_LIKELY, 0.5)
+    assert p < COUNT_SURE
+    hand = perceive(img, segmenter=Learned(counter=_Says(2, p, {3: p_three})))
+    assert hand.finger_count == len(hand.fingers) == expect
+    assert hand.network_count == 2 and hand.network_confidence == pytest.approx(p)
 
 
 def test_the_count_network_sees_the_crop_at_the_turn_the_mask_network_took():
@@ -170,6 +188,21 @@ def test_more_fingers_than_tips_adds_a_short_finger_the_strict_rules_turned_down
     assert len(new) == 1 and abs(new[0].point[0] - 174) < 8  # on the short finger
     longest = max(t.reach for t in tips)
     assert LOOSE_EXTENDED <= new[0].reach and new[0].reach - 1 < features.MIN_RELATIVE_LENGTH * (longest - 1)
+    assert [t.angle for t in out] == sorted(t.angle for t in out)
+
+
+def test_more_fingers_than_tips_takes_a_stubby_finger_the_width_rules_call_a_knuckle():
+    m = _hand([(-21, 12, 3.0), (-7, 12, 3.3), (7, 12, 3.1), (28, 24, 1.5)])  # a thumb held close: short, wide
+    tips, p = _tips(m)
+    contour = features.outer_contour(m)
+    loose = features.fingertips(contour, p, extended=LOOSE_EXTENDED, prominence=LOOSE_PROMINENCE, mask=m)
+    assert len(tips) == len(loose) == 3  # too stubby for the width rules, strict or loose
+    assert len(tips_for_count(tips, 3, m, p)) == 3  # a count that agrees changes nothing
+    out = tips_for_count(tips, 4, m, p)
+    assert len(out) == 4
+    new = [t for t in out if all(np.hypot(*(t.point - u.point)) > 1 for u in tips)]
+    assert len(new) == 1 and abs(new[0].point[0] - 178) < 10 and new[0].point[1] > 150  # on the stub
+    assert new[0].reach >= ANY_EXTENDED and new[0].prominence >= ANY_PROMINENCE
     assert [t.angle for t in out] == sorted(t.angle for t in out)
 
 

@@ -5,7 +5,8 @@ square crop the mask network sees (:func:`.masker.crop_affine`, turned the same
 quarter turns) and gives the probability of 0-5 extended fingers. It was trained
 on the labelled counts themselves, so it sees what a mask loses: fingers pressed
 together, a hand in front of a face, a blurred hand. Where it is sure
-(:data:`COUNT_SURE`), the fingertips the geometry found are made to agree with it
+(:data:`COUNT_SURE`), or all but rules out the geometry's count (:data:`COUNT_LIKELY`,
+:data:`FOUND_UNLIKELY`), the fingertips the geometry found are made to agree with it
 (:func:`.recount.tips_for_count`); elsewhere the geometric count stands.
 
 The network is ``data/models/finger_count.onnx``; ``data/models/MODEL_CARD_finger_count.md``
@@ -34,6 +35,14 @@ MODEL_PATH = Path(__file__).resolve().parents[2] / "data" / "models" / "finger_c
 #: session ``2`` (networks trained without it) gave 75.8 / 75.6 / 74.5 % at 0.75 / 0.8 / 0.85.
 #: The model card has the tables.
 COUNT_SURE = 0.75
+#: Short of sure, the reading still replaces the geometric count where its likeliest count has at
+#: least this probability ...
+COUNT_LIKELY = 0.4
+#: ... and the count the geometry found has less than this one: the network all but rules it out
+#: (:meth:`CountReading.overrules`). Chosen on session ``2``, both networks trained without it
+#: (``--val-sessions 55,996,2``): 78.4 % exact without it; 0.6 / 0.1 79.9, 0.5 / 0.02 79.1,
+#: 0.5 / 0.05 80.6, 0.4 / 0.05 81.1, 0.3 / 0.05 81.1, 0.4 / 0.1 81.3 % (README, 17th session).
+FOUND_UNLIKELY = 0.05
 #: The side of the square crop the network reads (pixels): the crop is the mask network's
 #: (:func:`.masker.crop_affine`, the same place and extent), sampled at this resolution.
 SIDE = 144
@@ -72,6 +81,24 @@ class CountReading:
     def sure(self) -> bool:
         """Whether :attr:`confidence` reaches :data:`COUNT_SURE`."""
         return self.confidence >= COUNT_SURE
+
+    def overrules(self, found: int) -> bool:
+        """Whether this reading replaces a geometric count of ``found`` fingers.
+
+        It does where it is :attr:`sure`, and where its likeliest count has at least
+        :data:`COUNT_LIKELY` while ``found`` has under :data:`FOUND_UNLIKELY` (a count beyond
+        the network's, more than five tips, has none).
+
+        Examples
+        --------
+        >>> r = CountReading.from_probabilities([0.02, 0.03, 0.5, 0.4, 0.03, 0.02])
+        >>> r.sure, r.overrules(3), r.overrules(1), r.overrules(6)   # 3 is not ruled out; 1 and 6 are
+        (False, False, True, True)
+        """
+        if self.sure:
+            return True
+        p_found = self.probabilities[found] if 0 <= found < len(self.probabilities) else 0.0
+        return self.confidence >= COUNT_LIKELY and p_found < FOUND_UNLIKELY
 
 
 class Counter(OnnxNet):

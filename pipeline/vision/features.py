@@ -153,7 +153,8 @@ def _in_arc(angle: float, start: float, span: float) -> bool:
 
 
 def fingertips(contour: np.ndarray, p: Palm, extended: float | None = None,
-               prominence: float | None = None, mask: np.ndarray | None = None) -> list[Tip]:
+               prominence: float | None = None, mask: np.ndarray | None = None,
+               width_rules: bool = True) -> list[Tip]:
     """Extended fingertips: peaks of the radial profile, ordered by angle.
 
     A peak is a fingertip when it reaches ``extended`` palm radii and either
@@ -167,7 +168,9 @@ def fingertips(contour: np.ndarray, p: Palm, extended: float | None = None,
     on a straight cut (:func:`straight_run`, :data:`CUT_RUN`): the forearm cut
     square by the detector's box. Beside four extended fingers, a thumb held
     close is added (:func:`with_side_thumb`). ``extended`` and ``prominence``
-    default to :data:`EXTENDED` and :data:`PROMINENCE`.
+    default to :data:`EXTENDED` and :data:`PROMINENCE`; ``width_rules=False``
+    keeps the square cut's rule but skips those of the finger's width (every
+    peak stands as it is, none is split or added beside).
     """
     extended = EXTENDED if extended is None else extended
     prominence = PROMINENCE if prominence is None else prominence
@@ -204,7 +207,7 @@ def fingertips(contour: np.ndarray, p: Palm, extended: float | None = None,
             continue  # the hand or arm cut square by the detector's box, not a fingertip
         tips.append(tip)
     tips.sort(key=lambda t: t.angle)
-    if mask is not None and tips:
+    if mask is not None and tips and width_rules:
         widths = finger_widths(mask, p, tips)
         keep = [(t, wd) for t, wd in zip(tips, widths) if not wd > MAX_WIDTH]  # unknown (nan) width: keep
         # a finger is elongated; a knuckle or a fist's corner is about as wide as it sticks out

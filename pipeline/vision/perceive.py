@@ -124,12 +124,13 @@ class Features:
 def finger_features(seg: Segmentation, count: CountReading | None = None) -> Features:
     """Holes, extended fingertips, the thumb and each finger's skeleton on the segmented hand.
 
-    With a sure ``count`` (the count network's reading, :attr:`.counter.CountReading.sure`), the
-    tips are made to agree with it (:func:`.recount.tips_for_count`).
+    Where ``count`` (the count network's reading) overrules the geometry's
+    (:meth:`.counter.CountReading.overrules`), the tips are made to agree with it
+    (:func:`.recount.tips_for_count`).
     """
     hole_list = rings.holes(seg.hand)
     tips = extended_tips(seg.hand, seg.palm, hole_list)
-    if count is not None and count.sure:
+    if count is not None and count.overrules(len(tips)):
         tips = tips_for_count(tips, count.count, seg.hand, seg.palm, hole_list)
     lines = finger_polylines(seg.hand, seg.palm.center, [t.point for t in tips])
     side = [i for i, t in enumerate(tips) if t.side_thumb]

@@ -1,7 +1,8 @@
 """Fingertips made to agree with a finger count read elsewhere (the count network, :mod:`.counter`).
 
 The geometry finds fingertips on the mask; the count network reads the count from
-the photo. Where the network is sure and the two differ, the geometry proposes and
+the photo. Where the network overrules the geometry (:meth:`.counter.CountReading.overrules`:
+it is sure, or all but rules the geometry's count out) and the two differ, the geometry proposes and
 the count decides, so that the hand's fingers (tips and skeleton) and its count stay
 one thing:
 
@@ -11,8 +12,11 @@ one thing:
 - **more** fingers than tips: peaks of the radial profile the strict rules turned down
   (:data:`LOOSE_EXTENDED`, :data:`LOOSE_PROMINENCE`) are added, farthest first; then those
   curling round a hole (a ring the mask closed against the background, where no thumb
-  touches a finger); then the widest tips are split in two as pressed fingers
-  (:func:`.features.halves`).
+  touches a finger); then, still short, any peak of the profile beyond the palm
+  (:data:`ANY_EXTENDED`, :data:`ANY_PROMINENCE`), however wide or stubby its finger on the
+  mask: a thumb held close, a finger pressed to its neighbour or half lost against a wall
+  of the hand's colour, which the width rules take for a knuckle when no count asks for
+  it; then the widest tips are split in two as pressed fingers (:func:`.features.halves`).
 
 When neither gives enough tips, the tips found stand: the count is never made up
 without a place on the hand to put the finger.
@@ -29,6 +33,13 @@ from .features import Palm, Tip
 LOOSE_EXTENDED = 1.3
 #: ... and this prominence (palm radii; the strict rules use ``features.EXTENDED`` and ``PROMINENCE``).
 LOOSE_PROMINENCE = 0.1
+#: Still short of the count, any peak of the profile reaching this far (palm radii) ...
+ANY_EXTENDED = 1.2
+#: ... and standing this far above its valleys is proposed, with no width rule on the mask (the
+#: square cut's rule stands: a corner of the forearm the detector's box cut is no finger). Chosen on
+#: session ``2``, both networks trained without it: 75.1 % exact without this tier; at 1.0 / 0.03,
+#: 1.1 / 0.05 and 1.2 / 0.1 77.8 / 78.0 / 78.4 % (README, 17th session).
+ANY_PROMINENCE = 0.1
 #: A proposed tip closer than this (palm radii) to a tip already kept is the same finger.
 SAME_FINGER = 0.45
 
@@ -68,13 +79,16 @@ def tips_for_count(tips: list[Tip], count: int, hand: np.ndarray, p: Palm,
         return sorted(keep, key=lambda t: t.angle)
     out = list(tips)
     contour = features.outer_contour(hand)
-    loose = features.fingertips(contour, p, extended=LOOSE_EXTENDED, prominence=LOOSE_PROMINENCE, mask=hand)
-    # farthest first, those curling round a hole after all the others
-    for t in sorted(loose, key=lambda u: (rings.closed_by_hole(u, p, hole_list or []), -u.reach)):
+    for ext, prom, widths in ((LOOSE_EXTENDED, LOOSE_PROMINENCE, True), (ANY_EXTENDED, ANY_PROMINENCE, False)):
         if len(out) >= count:
             break
-        if all(np.hypot(*(t.point - u.point)) >= SAME_FINGER * p.radius for u in out):
-            out.append(t)
+        loose = features.fingertips(contour, p, extended=ext, prominence=prom, mask=hand, width_rules=widths)
+        # farthest first, those curling round a hole after all the others
+        for t in sorted(loose, key=lambda u: (rings.closed_by_hole(u, p, hole_list or []), -u.reach)):
+            if len(out) >= count:
+                break
+            if all(np.hypot(*(t.point - u.point)) >= SAME_FINGER * p.radius for u in out):
+                out.append(t)
     while len(out) < count:
         widths = features.finger_widths(hand, p, out)
         known = [(wd, i) for i, wd in enumerate(widths) if np.isfinite(wd)]
