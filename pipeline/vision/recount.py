@@ -79,12 +79,13 @@ def tips_for_count(tips: list[Tip], count: int, hand: np.ndarray, p: Palm,
         return sorted(keep, key=lambda t: t.angle)
     out = list(tips)
     contour = features.outer_contour(hand)
-    for ext, prom, widths in ((LOOSE_EXTENDED, LOOSE_PROMINENCE, True), (ANY_EXTENDED, ANY_PROMINENCE, False)):
+    # the loose tier judged by the width rules, then any peak beyond the palm
+    for ext, prom, judged in ((LOOSE_EXTENDED, LOOSE_PROMINENCE, True), (ANY_EXTENDED, ANY_PROMINENCE, False)):
         if len(out) >= count:
             break
-        loose = features.fingertips(contour, p, extended=ext, prominence=prom, mask=hand, width_rules=widths)
+        proposed = features.fingertips(contour, p, extended=ext, prominence=prom, mask=hand, width_rules=judged)
         # farthest first, those curling round a hole after all the others
-        for t in sorted(loose, key=lambda u: (rings.closed_by_hole(u, p, hole_list or []), -u.reach)):
+        for t in sorted(proposed, key=lambda u: (rings.closed_by_hole(u, p, hole_list or []), -u.reach)):
             if len(out) >= count:
                 break
             if all(np.hypot(*(t.point - u.point)) >= SAME_FINGER * p.radius for u in out):
