@@ -10,7 +10,7 @@ is changed the way another camera, room or framing would change it, and
 counted again: turned (90 and 180 degrees), mirrored (a left hand), the
 skin darkened (Lab lightness x0.6 and x0.35 inside the hand's own mask: a
 rough stand-in for darker skin, which the set lacks), under a
-tungsten or a fluorescent colour cast, one and two stops under-exposed (x0.73,
+tungsten, a fluorescent or a cool (shade, blue x1.25) colour cast, one and two stops under-exposed (x0.73,
 x0.53 in sRGB), through a dark and a bright tone curve (gamma 1.8 and 0.6:
 shadows crushed, highlights washed out), with sensor noise (sigma 12), far from the camera (the photo set into
 a frame 2.5 and 4 times its size made of its own background, the hand painted
@@ -98,6 +98,7 @@ VARIANTS = {
     "much darker skin": lambda im, s: _skin(im, 0.35),
     "tungsten cast": lambda im, s: _gains(im, (1.15, 1.0, 0.7)),
     "fluorescent cast": lambda im, s: _gains(im, (0.9, 1.05, 1.0)),
+    "cool cast": lambda im, s: _gains(im, (0.8, 1.0, 1.25)),
     "1 stop under": lambda im, s: (im * 0.73).astype(np.uint8),
     "2 stops under": lambda im, s: (im * 0.53).astype(np.uint8),
     "dark tone curve": lambda im, s: _gamma(im, 1.8),

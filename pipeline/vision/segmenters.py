@@ -8,8 +8,10 @@ binary, work_side) -> Found``):
   found in a shrunk photo, and a closer look at a small hand); the only path
   for binary silhouettes, and the fallback;
 - :class:`Learned` — the ONNX detector (:mod:`.detector`) decides where the
-  hand is; the photo is cropped around its box and the mask is cut there by
-  the ONNX mask network's probability (:mod:`.masker`), or, without it, by
+  hand is (a photo whose colour cast lies beyond the training photos' is given
+  their typical cast first: :mod:`.cast`); the photo is cropped around its box
+  and the mask is cut there by the ONNX mask network's probability
+  (:mod:`.masker`), or, without it, by
   the same colour stage, whose skin and background models are fitted to the
   pixels it is given (wrist cut as everywhere). A confident "no hand" (the
   detector's peak, or the mask network's confidence) raises
@@ -30,6 +32,7 @@ import cv2
 import numpy as np
 
 from ..errors import NoHandFound
+from .cast import neutralised
 from .counter import CountReading, Counter, default_counter
 from .detector import NO_HAND_BELOW, Detection, Detector, default_detector
 from .masker import SURE_MASK, Masker, default_masker, onto
@@ -231,7 +234,13 @@ class Learned:
         self.counter = default_counter() if counter == "default" else counter
 
     def find(self, rgb: np.ndarray, binary: bool, work_side: int) -> Found:
-        """Detect, keep a plain photo's classical find, else segment the crop around the box."""
+        """Detect, keep a plain photo's classical find, else segment the crop around the box.
+
+        A photo with a colour cast beyond the training photos' own is first given their typical
+        cast (:func:`.cast.neutralised`), and every step below sees it so.
+        """
+        if not binary:
+            rgb = neutralised(rgb)
         H, W = rgb.shape[:2]
         # a sideways, upside-down or far hand: looked for turned upright and in the corners too, a weak
         # find there taken when the mask network is sure of a hand in its box
