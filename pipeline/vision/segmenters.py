@@ -8,9 +8,9 @@ binary, work_side) -> Found``):
   found in a shrunk photo, and a closer look at a small hand); the only path
   for binary silhouettes, and the fallback;
 - :class:`Learned` — the ONNX detector (:mod:`.detector`) decides where the
-  hand is (a photo whose colour cast lies beyond the training photos' is given
-  their typical cast first: :mod:`.cast`); the photo is cropped around its box
-  and the mask is cut there by the ONNX mask network's probability
+  hand is (a photo whose colour cast or exposure lies beyond the training
+  photos' is brought within it first: :mod:`.lighting`); the photo is cropped
+  around its box and the mask is cut there by the ONNX mask network's probability
   (:mod:`.masker`), or, without it, by
   the same colour stage, whose skin and background models are fitted to the
   pixels it is given (wrist cut as everywhere). A confident "no hand" (the
@@ -32,7 +32,7 @@ import cv2
 import numpy as np
 
 from ..errors import NoHandFound
-from .cast import neutralised
+from .lighting import as_trained
 from .counter import CountReading, Counter, default_counter
 from .detector import NO_HAND_BELOW, Detection, Detector, default_detector
 from .masker import SURE_MASK, Masker, default_masker, onto
@@ -236,11 +236,11 @@ class Learned:
     def find(self, rgb: np.ndarray, binary: bool, work_side: int) -> Found:
         """Detect, keep a plain photo's classical find, else segment the crop around the box.
 
-        A photo with a colour cast beyond the training photos' own is first given their typical
-        cast (:func:`.cast.neutralised`), and every step below sees it so.
+        A photo whose colour cast or exposure lies beyond the training photos' own is first
+        brought within it (:func:`.lighting.as_trained`), and every step below sees it so.
         """
         if not binary:
-            rgb = neutralised(rgb)
+            rgb = as_trained(rgb)
         H, W = rgb.shape[:2]
         # a sideways, upside-down or far hand: looked for turned upright and in the corners too, a weak
         # find there taken when the mask network is sure of a hand in its box

@@ -1,4 +1,4 @@
-"""A colour cast beyond the training photos' own is taken back to their typical cast before the learned path."""
+"""A photo's lighting beyond the training photos' (colour cast, under-exposure) is brought within it before the learned path."""
 
 from pathlib import Path
 
@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from pipeline.vision import perceive
-from pipeline.vision.cast import BLUE_GREEN, RED_GREEN, TYPICAL, colour_cast, neutralised
+from pipeline.vision.lighting import (BLUE_GREEN, DIM_TOP, RED_GREEN, TOP_AFTER, TYPICAL, TYPICAL_GREY, as_trained,
+                                      brightened, colour_cast, neutralised)
 from pipeline.vision.io import load_image
 from pipeline.vision.segmenters import Learned
 
@@ -29,6 +30,7 @@ def test_a_usual_cast_is_left_as_it_is(name):
     img = load_image(DATA / name)
     assert _inside(colour_cast(img))
     assert neutralised(img) is img
+    assert brightened(img) is img and as_trained(img) is img
 
 
 @pytest.mark.parametrize("lamp", sorted(LAMPS))
@@ -46,8 +48,31 @@ def test_extreme_casts_give_a_finite_image(colour):
     img = np.full((60, 80, 3), colour, np.uint8)
     cast = colour_cast(img)
     assert np.isfinite(cast).all()
-    out = neutralised(img)
-    assert out.dtype == np.uint8 and out.shape == img.shape
+    for out in (neutralised(img), brightened(img), as_trained(img)):
+        assert out.dtype == np.uint8 and out.shape == img.shape
+
+
+@pytest.mark.parametrize("stops", [1.5, 2.0, 3.0])
+def test_an_under_exposed_photo_is_brought_back_without_clipping_its_highlights(stops):
+    img = load_image(DATA / "indoor_4_tshirt.jpg")
+    dark = (img * 2.0 ** -stops).astype(np.uint8)
+    grey = lambda im: np.asarray(im, float).mean(axis=2)  # noqa: E731
+    assert np.percentile(grey(dark), 99) < DIM_TOP
+    out = brightened(dark)
+    assert out is not dark
+    gain = out.astype(float).sum() / dark.astype(float).sum()
+    assert 1.5 < gain <= 2.0 ** stops * 1.05   # up, but not past where it was taken
+    assert grey(out).mean() <= TYPICAL_GREY * 1.05 and np.percentile(grey(out), 99) <= TOP_AFTER * 1.05
+    # the photo as taken is not brightened (its highlights reach white)
+    assert brightened(img) is img
+
+
+def test_the_learned_path_counts_an_under_exposed_photo_as_taken():
+    img = load_image(DATA / "indoor_3_brick_wall.jpg")
+    dark = (img * 0.25).astype(np.uint8)
+    seen = Learned().find(dark, False, 256)
+    assert seen.detection == Learned().find(brightened(dark), False, 256).detection
+    assert perceive(dark).finger_count == perceive(img).finger_count == 3
 
 
 def test_the_learned_path_reads_a_lamp_lit_photo_neutralised_and_counts_it():

@@ -1,0 +1,140 @@
+"""A photo's lighting brought within what the learned path's networks were trained on.
+
+The networks of the learned path (:mod:`.detector`, :mod:`.masker`, :mod:`.counter`)
+were trained on indoor photos whose white balance and exposure vary little,
+jittered by a mild colour cast and brightness change. Another camera, or the same
+one under another lamp, gives photos beyond that, and there the networks lose the
+hand (on the training sessions: 92.5 % exact as taken, under a tungsten cast
+87.5 %, two stops under-exposed 84.0 %). Two corrections, each only for a photo
+beyond the training photos' own range, so that a usual photo is left as it is:
+
+- **colour cast** (:func:`neutralised`): the cast is measured as two log ratios
+  of the channel means (red over green, blue over green); where either lies
+  outside :data:`RED_GREEN` or :data:`BLUE_GREEN`, the channels are scaled so that
+  the cast becomes :data:`TYPICAL`;
+- **under-exposure** (:func:`brightened`): where even the photo's brightest pixels
+  are dim (the 99th percentile of its grey level under :data:`DIM_TOP`), it is
+  scaled up towards the training photos' typical brightness (:data:`TYPICAL_GREY`),
+  never so far that its brightest pixels pass :data:`TOP_AFTER`.
+
+:func:`as_trained` applies both. The classical path needs none of it: it fits its
+skin and background colour models to each photo.
+"""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+#: Log ratio of the mean red to the mean green a photo may have and be left as it is. The 8 training
+#: sessions of ``hands-indoor`` (every 3rd photo) range over 0.00 .. 0.21, the Sign-Language-Digits
+#: photos over 0.02 .. 0.08: all warm rooms. A grey wall in daylight is neutral (0, 0) and no cast to
+#: correct, so the range goes a little beyond it. A tungsten cast (red x1.15, blue x0.7) puts the
+#: training photos at 0.07 .. 0.32, a fluorescent one (red x0.9, green x1.05) at -0.15 .. 0.06.
+RED_GREEN = (-0.08, 0.25)
+#: ... and of the mean blue to the mean green: training sessions -0.14 .. 0.05, the digits -0.11 .. 0.00,
+#: under tungsten -0.50 .. -0.31, under fluorescent light -0.18 .. 0.00. The warm side reaches further:
+#: the generated cluttered rooms (``benchmarks/make_clutter.py``: walls and furniture of skin and wood
+#: colours, no lamp) go down to -0.31, and a warm room is no warm lamp.
+BLUE_GREEN = (-0.25, 0.12)
+#: The cast a photo outside the range is given: the middle of the training sessions' casts, widened
+#: (-0.02 .. 0.25, -0.16 .. 0.07). The range and this cast were chosen on the training sessions (200
+#: photos, tungsten / fluorescent, exact) and the generated clutter (220 scenes, exact), not corrected
+#: 87.5 / 90.0 % and 54.1 %: from -0.02 .. 0.25 and -0.16 .. 0.07, brought to the range's nearest edge
+#: 90.0 / 92.5 %, to this cast 92.0 / 92.5 % and 51.8 % (54 of the 220 scenes changed); with the blue
+#: side from -0.25, 92.0 / 92.5 % and 54.5 %; with the range as here 92.0 / 91.5 % and 55.0 %. The
+#: photos as taken 92.5 %, and the painted-out rooms' "no hand" 90.0 %, before and after (README,
+#: 18th session).
+TYPICAL = (0.115, -0.045)
+
+
+#: A photo whose grey level's 99th percentile (at 64x48) is under this is under-exposed: the training
+#: sessions' photos reach 169 at least (180 for 95 % of them); two stops under (x0.53) puts them at
+#: 89 .. 135, a dark tone curve (gamma 1.8) leaves 3 % of them under 140.
+DIM_TOP = 140.0
+#: ... and is scaled up so that its mean grey level becomes this (the training photos' median, 122) ...
+TYPICAL_GREY = 120.0
+#: ... or less, so that its 99th percentile stays at most this. Chosen on the training sessions (200
+#: photos, exact, as taken 92.5 %): two stops under 84.0 -> 95.0 %, a dark tone curve 88.5 -> 88.0 %,
+#: one stop under 93.0 % unchanged; gating on the mean grey level instead (under 70, the photos' least
+#: is 54) changed photos as taken and lost a dark tone curve's (README, 18th session).
+TOP_AFTER = 230.0
+
+
+def colour_cast(rgb: np.ndarray) -> tuple[float, float]:
+    """``(log(mean red / mean green), log(mean blue / mean green))`` of an RGB uint8 image (at 64x48).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> grey = np.full((48, 64, 3), 120, np.uint8)
+    >>> [round(v, 3) for v in colour_cast(grey)]
+    [0.0, 0.0]
+    >>> warm = grey * np.array([1.2, 1.0, 0.6])
+    >>> [round(v, 2) for v in colour_cast(warm.astype(np.uint8))]   # log 1.2, log 0.6
+    [0.18, -0.51]
+    """
+    m = _small(rgb).reshape(-1, 3).astype(np.float64).mean(axis=0) + 1.0
+    return float(np.log(m[0] / m[1])), float(np.log(m[2] / m[1]))
+
+
+def neutralised(rgb: np.ndarray) -> np.ndarray:
+    """``rgb`` (RGB uint8) with a cast outside :data:`RED_GREEN` / :data:`BLUE_GREEN` brought to :data:`TYPICAL`.
+
+    The red and blue channels are scaled against the green one, and all three then by one factor
+    that keeps the geometric mean of the gains at 1 (the brightness). A photo whose cast lies inside
+    the range is returned as it is (the same array).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> photo = np.full((48, 64, 3), (150, 130, 120), np.uint8)      # a usual indoor cast: kept
+    >>> neutralised(photo) is photo
+    True
+    >>> tungsten = np.full((48, 64, 3), (200, 130, 70), np.uint8)
+    >>> bool(np.abs(np.subtract(colour_cast(neutralised(tungsten)), TYPICAL)).max() < 0.01)   # now the typical cast
+    True
+    """
+    rg, bg = colour_cast(rgb)
+    if RED_GREEN[0] <= rg <= RED_GREEN[1] and BLUE_GREEN[0] <= bg <= BLUE_GREEN[1]:
+        return rgb
+    log_gain = np.array([TYPICAL[0] - rg, 0.0, TYPICAL[1] - bg])
+    gain = np.exp(log_gain - log_gain.mean()).astype(np.float32)
+    return np.clip(np.rint(rgb.astype(np.float32) * gain), 0, 255).astype(np.uint8)
+
+
+def brightened(rgb: np.ndarray) -> np.ndarray:
+    """``rgb`` (RGB uint8) scaled up when under-exposed (its 99th grey percentile under :data:`DIM_TOP`).
+
+    The gain brings the mean grey level to :data:`TYPICAL_GREY`, or less where that would take the
+    99th percentile past :data:`TOP_AFTER`. A photo that is not under-exposed is returned as it is.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> ramp = np.tile(np.linspace(0, 250, 64).astype(np.uint8)[None, :, None], (48, 1, 3))
+    >>> brightened(ramp) is ramp                       # its brightest pixels are near white: kept
+    True
+    >>> dark = (ramp * 0.5).astype(np.uint8)           # a stop under, and more
+    >>> out = brightened(dark)
+    >>> int(dark.max()), int(out.max())                 # back up, its top at TOP_AFTER at most
+    (125, 230)
+    """
+    grey = cv2.cvtColor(_small(rgb), cv2.COLOR_RGB2GRAY).astype(np.float64)
+    top = float(np.percentile(grey, 99))
+    if top >= DIM_TOP:
+        return rgb
+    gain = min(TYPICAL_GREY / max(grey.mean(), 1.0), TOP_AFTER / max(top, 1.0))
+    if gain <= 1.0:
+        return rgb
+    return np.clip(np.rint(rgb.astype(np.float32) * np.float32(gain)), 0, 255).astype(np.uint8)
+
+
+def as_trained(rgb: np.ndarray) -> np.ndarray:
+    """``rgb`` :func:`brightened`, then :func:`neutralised`: the same array where neither applies."""
+    return neutralised(brightened(rgb))
+
+
+def _small(rgb: np.ndarray) -> np.ndarray:
+    """``rgb`` area-averaged to 64x48, where the photo's statistics are measured."""
+    return cv2.resize(rgb, (64, 48), interpolation=cv2.INTER_AREA) if rgb.shape[:2] != (48, 64) else rgb
