@@ -3,7 +3,7 @@
 Usage (from the repository root, with the training extra installed)::
 
     python3 -m venv .venv-train && .venv-train/bin/pip install torch==2.13.0 -e '.[train]'
-    nice -n 5 .venv-train/bin/python training/train_counter.py [--steps 6000] [--seed 0]
+    nice -n 5 .venv-train/bin/python training/train_counter.py [--steps 12000] [--seed 0]
 
 Reads ``../shared/data/hands/hands-indoor`` (photos with hand boxes and finger
 counts) and ``../shared/data/hands/sign-language-digits`` (hands cut out and
@@ -102,7 +102,7 @@ def validate(model: CountNet, root: Path, recs: list[dict], side: int) -> None:
 
 
 def main() -> int:
-    ap = arguments(__doc__.split("\n")[0], 6000, 32, "0.6", "share of indoor hands (the rest composites)")
+    ap = arguments(__doc__.split("\n")[0], 12000, 32, "0.6", "share of indoor hands (the rest composites)")
     ap.add_argument("--ema", type=float, default=0.998, help="decay of the weights' moving average (exported)")
     ap.add_argument("--side", type=int, default=SIDE, help="the crop's side in pixels (pipeline.vision.counter.SIDE)")
     ap.add_argument("--digits-every", type=int, default=2, help="paste every k-th Sign-Language-Digits photo")
