@@ -13,7 +13,7 @@ beyond the training photos' own range, so that a usual photo is left as it is:
   outside :data:`RED_GREEN` or :data:`BLUE_GREEN`, the channels are scaled so that
   the cast becomes :data:`TYPICAL`;
 - **under-exposure** (:func:`brightened`): where even the photo's brightest pixels
-  are dim (the 99th percentile of its grey level under :data:`DIM_TOP`), it is
+  are dim (the 99th percentile of their brightest channel under :data:`DIM_TOP`), it is
   scaled up towards the training photos' typical brightness (:data:`TYPICAL_GREY`),
   never so far that its brightest pixels pass :data:`TOP_AFTER`.
 
@@ -46,11 +46,19 @@ BLUE_GREEN = (-0.25, 0.12)
 #: photos as taken 92.5 %, and the painted-out rooms' "no hand" 90.0 %, before and after (README,
 #: 18th session).
 TYPICAL = (0.115, -0.045)
+#: A cast outside these (red/green, blue/green) is no lamp's but a coloured scene, and is left as it is:
+#: a red, green, blue, orange or purple wall "white-balanced" to grey turns the skin towards the wall's
+#: opposite hue (the plain-walled scenes of ``tests/test_vision_scenes.py``, at -0.5 .. 1.2, lost
+#: hands so). The lamps above reach red/green -0.22 .. 0.32 and blue/green -0.50 .. 0.27.
+LAMP_RED_GREEN = (-0.35, 0.45)
+LAMP_BLUE_GREEN = (-0.6, 0.35)
 
 
-#: A photo whose grey level's 99th percentile (at 64x48) is under this is under-exposed: the training
-#: sessions' photos reach 169 at least (180 for 95 % of them); two stops under (x0.53) puts them at
-#: 89 .. 135, a dark tone curve (gamma 1.8) leaves 3 % of them under 140.
+#: A photo whose pixels' brightest channel has its 99th percentile (at 64x48) under this is
+#: under-exposed. The training sessions' grey level reaches 169 there at least (180 for 95 % of them),
+#: two stops under (x0.53) 89 .. 135, a dark tone curve (gamma 1.8) leaves 3 % of them under 140; the
+#: brightest channel is at least the grey level, and a saturated wall (a red one: grey 86, red 170) is
+#: no dim photo.
 DIM_TOP = 140.0
 #: ... and is scaled up so that its mean grey level becomes this (the training photos' median, 122) ...
 TYPICAL_GREY = 120.0
@@ -81,6 +89,9 @@ def colour_cast(rgb: np.ndarray) -> tuple[float, float]:
 def neutralised(rgb: np.ndarray) -> np.ndarray:
     """``rgb`` (RGB uint8) with a cast outside :data:`RED_GREEN` / :data:`BLUE_GREEN` brought to :data:`TYPICAL`.
 
+    A cast beyond :data:`LAMP_RED_GREEN` / :data:`LAMP_BLUE_GREEN` (a coloured scene, not a lamp) is left
+    as it is too.
+
     The red and blue channels are scaled against the green one, and all three then by one factor
     that keeps the geometric mean of the gains at 1 (the brightness). A photo whose cast lies inside
     the range is returned as it is (the same array).
@@ -91,20 +102,25 @@ def neutralised(rgb: np.ndarray) -> np.ndarray:
     >>> photo = np.full((48, 64, 3), (150, 130, 120), np.uint8)      # a usual indoor cast: kept
     >>> neutralised(photo) is photo
     True
-    >>> tungsten = np.full((48, 64, 3), (200, 130, 70), np.uint8)
+    >>> tungsten = np.full((48, 64, 3), (180, 130, 85), np.uint8)
     >>> bool(np.abs(np.subtract(colour_cast(neutralised(tungsten)), TYPICAL)).max() < 0.01)   # now the typical cast
+    True
+    >>> red_wall = np.full((48, 64, 3), (170, 50, 50), np.uint8)
+    >>> neutralised(red_wall) is red_wall                                # a coloured wall, no lamp
     True
     """
     rg, bg = colour_cast(rgb)
     if RED_GREEN[0] <= rg <= RED_GREEN[1] and BLUE_GREEN[0] <= bg <= BLUE_GREEN[1]:
         return rgb
+    if not (LAMP_RED_GREEN[0] <= rg <= LAMP_RED_GREEN[1] and LAMP_BLUE_GREEN[0] <= bg <= LAMP_BLUE_GREEN[1]):
+        return rgb  # a coloured wall, not a lamp
     log_gain = np.array([TYPICAL[0] - rg, 0.0, TYPICAL[1] - bg])
     gain = np.exp(log_gain - log_gain.mean()).astype(np.float32)
     return np.clip(np.rint(rgb.astype(np.float32) * gain), 0, 255).astype(np.uint8)
 
 
 def brightened(rgb: np.ndarray) -> np.ndarray:
-    """``rgb`` (RGB uint8) scaled up when under-exposed (its 99th grey percentile under :data:`DIM_TOP`).
+    """``rgb`` (RGB uint8) scaled up when under-exposed (its brightest channel's 99th percentile under :data:`DIM_TOP`).
 
     The gain brings the mean grey level to :data:`TYPICAL_GREY`, or less where that would take the
     99th percentile past :data:`TOP_AFTER`. A photo that is not under-exposed is returned as it is.
@@ -120,8 +136,9 @@ def brightened(rgb: np.ndarray) -> np.ndarray:
     >>> int(dark.max()), int(out.max())                 # back up, its top at TOP_AFTER at most
     (125, 230)
     """
-    grey = cv2.cvtColor(_small(rgb), cv2.COLOR_RGB2GRAY).astype(np.float64)
-    top = float(np.percentile(grey, 99))
+    small = _small(rgb)
+    grey = cv2.cvtColor(small, cv2.COLOR_RGB2GRAY).astype(np.float64)
+    top = float(np.percentile(small.max(axis=2), 99))  # the brightest channel: a red wall is no dim photo
     if top >= DIM_TOP:
         return rgb
     gain = min(TYPICAL_GREY / max(grey.mean(), 1.0), TOP_AFTER / max(top, 1.0))
