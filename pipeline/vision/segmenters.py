@@ -32,9 +32,9 @@ import cv2
 import numpy as np
 
 from ..errors import NoHandFound
-from .lighting import as_trained
 from .counter import CountReading, Counter, default_counter
 from .detector import NO_HAND_BELOW, Detection, Detector, default_detector
+from .lighting import as_trained
 from .masker import SURE_MASK, Masker, default_masker, onto
 from .segment import Segmentation, segment
 
