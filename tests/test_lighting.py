@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from pipeline.vision import perceive
-from pipeline.vision.lighting import (BLUE_GREEN, DIM_TOP, RED_GREEN, TOP_AFTER, TYPICAL, TYPICAL_GREY, as_trained,
-                                      brightened, colour_cast, neutralised)
+from pipeline.vision.lighting import (DIM_TOP, TOP_AFTER, TYPICAL, TYPICAL_GREY, as_trained, brightened, colour_cast,
+                                      neutralised, within)
 from pipeline.vision.io import load_image
 from pipeline.vision.segmenters import Learned
 
@@ -21,14 +21,10 @@ def _lit(img: np.ndarray, gains) -> np.ndarray:
     return np.clip(img * np.array(gains), 0, 255).astype(np.uint8)
 
 
-def _inside(cast) -> bool:
-    return RED_GREEN[0] <= cast[0] <= RED_GREEN[1] and BLUE_GREEN[0] <= cast[1] <= BLUE_GREEN[1]
-
-
 @pytest.mark.parametrize("name", ["indoor_3_brick_wall.jpg", "indoor_4_tshirt.jpg", "asl_2_v.jpg"])
 def test_a_usual_cast_is_left_as_it_is(name):
     img = load_image(DATA / name)
-    assert _inside(colour_cast(img))
+    assert within(colour_cast(img))
     assert neutralised(img) is img
     assert brightened(img) is img and as_trained(img) is img
 
@@ -36,7 +32,7 @@ def test_a_usual_cast_is_left_as_it_is(name):
 @pytest.mark.parametrize("lamp", sorted(LAMPS))
 def test_a_lamps_cast_is_brought_back_to_the_typical_one_at_the_same_brightness(lamp):
     img = _lit(load_image(DATA / "indoor_3_brick_wall.jpg"), LAMPS[lamp])
-    assert not _inside(colour_cast(img))
+    assert not within(colour_cast(img))
     out = neutralised(img)
     assert out.dtype == np.uint8 and out.shape == img.shape
     assert np.abs(np.subtract(colour_cast(out), TYPICAL)).max() < 0.02

@@ -86,15 +86,25 @@ def colour_cast(rgb: np.ndarray) -> tuple[float, float]:
     return float(np.log(m[0] / m[1])), float(np.log(m[2] / m[1]))
 
 
+def within(cast: tuple[float, float], red_green: tuple[float, float] = RED_GREEN,
+           blue_green: tuple[float, float] = BLUE_GREEN) -> bool:
+    """Whether a :func:`colour_cast` lies inside the ranges (default: the training photos', widened).
+
+    Examples
+    --------
+    >>> within((0.1, -0.05)), within((0.2, -0.4)), within((0.2, -0.4), LAMP_RED_GREEN, LAMP_BLUE_GREEN)
+    (True, False, True)
+    """
+    return red_green[0] <= cast[0] <= red_green[1] and blue_green[0] <= cast[1] <= blue_green[1]
+
+
 def neutralised(rgb: np.ndarray) -> np.ndarray:
     """``rgb`` (RGB uint8) with a cast outside :data:`RED_GREEN` / :data:`BLUE_GREEN` brought to :data:`TYPICAL`.
 
-    A cast beyond :data:`LAMP_RED_GREEN` / :data:`LAMP_BLUE_GREEN` (a coloured scene, not a lamp) is left
-    as it is too.
-
     The red and blue channels are scaled against the green one, and all three then by one factor
     that keeps the geometric mean of the gains at 1 (the brightness). A photo whose cast lies inside
-    the range is returned as it is (the same array).
+    the range is returned as it is (the same array), and so is one whose cast lies beyond
+    :data:`LAMP_RED_GREEN` / :data:`LAMP_BLUE_GREEN` (a coloured scene, not a lamp).
 
     Examples
     --------
@@ -109,11 +119,10 @@ def neutralised(rgb: np.ndarray) -> np.ndarray:
     >>> neutralised(red_wall) is red_wall                                # a coloured wall, no lamp
     True
     """
-    rg, bg = colour_cast(rgb)
-    if RED_GREEN[0] <= rg <= RED_GREEN[1] and BLUE_GREEN[0] <= bg <= BLUE_GREEN[1]:
-        return rgb
-    if not (LAMP_RED_GREEN[0] <= rg <= LAMP_RED_GREEN[1] and LAMP_BLUE_GREEN[0] <= bg <= LAMP_BLUE_GREEN[1]):
-        return rgb  # a coloured wall, not a lamp
+    cast = colour_cast(rgb)
+    if within(cast) or not within(cast, LAMP_RED_GREEN, LAMP_BLUE_GREEN):
+        return rgb  # a usual cast, or a coloured wall and not a lamp
+    rg, bg = cast
     log_gain = np.array([TYPICAL[0] - rg, 0.0, TYPICAL[1] - bg])
     gain = np.exp(log_gain - log_gain.mean()).astype(np.float32)
     return np.clip(np.rint(rgb.astype(np.float32) * gain), 0, 255).astype(np.uint8)
