@@ -10,8 +10,9 @@ from hands import INDOOR, committed_reference, indoor_folder
 from pipeline.errors import NoHandFound
 from pipeline.vision import load_image, perceive
 from pipeline.vision.detector import Detection, default_detector
-from pipeline.vision.masker import (CROP_GROW, MODEL_PATH, SIDE, SURE_MASK, Masker, confidence, crop, crop_affine,
-                                   default_masker, to_blob)
+from pipeline.vision.counter import tilted
+from pipeline.vision.masker import (CROP_GROW, MODEL_PATH, SIDE, SURE_MASK, Masker, Photo, as_photo, confidence, crop,
+                                   crop_affine, default_masker, to_blob)
 from pipeline.vision.segment import segment
 from pipeline.vision.segmenters import Learned
 
@@ -35,6 +36,18 @@ def test_the_crop_is_square_unstretched_and_centred_on_the_box():
     np.testing.assert_allclose(M @ [130, 120, 1], [SIDE / 2, SIDE / 2], atol=1e-4)
     with pytest.raises(ValueError, match="empty box"):
         crop_affine((5, 5, 5, 9))
+
+
+def test_a_photo_shrunk_once_gives_every_crop_that_crop_gives():
+    rng = np.random.default_rng(3)
+    img = cv2.GaussianBlur(rng.integers(0, 256, (480, 640, 3), dtype=np.uint8), (0, 0), 2)
+    photo = Photo(img)
+    big, small = crop_affine((100, 50, 400, 400)), crop_affine((300, 200, 340, 260))  # shrunk, enlarged
+    views = [big, tilted(big, 10.0, SIDE), tilted(big, -10.0, SIDE), small, tilted(small, 10.0, SIDE)]
+    for M in views + views:  # twice: the second time from what the photo kept
+        np.testing.assert_array_equal(photo.crop(M), crop(img, M))
+    assert len(photo._shrunk) == 1  # the three views of the big box share one shrink; the small box needs none
+    assert as_photo(photo) is photo and as_photo(img).rgb is img and photo.shape == img.shape
 
 
 def test_the_crop_shows_the_box_and_repeats_the_edge_beyond_the_photo():
@@ -206,7 +219,7 @@ class Scripted(Masker):
     def __init__(self, sureness: dict[int, float]):
         self.sureness, self.runs = sureness, []
 
-    def predict(self, rgb, box, quarter_turns=0):
+    def predict_crop(self, c, quarter_turns=0):
         self.runs.append(quarter_turns)
         prob = np.zeros((SIDE, SIDE), np.float32)
         cv2.circle(prob, (SIDE // 2, SIDE // 2), 20 + 5 * quarter_turns, self.sureness[quarter_turns], -1)
@@ -228,7 +241,7 @@ def test_an_upright_answer_gives_way_to_a_turn_only_when_the_turn_is_surer(up, t
     prob, sure = m.surest(np.zeros((10, 10, 3), np.uint8), (0, 0, 10, 10))
     assert len(m.runs) == runs
     assert sure == pytest.approx(turned if taken else up, abs=1e-6)
-    assert int((prob > 0.5).sum()) == int((m.predict(None, None, taken) > 0.5).sum())  # that turn's own answer
+    assert int((prob > 0.5).sum()) == int((m.predict_crop(None, taken) > 0.5).sum())  # that turn's own answer
     assert m.sure_of(np.zeros((10, 10, 3), np.uint8), (0, 0, 10, 10)) == (sure >= SURE_MASK)  # the detector's judge
     m.runs = []
     assert m.surest_turn(np.zeros((10, 10, 3), np.uint8), (0, 0, 10, 10))[1:] == (sure, taken)  # and at which turn

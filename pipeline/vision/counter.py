@@ -23,7 +23,7 @@ import cv2
 import numpy as np
 
 from .detector import OnnxNet
-from .masker import crop, crop_affine, to_blob
+from .masker import Photo, as_photo, crop, crop_affine, to_blob
 
 MODEL_PATH = Path(__file__).resolve().parents[2] / "data" / "models" / "finger_count.onnx"
 #: The count network's reading replaces the geometric count when its probability is at least this.
@@ -110,7 +110,7 @@ class Counter(OnnxNet):
         """Probabilities ``(1, 6)`` of 0-5 fingers for a blob of :func:`.masker.to_blob`."""
         return self.run(blob, ["count"])[0]
 
-    def read(self, rgb: np.ndarray, box: tuple[float, float, float, float], quarter_turns: int = 0,
+    def read(self, rgb: np.ndarray | Photo, box: tuple[float, float, float, float], quarter_turns: int = 0,
              mirrored: bool = True, tilts: tuple[float, ...] | None = None) -> CountReading:
         """The count in the crop around ``box``, shown turned ``quarter_turns`` anticlockwise (as the mask network).
 
@@ -123,11 +123,11 @@ class Counter(OnnxNet):
         tilted 83.3 % exact). Each view is one run of the network.
         """
         tilts = TILTS if tilts is None else tuple(tilts)
-        M = crop_affine(box, side=SIDE)
+        M, photo = crop_affine(box, side=SIDE), as_photo(rgb)  # the photo shrunk once for every view
         views = []
         for angle in (0.0, *tilts):
             T = M if angle == 0 else tilted(M, angle, SIDE)
-            c = crop(rgb, T, SIDE)
+            c = crop(photo, T, SIDE)
             if quarter_turns % 4:
                 c = np.ascontiguousarray(np.rot90(c, quarter_turns))
             views.append(c)

@@ -69,8 +69,10 @@ TYPICAL_GREY = 120.0
 TOP_AFTER = 230.0
 
 
-def colour_cast(rgb: np.ndarray) -> tuple[float, float]:
+def colour_cast(rgb: np.ndarray, small: np.ndarray | None = None) -> tuple[float, float]:
     """``(log(mean red / mean green), log(mean blue / mean green))`` of an RGB uint8 image (at 64x48).
+
+    ``small`` is ``rgb`` at 64x48 where the caller has it already.
 
     Examples
     --------
@@ -82,7 +84,7 @@ def colour_cast(rgb: np.ndarray) -> tuple[float, float]:
     >>> [round(v, 2) for v in colour_cast(warm.astype(np.uint8))]   # log 1.2, log 0.6
     [0.18, -0.51]
     """
-    m = _small(rgb).reshape(-1, 3).astype(np.float64).mean(axis=0) + 1.0
+    m = (_small(rgb) if small is None else small).reshape(-1, 3).astype(np.float64).mean(axis=0) + 1.0
     return float(np.log(m[0] / m[1])), float(np.log(m[2] / m[1]))
 
 
@@ -98,13 +100,15 @@ def within(cast: tuple[float, float], red_green: tuple[float, float] = RED_GREEN
     return red_green[0] <= cast[0] <= red_green[1] and blue_green[0] <= cast[1] <= blue_green[1]
 
 
-def neutralised(rgb: np.ndarray) -> np.ndarray:
+def neutralised(rgb: np.ndarray, small: np.ndarray | None = None) -> np.ndarray:
     """``rgb`` (RGB uint8) with a cast outside :data:`RED_GREEN` / :data:`BLUE_GREEN` brought to :data:`TYPICAL`.
 
     The red and blue channels are scaled against the green one, and all three then by one factor
     that keeps the geometric mean of the gains at 1 (the brightness). A photo whose cast lies inside
     the range is returned as it is (the same array), and so is one whose cast lies beyond
     :data:`LAMP_RED_GREEN` / :data:`LAMP_BLUE_GREEN` (a coloured scene, not a lamp).
+
+    ``small`` is ``rgb`` at 64x48 where the caller has it already.
 
     Examples
     --------
@@ -119,7 +123,7 @@ def neutralised(rgb: np.ndarray) -> np.ndarray:
     >>> neutralised(red_wall) is red_wall                                # a coloured wall, no lamp
     True
     """
-    cast = colour_cast(rgb)
+    cast = colour_cast(rgb, small)
     if within(cast) or not within(cast, LAMP_RED_GREEN, LAMP_BLUE_GREEN):
         return rgb  # a usual cast, or a coloured wall and not a lamp
     rg, bg = cast
@@ -128,11 +132,13 @@ def neutralised(rgb: np.ndarray) -> np.ndarray:
     return np.clip(np.rint(rgb.astype(np.float32) * gain), 0, 255).astype(np.uint8)
 
 
-def brightened(rgb: np.ndarray) -> np.ndarray:
+def brightened(rgb: np.ndarray, small: np.ndarray | None = None) -> np.ndarray:
     """``rgb`` (RGB uint8) scaled up when under-exposed (its brightest channel's 99th percentile under :data:`DIM_TOP`).
 
     The gain brings the mean grey level to :data:`TYPICAL_GREY`, or less where that would take the
     99th percentile past :data:`TOP_AFTER`. A photo that is not under-exposed is returned as it is.
+
+    ``small`` is ``rgb`` at 64x48 where the caller has it already.
 
     Examples
     --------
@@ -145,7 +151,7 @@ def brightened(rgb: np.ndarray) -> np.ndarray:
     >>> int(dark.max()), int(out.max())                 # back up, its top at TOP_AFTER at most
     (125, 230)
     """
-    small = _small(rgb)
+    small = _small(rgb) if small is None else small
     grey = cv2.cvtColor(small, cv2.COLOR_RGB2GRAY).astype(np.float64)
     top = float(np.percentile(small.max(axis=2), 99))  # the brightest channel: a red wall is no dim photo
     if top >= DIM_TOP:
@@ -157,8 +163,13 @@ def brightened(rgb: np.ndarray) -> np.ndarray:
 
 
 def as_trained(rgb: np.ndarray) -> np.ndarray:
-    """``rgb`` :func:`brightened`, then :func:`neutralised`: the same array where neither applies."""
-    return neutralised(brightened(rgb))
+    """``rgb`` :func:`brightened`, then :func:`neutralised`: the same array where neither applies.
+
+    Both measure the photo at 64x48, shrunk once where it is not brightened.
+    """
+    small = _small(rgb)
+    bright = brightened(rgb, small)
+    return neutralised(bright, small if bright is rgb else None)
 
 
 def _small(rgb: np.ndarray) -> np.ndarray:

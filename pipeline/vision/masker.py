@@ -62,14 +62,58 @@ def crop_affine(box: tuple[float, float, float, float], side: int = SIDE, grow: 
     return np.array([[s, 0.0, side / 2.0 - s * cx], [0.0, s, side / 2.0 - s * cy]], np.float32)
 
 
-def crop(rgb: np.ndarray, M: np.ndarray, side: int = SIDE) -> np.ndarray:
+class Photo:
+    """One photo to cut several crops from, shrunk once per scale where :func:`crop` shrinks it each time.
+
+    The mask network's crop of a box, its quarter turns and the count network's views of the same
+    box (the crop tilted, :mod:`.counter`) all see the photo at one scale; the area-averaged shrink of
+    the whole photo was most of a crop's cost, and is now paid once per photo and scale. Every
+    function of this module and of :mod:`.counter` that takes ``rgb`` takes a ``Photo`` too; the
+    crops are those of :func:`crop` on ``rgb``.
+
+    Examples
+    --------
+    >>> rgb = np.random.default_rng(0).integers(0, 256, (480, 640, 3), dtype=np.uint8)
+    >>> photo, M = Photo(rgb), crop_affine((200, 100, 400, 300))
+    >>> bool(np.array_equal(photo.crop(M), crop(rgb, M)))
+    True
+    """
+
+    def __init__(self, rgb: np.ndarray):
+        self.rgb = rgb
+        self._shrunk: dict[float, tuple[np.ndarray, np.ndarray]] = {}
+
+    @property
+    def shape(self) -> tuple[int, ...]:
+        """The photo's array shape."""
+        return self.rgb.shape
+
+    def crop(self, M: np.ndarray, side: int = SIDE) -> np.ndarray:
+        """The ``side`` x ``side`` crop through the 2x3 affine ``M`` (as :func:`crop`)."""
+        s = float(np.sqrt(abs(np.linalg.det(M[:, :2]))))
+        if s >= 1.0:
+            return _warp(self.rgb, M, side)
+        key = round(s, 6)  # a tilted view's affine has its upright one's scale, to rounding
+        if key not in self._shrunk:
+            small = cv2.resize(self.rgb, None, fx=s, fy=s, interpolation=cv2.INTER_AREA)
+            k = np.array([[small.shape[1] / self.rgb.shape[1], 0, 0], [0, small.shape[0] / self.rgb.shape[0], 0]],
+                         np.float32)
+            self._shrunk[key] = small, np.linalg.inv(np.vstack([k, [0, 0, 1]]))
+        small, to_image = self._shrunk[key]
+        return _warp(small, (np.vstack([M, [0, 0, 1]]) @ to_image)[:2].astype(np.float32), side)
+
+
+def as_photo(rgb: np.ndarray | Photo) -> Photo:
+    """``rgb`` as a :class:`Photo` (itself if it is one)."""
+    return rgb if isinstance(rgb, Photo) else Photo(rgb)
+
+
+def crop(rgb: np.ndarray | Photo, M: np.ndarray, side: int = SIDE) -> np.ndarray:
     """The ``side`` x ``side`` crop of ``rgb`` through ``M`` (area-averaged when it shrinks, edges repeated)."""
-    s = float(np.sqrt(abs(np.linalg.det(M[:, :2]))))
-    if s < 1.0:  # shrink first so that the warp does not alias
-        small = cv2.resize(rgb, None, fx=s, fy=s, interpolation=cv2.INTER_AREA)
-        k = np.array([[small.shape[1] / rgb.shape[1], 0, 0], [0, small.shape[0] / rgb.shape[0], 0]], np.float32)
-        M = np.vstack([M, [0, 0, 1]]) @ np.linalg.inv(np.vstack([k, [0, 0, 1]]))
-        rgb, M = small, M[:2].astype(np.float32)
+    return as_photo(rgb).crop(M, side)
+
+
+def _warp(rgb: np.ndarray, M: np.ndarray, side: int) -> np.ndarray:
     return cv2.warpAffine(rgb, M, (side, side), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
 
 
@@ -87,20 +131,24 @@ class Masker(OnnxNet):
         """The hand probability ``(1, 1, SIDE, SIDE)`` for a blob of :func:`to_blob`."""
         return self.run(blob, ["mask"])[0]
 
-    def predict(self, rgb: np.ndarray, box: tuple[float, float, float, float], quarter_turns: int = 0) -> np.ndarray:
+    def predict(self, rgb: np.ndarray | Photo, box: tuple[float, float, float, float],
+                quarter_turns: int = 0) -> np.ndarray:
         """Hand probability ``(SIDE, SIDE)`` float32 over the square crop around ``box`` (:func:`crop_affine`).
 
         With ``quarter_turns`` the crop is shown to the network turned that many quarter turns
         anticlockwise (a sideways hand shown upright) and the answer turned back, so it is
         always in the crop's own pixels.
         """
-        c = crop(rgb, crop_affine(box))
+        return self.predict_crop(crop(rgb, crop_affine(box)), quarter_turns)
+
+    def predict_crop(self, c: np.ndarray, quarter_turns: int = 0) -> np.ndarray:
+        """:meth:`predict` of a crop ``c`` already cut (:func:`crop`): the quarter turns read one crop."""
         if quarter_turns % 4 == 0:
             return self.forward(to_blob(c))[0, 0]
         prob = self.forward(to_blob(np.ascontiguousarray(np.rot90(c, quarter_turns))))[0, 0]
         return np.ascontiguousarray(np.rot90(prob, -quarter_turns))
 
-    def surest(self, rgb: np.ndarray, box: tuple[float, float, float, float],
+    def surest(self, rgb: np.ndarray | Photo, box: tuple[float, float, float, float],
                sure: float = SURE_MASK, try_below: float = TRY_TURNS_BELOW) -> tuple[np.ndarray, float]:
         """:meth:`predict` and its :func:`confidence`, or the surest of the crop's four quarter turns.
 
@@ -116,28 +164,29 @@ class Masker(OnnxNet):
         prob, best, _ = self.surest_turn(rgb, box, sure, try_below)
         return prob, best
 
-    def surest_turn(self, rgb: np.ndarray, box: tuple[float, float, float, float],
+    def surest_turn(self, rgb: np.ndarray | Photo, box: tuple[float, float, float, float],
                     sure: float = SURE_MASK, try_below: float = TRY_TURNS_BELOW) -> tuple[np.ndarray, float, int]:
         """:meth:`surest`, and the quarter turns (0-3, anticlockwise) its answer was read at."""
-        prob = self.predict(rgb, box)
+        view = crop(rgb, crop_affine(box))  # one crop, shown at each turn
+        prob = self.predict_crop(view, 0)
         best, turn = confidence(prob), 0
         if best < max(sure, try_below):
             margin = TURN_MARGIN if best >= sure else 0.0
             for k in (1, 3, 2):
-                p = self.predict(rgb, box, quarter_turns=k)
+                p = self.predict_crop(view, k)
                 c = confidence(p)
                 if c > best + margin:
                     prob, best, turn = p, c, k
         return prob, best, turn
 
-    def sure_of(self, rgb: np.ndarray, box: tuple[float, float, float, float], sure: float = SURE_MASK) -> bool:
+    def sure_of(self, rgb: np.ndarray | Photo, box: tuple[float, float, float, float], sure: float = SURE_MASK) -> bool:
         """Whether the network is sure of a hand in ``box``: :meth:`surest`'s confidence is at least ``sure``.
 
         The detector's judge (:meth:`.detector.Detector.surest`) for a weak turned or corner find.
         """
         return self.surest(rgb, box, sure)[1] >= sure
 
-    def probability(self, rgb: np.ndarray, box: tuple[float, float, float, float],
+    def probability(self, rgb: np.ndarray | Photo, box: tuple[float, float, float, float],
                     rect: tuple[int, int, int, int], scale: float, shape: tuple[int, int]) -> np.ndarray:
         """Hand probability (float32, ``shape`` (h, w)) of the image rectangle ``rect`` seen at ``scale``.
 

@@ -35,7 +35,7 @@ from ..errors import NoHandFound
 from .counter import CountReading, Counter, default_counter
 from .detector import NO_HAND_BELOW, Detection, Detector, default_detector
 from .lighting import as_trained
-from .masker import SURE_MASK, Masker, default_masker, onto
+from .masker import SURE_MASK, Masker, Photo, default_masker, onto
 from .segment import Segmentation, segment
 
 #: Smaller photos are upsampled to this longest side before segmentation (see ``perceive``).
@@ -242,12 +242,13 @@ class Learned:
         if not binary:
             rgb = as_trained(rgb)
         H, W = rgb.shape[:2]
+        photo = Photo(rgb)  # the networks' crops, shrunk once per scale
         # a sideways, upside-down or far hand: looked for turned upright and in the corners too, a weak
         # find there taken when the mask network is sure of a hand in its box
         judge = None
         if self.masker is not None and self.masker.available:
             def judge(box):
-                return self.masker.sure_of(rgb, box)
+                return self.masker.sure_of(photo, box)
         det = self.detector.surest(rgb, judge=judge)
         plain_miss = plain_find = None
         if border_spread(rgb) < PLAIN_BORDER:
@@ -266,14 +267,14 @@ class Learned:
                               f"(below {NO_HAND_BELOW})")
         if plain_find is not None:  # a plain border, and the detector sure of a hand elsewhere: its box first
             try:
-                return self.cut(rgb, det)
+                return self.cut(rgb, det, photo)
             except NoHandFound:  # nothing hand-like there after all: the plain photo's find stands
                 return plain_find
         x0, y0, x1, y1 = det.box
         if (x1 - x0) * (y1 - y0) >= FILLS_FRAME * W * H:
             return self._fallback(rgb, binary, work_side, det)
         try:
-            return self.cut(rgb, det)
+            return self.cut(rgb, det, photo)
         except NoHandHere:
             raise
         except NoHandFound:
@@ -282,8 +283,11 @@ class Learned:
                                   f"(its peak {det.score:.2f} is under {SURE_HAND})") from None
             return self._fallback(rgb, binary, work_side, det)
 
-    def cut(self, rgb: np.ndarray, det: Detection) -> Found:
+    def cut(self, rgb: np.ndarray, det: Detection, photo: Photo | None = None) -> Found:
         """Segment the crop around ``det``'s box: the mask network's probability, or the colour score.
+
+        ``photo`` is ``rgb`` as a :class:`.masker.Photo` that the networks' crops were cut from
+        before (made here if not given).
 
         Raises :class:`~pipeline.errors.NoHandFound` when nothing hand-like is cut out.
         """
@@ -307,8 +311,9 @@ class Learned:
 
         roi = None if ROI_GROW is None else grown(ROI_GROW)
         prob, turn = None, 0
+        photo = Photo(rgb) if photo is None else photo
         if self.masker is not None and self.masker.available:
-            crop_prob, sure, turn = self.masker.surest_turn(rgb, det.box)  # a sideways hand: shown upright too
+            crop_prob, sure, turn = self.masker.surest_turn(photo, det.box)  # a sideways hand: shown upright too
             if sure < SURE_MASK:
                 raise NoHandHere(f"no hand found: the mask network's confidence in the detector's box, at its "
                                  f"best quarter turn, is {sure:.2f} (below {SURE_MASK})")
@@ -316,7 +321,7 @@ class Learned:
         seg = segment(work, False, roi=roi, grabcut=GRABCUT_ITERATIONS, prior=grown(PRIOR_GROW), score=prob)
         count = None
         if self.counter is not None and self.counter.available:
-            count = self.counter.read(rgb, det.box, turn)  # the crop as the mask network saw it
+            count = self.counter.read(photo, det.box, turn)  # the crop as the mask network saw it
         return Found(seg, (cx0, cy0, cx1, cy1), scale, self.name, det, count)
 
     def _fallback(self, rgb, binary, work_side, det) -> Found:
