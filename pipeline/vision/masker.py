@@ -94,7 +94,7 @@ class Photo:
         if s >= 1.0:
             return _warp(self.rgb, M, side)
         key = round(s, 6)  # a tilted view's affine has its upright one's scale, to rounding
-        if key not in self._shrunk:
+        if key not in self._shrunk:  # shrunk first, so that the warp does not alias
             small = cv2.resize(self.rgb, None, fx=s, fy=s, interpolation=cv2.INTER_AREA)
             k = np.array([[small.shape[1] / self.rgb.shape[1], 0, 0], [0, small.shape[0] / self.rgb.shape[0], 0]],
                          np.float32)
