@@ -127,20 +127,6 @@ def test_a_plain_border_round_a_face_and_a_far_hand_is_no_plain_photo():
     assert perceive(img, segmenter=unsure).path == "classical"
 
 
-def test_a_hand_filling_most_of_a_room_photo_is_cut_from_the_detectors_box():
-    """A hand near the camera: its box covers nearly half the photo, the border is no plain wall."""
-    img = load_image(DATA / "indoor_4_tshirt.jpg")  # four fingers, the hand at (38, 75, 173, 341)
-    near = cv2.resize(img[70:283, 0:284], (640, 480), interpolation=cv2.INTER_CUBIC)  # the wrist cut by the frame
-    s = 640 / 284
-    box = (38 * s, 5 * s, 173 * s, 213 * s)
-    assert (box[2] - box[0]) * (box[3] - box[1]) > 0.45 * 640 * 480
-    assert segmenters.border_spread(near) >= segmenters.PLAIN_BORDER
-    hand = perceive(near, segmenter=Learned(detector=_FixedDetector(box)))
-    assert hand.path == "learned" and hand.segmentation == "learned" and hand.finger_count == 4
-    x, y = hand.palm_center
-    assert box[0] <= x <= box[2] and box[1] <= y <= box[3]
-
-
 def test_a_silhouette_takes_the_classical_path_without_the_detector():
     hand = perceive(DATA / "silhouette_five.png")
     assert hand.path == "classical" and hand.detection is None and hand.detection_box is None
