@@ -61,6 +61,9 @@ GRABCUT_ITERATIONS = 0
 #: When the mask network cuts nothing hand-like out of the box, a detection under this peak is
 #: taken for no hand (above it, the classical path gets its chance).
 SURE_HAND = 0.6
+#: A detected box covering at least this fraction of the photo leaves the choice to the classical
+#: path (a hand filling a plain photo: cropping would change nothing the detector knows better).
+FILLS_FRAME = 0.45
 #: Gate, decided by measurement: a photo whose top, left and right borders vary less than this
 #: (Lab, root of the summed variances; plain digit photos 21 median, 29 at most; indoor photos 37
 #: at least, 66 median) is a plain photo, where the classical path was right 95 % of the time and
@@ -73,9 +76,6 @@ PLAIN_BORDER = 32.0
 #: detector's box is cut first, and the classical find stands only when nothing hand-like is there.
 PLAIN_ACCEPT = 0.15
 PLAIN_AGREE_GROW = 0.1  # as PRIOR_GROW; chosen on the training sessions (README, 16th session)
-# Until the 19th session a detected box covering 45 % of the photo left the choice to the classical path
-# too; a plain photo is decided by its border above, and in a room a hand near the camera was lost to
-# the face beside it (training sessions 93.7 -> 94.0 %, generated clutter 55.0 -> 55.9 %, digits the same).
 
 
 class NoHandHere(NoHandFound):
@@ -217,8 +217,8 @@ class Learned:
     detector : Detector
         The ONNX detector (default: the bundled model).
     fallback : Segmenter
-        Used on a plain photo (above), and when nothing hand-like is cut out of the crop
-        although the detector is confident.
+        Used when the detector's box fills the frame, or when nothing hand-like is cut
+        out of the crop although the detector is confident.
     masker : Masker or None
         The hand-mask network (default: the bundled model, when its file exists) whose
         probability is thresholded in the crop; ``None``: the colour score and Otsu's threshold.
@@ -241,6 +241,7 @@ class Learned:
         """
         if not binary:
             rgb = as_trained(rgb)
+        H, W = rgb.shape[:2]
         photo = Photo(rgb)  # the networks' crops, shrunk once per scale
         # a sideways, upside-down or far hand: looked for turned upright and in the corners too, a weak
         # find there taken when the mask network is sure of a hand in its box
@@ -269,6 +270,9 @@ class Learned:
                 return self.cut(rgb, det, photo)
             except NoHandFound:  # nothing hand-like there after all: the plain photo's find stands
                 return plain_find
+        x0, y0, x1, y1 = det.box
+        if (x1 - x0) * (y1 - y0) >= FILLS_FRAME * W * H:
+            return self._fallback(rgb, binary, work_side, det)
         try:
             return self.cut(rgb, det, photo)
         except NoHandHere:
