@@ -62,7 +62,10 @@ GRABCUT_ITERATIONS = 0
 #: taken for no hand (above it, the classical path gets its chance).
 SURE_HAND = 0.6
 #: A detected box covering at least this fraction of the photo leaves the choice to the classical
-#: path (a hand filling a plain photo: cropping would change nothing the detector knows better).
+#: path (a hand filling a plain photo: cropping would change nothing the detector knows better; and a
+#: box that large is often the detector's doubt: without the rule, 19th session, the training sessions
+#: gained 3 of 852 photos, a hand near the camera beside a face, but on the held-out photos turned by
+#: 90 degrees five frame-filling turned finds moved the palm out of the hand, 72.3 -> 70.4 %).
 FILLS_FRAME = 0.45
 #: Gate, decided by measurement: a photo whose top, left and right borders vary less than this
 #: (Lab, root of the summed variances; plain digit photos 21 median, 29 at most; indoor photos 37
