@@ -3,6 +3,7 @@
 Usage::
 
     python benchmarks/bench_vision.py [--repeats 20] [--against REF] [--segmenter auto|learned|classical]
+                                      [--indoor FOLDER [--sessions S,..] [--limit K]]
 
 Uses the bundled plain photos of ``data/hands`` (``asl_*.jpg``) resized to
 640x480 (arrays, so file decoding is excluded; the first line also reports it
@@ -11,11 +12,16 @@ with decoding from JPEG), then the bundled indoor photos (``indoor_*.jpg``,
 ``--against REF`` (a git commit or branch) also times that commit's vision
 stage, alternating call by call in this one process, and prints the ratios
 (plain photos, indoor photos): on a noisy machine the only comparison that holds.
+``--indoor FOLDER`` (a folder with ``labels.csv``, as ``hands-indoor``) times
+about ``--limit`` of its photos (every k-th, of ``--sessions`` if given)
+instead of the two bundled ones: the held-out photos, whose unsure hands cost
+the turns and closer looks that the two bundled ones do not.
 """
 
 from __future__ import annotations
 
 import argparse
+import csv
 import importlib
 import io
 import statistics
@@ -60,17 +66,34 @@ def perceive_at(ref: str, into: Path):
     return importlib.import_module("pipeline_ref.vision").perceive
 
 
+def indoor_photos(folder: Path, sessions: str | None, limit: int) -> list[Path]:
+    """About ``limit`` photos of ``folder``'s ``labels.csv`` (every k-th file), of ``sessions`` (comma-separated) if given."""
+    labels = folder / "labels.csv"
+    if not labels.is_file():
+        raise SystemExit(f"bench_vision: no labels.csv in {folder}")
+    keep = set(sessions.split(",")) if sessions else None
+    with labels.open(newline="") as f:
+        files = list(dict.fromkeys(r["file"] for r in csv.DictReader(f) if keep is None or r.get("session") in keep))
+    if not files:
+        raise SystemExit(f"bench_vision: no photos of sessions {sessions!r} in {labels}")
+    return [folder / name for name in files[:: max(1, len(files) // max(1, limit))][:limit]]
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--repeats", type=int, default=20)
     ap.add_argument("--against", metavar="REF", help="also time this git commit's perceive, interleaved")
     ap.add_argument("--segmenter", choices=("auto", "learned", "classical"), default="auto")
+    ap.add_argument("--indoor", type=Path, metavar="FOLDER", help="time these photos instead of the bundled indoor ones")
+    ap.add_argument("--sessions", help="with --indoor: comma-separated sessions to keep")
+    ap.add_argument("--limit", type=int, default=40, help="with --indoor: about this many photos (every k-th)")
     a = ap.parse_args()
+    indoor_paths = indoor_photos(a.indoor, a.sessions, a.limit) if a.indoor else sorted(DATA.glob("indoor_*.jpg"))
     tmp = tempfile.TemporaryDirectory() if a.against else None
     ref = perceive_at(a.against, Path(tmp.name)) if a.against else None  # a bad REF fails before timing
     cv2.setNumThreads(1)
     photos = [cv2.resize(load_image(p), (640, 480), interpolation=cv2.INTER_CUBIC) for p in sorted(DATA.glob("asl_*.jpg"))]
-    indoor = [load_image(p) for p in sorted(DATA.glob("indoor_*.jpg"))]
+    indoor = [load_image(p) for p in indoor_paths]
     seg = a.segmenter
     perceive(photos[0], segmenter=seg)  # warm-up
     arr, jpg = [], []

@@ -156,6 +156,22 @@ def test_any_object_with_the_interface_is_a_segmenter():
     assert calls and hand.path == "spy" and hand.finger_count == 2
 
 
+def test_bench_vision_times_the_photos_of_a_labelled_folders_sessions(tmp_path):
+    from benchmark_scripts import load_benchmark
+    from hands import indoor_folder
+
+    bench = load_benchmark("bench_vision")
+    indoor_folder(tmp_path, ["images/indoor_3_brick_wall.jpg,3-hand,3,72,148,194,454,640,480,2,s",  # a second hand
+                             "images/indoor_4_tshirt.jpg,4-hand,4,38,75,173,341,640,480,1,t"])
+    assert bench.indoor_photos(tmp_path, None, 40) == [tmp_path / "images" / n for n in sorted(INDOOR)]  # once each
+    assert bench.indoor_photos(tmp_path, "t", 40) == [tmp_path / "images" / "indoor_4_tshirt.jpg"]
+    assert len(bench.indoor_photos(tmp_path, "s", 1)) == 1
+    with pytest.raises(SystemExit, match="no photos of sessions 'x'"):
+        bench.indoor_photos(tmp_path, "x", 40)
+    with pytest.raises(SystemExit, match="no labels.csv"):
+        bench.indoor_photos(tmp_path / "images", None, 40)
+
+
 def test_eval_vision_takes_rows_without_a_count_and_reports_boxes_and_empty_rooms(tmp_path):
     import shutil
     import subprocess
