@@ -117,7 +117,7 @@ def test_a_plain_border_round_a_face_and_a_far_hand_is_no_plain_photo():
     assert segmenters.border_spread(img) < segmenters.PLAIN_BORDER
     box = (440.0, 350.0, 540.0, 480.0)
     classical = Classical().find(img, False, 256)
-    assert classical.seg.score >= segmenters.PLAIN_ACCEPT and not segmenters.palm_inside(classical, box)
+    assert classical.seg.score >= segmenters.PLAIN_ACCEPT and not segmenters.palm_inside(classical, box, segmenters.PLAIN_AGREE_GROW)
     hand = perceive(img, segmenter=Learned(detector=_FixedDetector(box), masker=None, counter=None))
     assert hand.path == "learned" and hand.finger_count == 3
     x, y = hand.palm_center

@@ -206,7 +206,9 @@ def test_nothing_found_at_the_working_size_is_looked_for_at_twice_the_size(monke
     img = skin_photo(hand)
     real, sizes = segment_module.segment, []
 
-    def lost_when_small(work, binary):
+    def lost_when_small(work, binary, **kw):
+        if kw:  # the learned cut of the detector's box, which the plain photo's find is checked against
+            return real(work, binary, **kw)
         sizes.append(max(work.shape[:2]))
         if max(work.shape[:2]) <= 256:
             raise NoHandFound("no hand-like region found (made to fail)")

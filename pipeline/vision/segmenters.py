@@ -16,16 +16,17 @@ binary, work_side) -> Found``):
   pixels it is given (wrist cut as everywhere). A confident "no hand" (the
   detector's peak, or the mask network's confidence) raises
   :class:`~pipeline.errors.NoHandFound`. Gated by measurement: on a plain
-  photo (one-coloured borders, :func:`border_spread`) the classical find is
-  kept, since there it counted 95.3 % of the digit photos right and the crop
-  87.0 %.
+  photo (one-coloured borders, :func:`border_spread`, and a plain rest,
+  :func:`rest_spread`) the classical find is kept, since there it counted
+  95.3 % of the digit photos right and the crop 87.0 %, unless the mask
+  network, sure of its own cut, disagrees with it (:func:`mask_iou`).
 
 :func:`choose` is the one point where the segmenter is picked.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Protocol
 
 import cv2
@@ -36,6 +37,7 @@ from .counter import CountReading, Counter, default_counter
 from .detector import NO_HAND_BELOW, Detection, Detector, default_detector
 from .lighting import as_trained
 from .masker import SURE_MASK, Masker, Photo, default_masker, onto
+from .plain import border_spread, mask_iou, palm_inside, rest_spread
 from .segment import Segmentation, segment
 
 #: Smaller photos are upsampled to this longest side before segmentation (see ``perceive``).
@@ -79,6 +81,23 @@ PLAIN_BORDER = 32.0
 #: detector's box is cut first, and the classical find stands only when nothing hand-like is there.
 PLAIN_ACCEPT = 0.15
 PLAIN_AGREE_GROW = 0.1  # as PRIOR_GROW; chosen on the training sessions (README, 16th session)
+#: ... and when the rest of the photo, outside the classical find, is plain too (:func:`rest_spread`
+#: under this: digit photos 26 median, 30 at the 95th percentile; generated cluttered rooms with plain
+#: walls 34 median, and 32-48 on the empty ones whose walls fooled the border test; 20th session).
+PLAIN_REST = 30.0
+#: ... and, where the mask network is sure of a hand in the detector's box, only when the classical
+#: region and the learned cut's agree (IoU at least this, :func:`mask_iou`): a face or furniture that
+#: the colour stage merged with the hand makes the photo no plain photo either. On the digit photos
+#: the two agree at 0.87 or more on 95 % (0.51 at least); on the generated cluttered rooms with plain
+#: walls the median is 0.35; a drawn face touching a bundled digit hand: 0.63-0.89 (20th session:
+#: 0.8 would mend 5 more of those 20 scenes, but lost 2 of the 360 digit preshapes, an O-ring the
+#: learned mask fills, and a far drawn hand of pressed fingers, cut at 0.78, whose learned mask
+#: lost them).
+PLAIN_SAME = 0.7
+#: ... and overrules the classical find only when at least this sure of its cut (a drawn hand of dark
+#: skin on a yellow wall, whose mask the network gets wrong, is cut at 0.87-0.89; the cluttered rooms'
+#: cuts that were right where the classical find was wrong: 0.85 once, 0.9 or more 28 times).
+PLAIN_OVERRULE = 0.9
 
 
 class NoHandHere(NoHandFound):
@@ -92,7 +111,9 @@ class Found:
     ``box`` is the input-pixel rectangle ``(x0, y0, x1, y1)`` the segmented image shows and
     ``scale`` its working pixels per input pixel; ``path`` is ``'classical'`` or ``'learned'``;
     ``detection`` the detector's find (``None`` when the detector did not run); ``count`` the
-    count network's reading of the detector's box (``None`` when it did not run).
+    count network's reading of the detector's box (``None`` when it did not run); ``turn`` the
+    quarter turns (anticlockwise) that showed the mask network the hand upright, and ``sure``
+    its confidence there (``None`` when it did not run).
     """
 
     seg: Segmentation
@@ -101,6 +122,8 @@ class Found:
     path: str
     detection: Detection | None = None
     count: CountReading | None = None
+    turn: int = 0
+    sure: float | None = None
 
 
 class Segmenter(Protocol):
@@ -111,37 +134,6 @@ class Segmenter(Protocol):
     def find(self, rgb: np.ndarray, binary: bool, work_side: int) -> Found:
         """The hand in ``rgb`` (``binary``: a silhouette), segmented at about ``work_side`` pixels."""
         ...
-
-
-def border_spread(rgb: np.ndarray) -> float:
-    """Colour spread of the top, left and right borders (Lab, root of the summed variances, at 128x96).
-
-    Low on a plain wall; the bottom border is left out, where the arm usually enters.
-    """
-    lab = cv2.cvtColor(cv2.resize(rgb, (128, 96), interpolation=cv2.INTER_AREA), cv2.COLOR_RGB2LAB).astype(np.float32)
-    b = 6
-    ring = np.vstack([lab[:b].reshape(-1, 3), lab[:, :b].reshape(-1, 3), lab[:, -b:].reshape(-1, 3)])
-    return float(np.sqrt(ring.var(axis=0).sum()))
-
-
-def palm_inside(f: Found, box: tuple[float, float, float, float], grow: float | None = None) -> bool:
-    """Whether ``f``'s palm centre lies inside ``box`` (input pixels) grown by ``grow`` of its longer side.
-
-    ``grow`` defaults to :data:`PLAIN_AGREE_GROW`.
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> from types import SimpleNamespace as NS
-    >>> f = NS(box=(100, 50, 300, 250), scale=0.5, seg=NS(palm=NS(center=np.array([40.0, 60.0]))))
-    >>> palm_inside(f, (150, 150, 250, 250)), palm_inside(f, (0, 0, 60, 60))   # the palm is at (180, 170)
-    (True, False)
-    """
-    grow = PLAIN_AGREE_GROW if grow is None else grow
-    x = f.box[0] + f.seg.palm.center[0] / f.scale
-    y = f.box[1] + f.seg.palm.center[1] / f.scale
-    g = grow * max(box[2] - box[0], box[3] - box[1])
-    return bool(box[0] - g <= x <= box[2] + g and box[1] - g <= y <= box[3] + g)
 
 
 def resample(img: np.ndarray, scale: float) -> np.ndarray:
@@ -210,7 +202,8 @@ class Learned:
     """The detector finds the hand; the colour/shape stage cuts it out of a crop around the box.
 
     Order: the detector runs (its confidence is recorded on every path); on a plain photo
-    (:data:`PLAIN_BORDER`) the classical find is kept when hand-like; otherwise a peak under
+    (:data:`PLAIN_BORDER`, :data:`PLAIN_REST`) the classical find is kept when hand-like and
+    the mask network does not overrule it (:data:`PLAIN_SAME`); otherwise a peak under
     :data:`~.detector.NO_HAND_BELOW` raises :class:`~pipeline.errors.NoHandFound`, and the
     crop around the box (:data:`CROP_MARGIN`, :data:`CROP_TARGET`) is segmented with Otsu's
     threshold over the box (:data:`ROI_GROW`) and regions whose palm lies outside it ranked down.
@@ -257,10 +250,12 @@ class Learned:
         if border_spread(rgb) < PLAIN_BORDER:
             try:
                 f = self.fallback.find(rgb, binary, work_side)
-                if f.seg.score >= PLAIN_ACCEPT:
+                if f.seg.score >= PLAIN_ACCEPT and rest_spread(rgb, f) < PLAIN_REST:
                     plain_find = Found(f.seg, f.box, f.scale, f.path, det)
-                    if det.score < NO_HAND_BELOW or palm_inside(f, det.box):
+                    if det.score < NO_HAND_BELOW:
                         return plain_find
+                    if palm_inside(f, det.box, PLAIN_AGREE_GROW):
+                        return self._plain_or_cut(rgb, det, photo, plain_find)
             except NoHandFound as e:
                 plain_miss = e
         if det.score < NO_HAND_BELOW:
@@ -286,11 +281,12 @@ class Learned:
                                   f"(its peak {det.score:.2f} is under {SURE_HAND})") from None
             return self._fallback(rgb, binary, work_side, det)
 
-    def cut(self, rgb: np.ndarray, det: Detection, photo: Photo | None = None) -> Found:
+    def cut(self, rgb: np.ndarray, det: Detection, photo: Photo | None = None, count: bool = True) -> Found:
         """Segment the crop around ``det``'s box: the mask network's probability, or the colour score.
 
         ``photo`` is ``rgb`` as a :class:`.masker.Photo` that the networks' crops were cut from
-        before (made here if not given).
+        before (made here if not given); ``count``: the count network reads the box too
+        (:meth:`counted`).
 
         Raises :class:`~pipeline.errors.NoHandFound` when nothing hand-like is cut out.
         """
@@ -313,7 +309,7 @@ class Learned:
             return out
 
         roi = None if ROI_GROW is None else grown(ROI_GROW)
-        prob, turn = None, 0
+        prob, turn, sure = None, 0, None
         photo = Photo(rgb) if photo is None else photo
         if self.masker is not None and self.masker.available:
             crop_prob, sure, turn = self.masker.surest_turn(photo, det.box)  # a sideways hand: shown upright too
@@ -322,10 +318,31 @@ class Learned:
                                  f"best quarter turn, is {sure:.2f} (below {SURE_MASK})")
             prob = onto(crop_prob, det.box, (cx0, cy0, cx1, cy1), scale, work.shape[:2])
         seg = segment(work, False, roi=roi, grabcut=GRABCUT_ITERATIONS, prior=grown(PRIOR_GROW), score=prob)
-        count = None
-        if self.counter is not None and self.counter.available:
-            count = self.counter.read(photo, det.box, turn)  # the crop as the mask network saw it
-        return Found(seg, (cx0, cy0, cx1, cy1), scale, self.name, det, count)
+        found = Found(seg, (cx0, cy0, cx1, cy1), scale, self.name, det, None, turn, sure)
+        return self.counted(found, photo) if count else found
+
+    def counted(self, found: Found, photo: Photo) -> Found:
+        """``found`` with the count network's reading of its detector's box, as the mask network saw it."""
+        if self.counter is None or not self.counter.available or found.detection is None:
+            return found
+        return replace(found, count=self.counter.read(photo, found.detection.box, found.turn))
+
+    def _plain_or_cut(self, rgb: np.ndarray, det: Detection, photo: Photo, plain: Found) -> Found:
+        """A plain photo's classical find where the detector agrees: kept unless the learned cut differs.
+
+        The learned cut is taken instead when the mask network is sure of it (:data:`PLAIN_OVERRULE`)
+        and its region overlaps the classical one by less than :data:`PLAIN_SAME` (IoU); without the
+        mask network, or where it is less sure (a drawn hand), the classical find stands.
+        """
+        if self.masker is None or not self.masker.available:
+            return plain
+        try:
+            cut = self.cut(rgb, det, photo, count=False)
+        except NoHandFound:
+            return plain
+        if cut.sure < PLAIN_OVERRULE or mask_iou(plain, cut) >= PLAIN_SAME:
+            return plain
+        return self.counted(cut, photo)
 
     def _fallback(self, rgb, binary, work_side, det) -> Found:
         """The fallback segmenter's find, with the detector's ``det`` recorded on it."""
