@@ -4,7 +4,7 @@ Plain functions over a photo and the finds of :mod:`.segmenters` (anything with 
 ``box``, ``scale`` and ``seg`` of a :class:`~.segmenters.Found`): how much the borders
 vary (:func:`border_spread`), how much the rest of the photo varies outside a find
 (:func:`rest_spread`), whether a find's palm lies in a box (:func:`palm_inside`), and
-how much two finds' regions overlap (:func:`mask_iou`). The thresholds that decide with
+how much two masks overlap (:func:`iou`). The thresholds that decide with
 them live beside the decision, in :mod:`.segmenters`.
 """
 
@@ -94,33 +94,16 @@ def palm_inside(f: _Find, box: tuple[float, float, float, float], grow: float) -
     return bool(box[0] - g <= x <= box[2] + g and box[1] - g <= y <= box[3] + g)
 
 
-def mask_iou(a: _Find, b: _Find) -> float:
-    """Intersection over union of two finds' chosen regions, compared in input pixels.
-
-    Both masks are drawn, nearest-neighbour, on one grid spanning both finds' boxes at the
-    coarser of their two scales.
+def iou(a: np.ndarray, b: np.ndarray) -> float:
+    """Intersection over union of two boolean masks of one shape (0 when both are empty).
 
     Examples
     --------
     >>> import numpy as np
-    >>> from types import SimpleNamespace as NS
-    >>> m = np.zeros((20, 20), np.uint8); m[5:15, 5:15] = 1
-    >>> a = NS(box=(0, 0, 20, 20), scale=1.0, seg=NS(mask=m))            # a 10x10 square at (5, 5)
-    >>> b = NS(box=(5, 0, 25, 20), scale=1.0, seg=NS(mask=m))            # the same square at (10, 5)
-    >>> c = NS(box=(0, 0, 20, 20), scale=2.0, seg=NS(mask=np.kron(m, np.ones((2, 2), np.uint8))))
-    >>> round(mask_iou(a, b), 3), mask_iou(a, c)                          # c: a's square, twice as fine
-    (0.333, 1.0)
+    >>> a = np.zeros((4, 4), bool); a[:2] = True
+    >>> b = np.zeros((4, 4), bool); b[1:3] = True
+    >>> round(iou(a, b), 3), iou(a, a), iou(a & False, b & False)
+    (0.333, 1.0, 0.0)
     """
-    s = min(a.scale, b.scale)
-    x0, y0 = min(a.box[0], b.box[0]), min(a.box[1], b.box[1])
-    x1, y1 = max(a.box[2], b.box[2]), max(a.box[3], b.box[3])
-    size = (max(1, int(np.ceil((x1 - x0) * s))), max(1, int(np.ceil((y1 - y0) * s))))
-
-    def drawn(f) -> np.ndarray:
-        r = s / f.scale
-        M = np.array([[r, 0.0, (f.box[0] - x0) * s], [0.0, r, (f.box[1] - y0) * s]], np.float32)
-        return cv2.warpAffine(f.seg.mask.astype(np.uint8), M, size, flags=cv2.INTER_NEAREST) > 0
-
-    ma, mb = drawn(a), drawn(b)
-    union = np.count_nonzero(ma | mb)
-    return float(np.count_nonzero(ma & mb) / union) if union else 0.0
+    union = np.count_nonzero(a | b)
+    return float(np.count_nonzero(a & b) / union) if union else 0.0

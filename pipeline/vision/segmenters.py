@@ -26,7 +26,7 @@ binary, work_side) -> Found``):
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import Protocol
 
 import cv2
@@ -37,7 +37,7 @@ from .counter import CountReading, Counter, default_counter
 from .detector import NO_HAND_BELOW, Detection, Detector, default_detector
 from .lighting import as_trained
 from .masker import SURE_MASK, Masker, Photo, default_masker, onto
-from .plain import border_spread, mask_iou, palm_inside, rest_spread
+from .plain import border_spread, iou, palm_inside, rest_spread
 from .segment import Segmentation, segment
 
 #: Smaller photos are upsampled to this longest side before segmentation (see ``perceive``).
@@ -86,14 +86,12 @@ PLAIN_AGREE_GROW = 0.1  # as PRIOR_GROW; chosen on the training sessions (README
 #: walls 34 median, and 32-48 on the empty ones whose walls fooled the border test; 20th session).
 PLAIN_REST = 30.0
 #: ... and, where the mask network is sure of a hand in the detector's box, only when the classical
-#: region and the learned cut's agree (IoU at least this, :func:`mask_iou`): a face or furniture that
-#: the colour stage merged with the hand makes the photo no plain photo either. On the digit photos
-#: the two agree at 0.87 or more on 95 % (0.51 at least); on the generated cluttered rooms with plain
-#: walls the median is 0.35; a drawn face touching a bundled digit hand: 0.63-0.89 (20th session:
-#: 0.8 would mend 5 more of those 20 scenes, but lost 2 of the 360 digit preshapes, an O-ring the
-#: learned mask fills, and a far drawn hand of pressed fingers, cut at 0.78, whose learned mask
-#: lost them).
-PLAIN_SAME = 0.7
+#: region and the pixels the network calls hand (probability 0.5 or more) agree: IoU at least this.
+#: A face or furniture that the colour stage merged with the hand makes the photo no plain photo
+#: either. On the digit photos the two agree at 0.88 or more on 99 % (0.69 at least); on the generated
+#: cluttered rooms with plain walls that pass the rest test, 0.46 median; a drawn face touching a
+#: bundled digit hand, 0.63-0.91 (20th session).
+PLAIN_SAME = 0.8
 #: ... and overrules the classical find only when at least this sure of its cut (a drawn hand of dark
 #: skin on a yellow wall, whose mask the network gets wrong, is cut at 0.87-0.89; the cluttered rooms'
 #: cuts that were right where the classical find was wrong: 0.85 once, 0.9 or more 28 times).
@@ -111,9 +109,7 @@ class Found:
     ``box`` is the input-pixel rectangle ``(x0, y0, x1, y1)`` the segmented image shows and
     ``scale`` its working pixels per input pixel; ``path`` is ``'classical'`` or ``'learned'``;
     ``detection`` the detector's find (``None`` when the detector did not run); ``count`` the
-    count network's reading of the detector's box (``None`` when it did not run); ``turn`` the
-    quarter turns (anticlockwise) that showed the mask network the hand upright, and ``sure``
-    its confidence there (``None`` when it did not run).
+    count network's reading of the detector's box (``None`` when it did not run).
     """
 
     seg: Segmentation
@@ -122,8 +118,6 @@ class Found:
     path: str
     detection: Detection | None = None
     count: CountReading | None = None
-    turn: int = 0
-    sure: float | None = None
 
 
 class Segmenter(Protocol):
@@ -281,12 +275,13 @@ class Learned:
                                   f"(its peak {det.score:.2f} is under {SURE_HAND})") from None
             return self._fallback(rgb, binary, work_side, det)
 
-    def cut(self, rgb: np.ndarray, det: Detection, photo: Photo | None = None, count: bool = True) -> Found:
+    def cut(self, rgb: np.ndarray, det: Detection, photo: Photo | None = None,
+            view: tuple[np.ndarray, float, int] | None = None) -> Found:
         """Segment the crop around ``det``'s box: the mask network's probability, or the colour score.
 
         ``photo`` is ``rgb`` as a :class:`.masker.Photo` that the networks' crops were cut from
-        before (made here if not given); ``count``: the count network reads the box too
-        (:meth:`counted`).
+        before (made here if not given); ``view`` the mask network's
+        :meth:`~.masker.Masker.surest_turn` of the box, where it has run already.
 
         Raises :class:`~pipeline.errors.NoHandFound` when nothing hand-like is cut out.
         """
@@ -309,40 +304,41 @@ class Learned:
             return out
 
         roi = None if ROI_GROW is None else grown(ROI_GROW)
-        prob, turn, sure = None, 0, None
+        prob, turn = None, 0
         photo = Photo(rgb) if photo is None else photo
         if self.masker is not None and self.masker.available:
-            crop_prob, sure, turn = self.masker.surest_turn(photo, det.box)  # a sideways hand: shown upright too
+            # a sideways hand: shown upright too
+            crop_prob, sure, turn = self.masker.surest_turn(photo, det.box) if view is None else view
             if sure < SURE_MASK:
                 raise NoHandHere(f"no hand found: the mask network's confidence in the detector's box, at its "
                                  f"best quarter turn, is {sure:.2f} (below {SURE_MASK})")
             prob = onto(crop_prob, det.box, (cx0, cy0, cx1, cy1), scale, work.shape[:2])
         seg = segment(work, False, roi=roi, grabcut=GRABCUT_ITERATIONS, prior=grown(PRIOR_GROW), score=prob)
-        found = Found(seg, (cx0, cy0, cx1, cy1), scale, self.name, det, None, turn, sure)
-        return self.counted(found, photo) if count else found
-
-    def counted(self, found: Found, photo: Photo) -> Found:
-        """``found`` with the count network's reading of its detector's box, as the mask network saw it."""
-        if self.counter is None or not self.counter.available or found.detection is None:
-            return found
-        return replace(found, count=self.counter.read(photo, found.detection.box, found.turn))
+        count = None
+        if self.counter is not None and self.counter.available:
+            count = self.counter.read(photo, det.box, turn)  # the crop as the mask network saw it
+        return Found(seg, (cx0, cy0, cx1, cy1), scale, self.name, det, count)
 
     def _plain_or_cut(self, rgb: np.ndarray, det: Detection, photo: Photo, plain: Found) -> Found:
         """A plain photo's classical find where the detector agrees: kept unless the learned cut differs.
 
-        The learned cut is taken instead when the mask network is sure of it (:data:`PLAIN_OVERRULE`)
-        and its region overlaps the classical one by less than :data:`PLAIN_SAME` (IoU); without the
-        mask network, or where it is less sure (a drawn hand), the classical find stands.
+        The learned cut is taken instead when the mask network is sure of a hand in the box
+        (:data:`PLAIN_OVERRULE`) and the pixels it calls hand overlap the classical region by less
+        than :data:`PLAIN_SAME` (IoU); without the mask network, or where it is less sure (a drawn
+        hand), the classical find stands.
         """
         if self.masker is None or not self.masker.available:
             return plain
+        view = self.masker.surest_turn(photo, det.box)
+        if view[1] < PLAIN_OVERRULE:
+            return plain
+        seen = onto(view[0], det.box, plain.box, plain.scale, plain.seg.mask.shape) >= 0.5
+        if iou(plain.seg.mask > 0, seen) >= PLAIN_SAME:
+            return plain
         try:
-            cut = self.cut(rgb, det, photo, count=False)
+            return self.cut(rgb, det, photo, view)
         except NoHandFound:
             return plain
-        if cut.sure < PLAIN_OVERRULE or mask_iou(plain, cut) >= PLAIN_SAME:
-            return plain
-        return self.counted(cut, photo)
 
     def _fallback(self, rgb, binary, work_side, det) -> Found:
         """The fallback segmenter's find, with the detector's ``det`` recorded on it."""
