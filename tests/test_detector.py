@@ -127,6 +127,31 @@ def test_a_plain_border_round_a_face_and_a_far_hand_is_no_plain_photo():
     assert perceive(img, segmenter=unsure).path == "classical"
 
 
+@pytest.mark.parametrize("peak", [0.45, 0.55])
+def test_a_peak_just_over_the_no_hand_line_needs_a_surer_mask_network(peak):
+    from pipeline.vision.masker import SURE_MASK, Masker
+
+    assert NO_HAND_BELOW < 0.45 < segmenters.WEAK_PEAK < 0.55 and SURE_MASK < segmenters.WEAK_PEAK_SURE
+
+    class HalfSure(Masker):
+        """The bundled network's mask, with a confidence between the two thresholds."""
+
+        def surest_turn(self, rgb, box, *args, **kwargs):
+            prob, _, turn = super().surest_turn(rgb, box, *args, **kwargs)
+            return prob, (SURE_MASK + segmenters.WEAK_PEAK_SURE) / 2, turn
+
+    name = "indoor_3_brick_wall.jpg"
+    box = tuple(float(v) for v in INDOOR[name][1])
+    seg = Learned(detector=_FixedDetector(box, score=peak), masker=HalfSure(), counter=None)
+    if peak < segmenters.WEAK_PEAK:  # a weak peak and a half-sure mask: no hand
+        with pytest.raises(NoHandFound, match="mask network's confidence"):
+            perceive(DATA / name, segmenter=seg)
+    else:  # the same mask under a stronger peak: the hand
+        hand = perceive(DATA / name, segmenter=seg)
+        bx0, by0, bx1, by1 = box
+        assert hand.path == "learned" and bx0 <= hand.palm_center[0] <= bx1 and by0 <= hand.palm_center[1] <= by1
+
+
 def test_a_silhouette_takes_the_classical_path_without_the_detector():
     hand = perceive(DATA / "silhouette_five.png")
     assert hand.path == "classical" and hand.detection is None and hand.detection_box is None

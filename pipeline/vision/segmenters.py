@@ -60,6 +60,13 @@ ROI_GROW: float | None = 0.05
 PRIOR_GROW = 0.1
 #: ... refined by this many GrabCut iterations (0: the score's threshold alone).
 GRABCUT_ITERATIONS = 0
+#: A detection under this peak (just above :data:`~.detector.NO_HAND_BELOW`) is taken for a hand only
+#: where the mask network is at least this sure of one in its box (elsewhere :data:`~.masker.SURE_MASK`).
+#: Chosen on the training sessions and on session 2 with networks trained without it: "no hand" on
+#: the painted-out rooms 89.0 -> 93.1 % and 88.6 -> 92.7 %, for 2 more hand photos each (of 983 and
+#: 546) said to hold none, one of them counted right before (20th session; 0.6 / 0.92 would lose 8 and
+#: 10 hands for 57 and 34 rooms).
+WEAK_PEAK, WEAK_PEAK_SURE = 0.5, 0.92
 #: When the mask network cuts nothing hand-like out of the box, a detection under this peak is
 #: taken for no hand (above it, the classical path gets its chance).
 SURE_HAND = 0.6
@@ -309,9 +316,10 @@ class Learned:
         if self.masker is not None and self.masker.available:
             # a sideways hand: shown upright too
             crop_prob, sure, turn = self.masker.surest_turn(photo, det.box) if view is None else view
-            if sure < SURE_MASK:
+            least = WEAK_PEAK_SURE if det.score < WEAK_PEAK else SURE_MASK
+            if sure < least:
                 raise NoHandHere(f"no hand found: the mask network's confidence in the detector's box, at its "
-                                 f"best quarter turn, is {sure:.2f} (below {SURE_MASK})")
+                                 f"best quarter turn, is {sure:.2f} (below {least} for a peak of {det.score:.2f})")
             prob = onto(crop_prob, det.box, (cx0, cy0, cx1, cy1), scale, work.shape[:2])
         seg = segment(work, False, roi=roi, grabcut=GRABCUT_ITERATIONS, prior=grown(PRIOR_GROW), score=prob)
         count = None
