@@ -127,8 +127,8 @@ def test_a_plain_border_round_a_face_and_a_far_hand_is_no_plain_photo():
     assert perceive(img, segmenter=unsure).path == "classical"
 
 
-@pytest.mark.parametrize("peak", [0.45, 0.55])
-def test_a_peak_just_over_the_no_hand_line_needs_a_surer_mask_network(peak):
+@pytest.mark.parametrize("peak, far", [(0.45, False), (0.55, False), (0.45, True)])
+def test_a_peak_just_over_the_no_hand_line_needs_a_surer_mask_network_unless_the_hand_is_far(peak, far):
     from pipeline.vision.masker import SURE_MASK, Masker
 
     assert NO_HAND_BELOW < 0.45 < segmenters.WEAK_PEAK < 0.55 and SURE_MASK < segmenters.WEAK_PEAK_SURE
@@ -141,13 +141,20 @@ def test_a_peak_just_over_the_no_hand_line_needs_a_surer_mask_network(peak):
             return prob, (SURE_MASK + segmenters.WEAK_PEAK_SURE) / 2, turn
 
     name = "indoor_3_brick_wall.jpg"
-    box = tuple(float(v) for v in INDOOR[name][1])
+    img, box = load_image(DATA / name), np.array(INDOOR[name][1], float)
+    if far:  # the photo at a quarter of its size in a frame of its own median colour: a far hand's small box
+        small = cv2.resize(img, None, fx=0.25, fy=0.25, interpolation=cv2.INTER_AREA)
+        img = np.full_like(img, np.median(img.reshape(-1, 3), axis=0).astype(np.uint8))
+        img[240:240 + small.shape[0], 320:320 + small.shape[1]] = small
+        box = box * 0.25 + (320, 240, 320, 240)
+        assert max(box[2] - box[0], box[3] - box[1]) < segmenters.WEAK_PEAK_SIDE * 640
+    box = tuple(float(v) for v in box)
     seg = Learned(detector=_FixedDetector(box, score=peak), masker=HalfSure(), counter=None)
-    if peak < segmenters.WEAK_PEAK:  # a weak peak and a half-sure mask: no hand
+    if peak < segmenters.WEAK_PEAK and not far:  # a weak peak and a half-sure mask: no hand
         with pytest.raises(NoHandFound, match="mask network's confidence"):
-            perceive(DATA / name, segmenter=seg)
-    else:  # the same mask under a stronger peak: the hand
-        hand = perceive(DATA / name, segmenter=seg)
+            perceive(img, segmenter=seg)
+    else:  # the same mask under a stronger peak, or round a far hand: the hand
+        hand = perceive(img, segmenter=seg)
         bx0, by0, bx1, by1 = box
         assert hand.path == "learned" and bx0 <= hand.palm_center[0] <= bx1 and by0 <= hand.palm_center[1] <= by1
 

@@ -60,13 +60,15 @@ ROI_GROW: float | None = 0.05
 PRIOR_GROW = 0.1
 #: ... refined by this many GrabCut iterations (0: the score's threshold alone).
 GRABCUT_ITERATIONS = 0
-#: A detection under this peak (just above :data:`~.detector.NO_HAND_BELOW`) is taken for a hand only
-#: where the mask network is at least this sure of one in its box (elsewhere :data:`~.masker.SURE_MASK`).
-#: Chosen on the training sessions and on session 2 with networks trained without it: "no hand" on
-#: the painted-out rooms 89.0 -> 93.1 % and 88.6 -> 92.7 %, for 2 more hand photos each (of 983 and
-#: 546) said to hold none, one of them counted right before (20th session; 0.6 / 0.92 would lose 8 and
-#: 10 hands for 57 and 34 rooms).
-WEAK_PEAK, WEAK_PEAK_SURE = 0.5, 0.92
+#: A detection under this peak (just above :data:`~.detector.NO_HAND_BELOW`) whose box's longer side
+#: is at least this fraction of the photo's is taken for a hand only where the mask network is at
+#: least this sure of one in its box (elsewhere :data:`~.masker.SURE_MASK`). A far hand's small box,
+#: blown up from a few pixels, leaves the network less sure: its bar stays lower. Chosen on the training
+#: sessions and on session 2 with networks trained without it (20th session): "no hand" on their
+#: painted-out rooms 89.0 -> 92.3 % and 88.6 -> 91.6 %, for 2 more hand photos each (of 983 and 546) said
+#: to hold none; without the size bar, the hand at 1/4 of the frame lost 6 of 150 training photos
+#: (their boxes 0.10-0.16 of the photo's side; the rooms' median 0.24).
+WEAK_PEAK, WEAK_PEAK_SIDE, WEAK_PEAK_SURE = 0.5, 0.18, 0.92
 #: When the mask network cuts nothing hand-like out of the box, a detection under this peak is
 #: taken for no hand (above it, the classical path gets its chance).
 SURE_HAND = 0.6
@@ -316,7 +318,8 @@ class Learned:
         if self.masker is not None and self.masker.available:
             # a sideways hand: shown upright too
             crop_prob, sure, turn = self.masker.surest_turn(photo, det.box) if view is None else view
-            least = WEAK_PEAK_SURE if det.score < WEAK_PEAK else SURE_MASK
+            weak = det.score < WEAK_PEAK and max(bw, bh) >= WEAK_PEAK_SIDE * max(H, W)
+            least = WEAK_PEAK_SURE if weak else SURE_MASK
             if sure < least:
                 raise NoHandHere(f"no hand found: the mask network's confidence in the detector's box, at its "
                                  f"best quarter turn, is {sure:.2f} (below {least} for a peak of {det.score:.2f})")
