@@ -19,7 +19,8 @@ binary, work_side) -> Found``):
   photo (one-coloured borders, :func:`border_spread`, and a plain rest,
   :func:`rest_spread`) the classical find is kept, since there it counted
   95.3 % of the digit photos right and the crop 87.0 %, unless the mask
-  network, sure of its own cut, disagrees with it (:func:`mask_iou`).
+  network, sure of a hand in the detector's box, disagrees with it
+  (:func:`~.plain.iou`).
 
 :func:`choose` is the one point where the segmenter is picked.
 """
@@ -101,7 +102,7 @@ PLAIN_REST = 30.0
 #: cluttered rooms with plain walls that pass the rest test, 0.46 median; a drawn face touching a
 #: bundled digit hand, 0.63-0.91 (20th session).
 PLAIN_SAME = 0.8
-#: ... and overrules the classical find only when at least this sure of its cut (a drawn hand of dark
+#: ... and overrules the classical find only when at least this sure of a hand (a drawn hand of dark
 #: skin on a yellow wall, whose mask the network gets wrong, is cut at 0.87-0.89; the cluttered rooms'
 #: cuts that were right where the classical find was wrong: 0.85 once, 0.9 or more 28 times).
 PLAIN_OVERRULE = 0.9
