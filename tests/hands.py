@@ -86,3 +86,14 @@ def draw_face(img: np.ndarray, centre: tuple[int, int], size: int, skin=(205, 16
     for ex in (-size // 3, size // 3):
         cv2.circle(img, (cx + ex, cy), max(2, size // 8), (40, 30, 30), -1)
     cv2.ellipse(img, (cx, cy + size // 2), (size // 3, max(2, size // 10)), 0, 0, 180, (150, 60, 60), -1)
+
+
+def fixed_detector(box, score: float = 0.9):
+    """A detector that always sees the same box, with the same peak (default: sure of it)."""
+    from pipeline.vision.detector import Detection, Detector
+
+    class FixedDetector(Detector):
+        def detect(self, rgb):
+            return Detection(score, box, ((box[0] + box[2]) / 2, (box[1] + box[3]) / 2))
+
+    return FixedDetector()

@@ -7,7 +7,7 @@ import cv2
 import numpy as np
 import pytest
 
-from hands import INDOOR
+from hands import INDOOR, fixed_detector
 from pipeline.errors import NoHandFound
 from pipeline.vision import load_image, perceive
 from pipeline.vision.detector import (INPUT_H, INPUT_W, MODEL_PATH, NO_HAND_BELOW, Detection, Detector, decode,
@@ -94,18 +94,6 @@ def test_a_plain_photo_still_counts_as_before():
     assert classical.path == "classical" and classical.detection is None
 
 
-class _FixedDetector(Detector):
-    """Always sees the same hand, sure of it."""
-
-    def __init__(self, box, score=0.9):
-        super().__init__()
-        self.box, self.score = box, score
-
-    def detect(self, rgb):
-        b = self.box
-        return Detection(self.score, b, ((b[0] + b[2]) / 2, (b[1] + b[3]) / 2))
-
-
 def test_a_plain_border_round_a_face_and_a_far_hand_is_no_plain_photo():
     """Plain edges pass the plain-photo gate; the classical find there is a face the detector's box misses."""
     from hands import draw_face, skin_photo, synthetic_hand
@@ -117,13 +105,14 @@ def test_a_plain_border_round_a_face_and_a_far_hand_is_no_plain_photo():
     assert segmenters.border_spread(img) < segmenters.PLAIN_BORDER
     box = (440.0, 350.0, 540.0, 480.0)
     classical = Classical().find(img, False, 256)
-    assert classical.seg.score >= segmenters.PLAIN_ACCEPT and not segmenters.palm_inside(classical, box, segmenters.PLAIN_AGREE_GROW)
-    hand = perceive(img, segmenter=Learned(detector=_FixedDetector(box), masker=None, counter=None))
+    assert classical.seg.score >= segmenters.PLAIN_ACCEPT
+    assert not segmenters.palm_inside(classical, box, segmenters.PLAIN_AGREE_GROW)
+    hand = perceive(img, segmenter=Learned(detector=fixed_detector(box), masker=None, counter=None))
     assert hand.path == "learned" and hand.finger_count == 3
     x, y = hand.palm_center
     assert 440 <= x <= 540 and 350 <= y <= 480
     # where the detector is unsure of any hand, the plain photo's classical find still stands
-    unsure = Learned(detector=_FixedDetector(box, score=NO_HAND_BELOW - 0.05), masker=None, counter=None)
+    unsure = Learned(detector=fixed_detector(box, score=NO_HAND_BELOW - 0.05), masker=None, counter=None)
     assert perceive(img, segmenter=unsure).path == "classical"
 
 
@@ -149,7 +138,7 @@ def test_a_peak_just_over_the_no_hand_line_needs_a_surer_mask_network_unless_the
         box = box * 0.25 + (320, 240, 320, 240)
         assert max(box[2] - box[0], box[3] - box[1]) < segmenters.WEAK_PEAK_SIDE * 640
     box = tuple(float(v) for v in box)
-    seg = Learned(detector=_FixedDetector(box, score=peak), masker=HalfSure(), counter=None)
+    seg = Learned(detector=fixed_detector(box, score=peak), masker=HalfSure(), counter=None)
     if peak < segmenters.WEAK_PEAK and not far:  # a weak peak and a half-sure mask: no hand
         with pytest.raises(NoHandFound, match="mask network's confidence"):
             perceive(img, segmenter=seg)

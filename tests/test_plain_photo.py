@@ -6,10 +6,10 @@ import cv2
 import numpy as np
 import pytest
 
-from hands import DATA, draw_face
+from hands import DATA, draw_face, fixed_detector
 from pipeline.errors import NoHandFound
 from pipeline.vision import load_image, perceive
-from pipeline.vision.detector import NO_HAND_BELOW, Detection, Detector
+from pipeline.vision.detector import NO_HAND_BELOW
 from pipeline.vision.plain import border_spread, rest_spread
 from pipeline.vision.segment import segment
 from pipeline.vision.segmenters import Classical, Learned
@@ -17,18 +17,6 @@ from pipeline.vision.segmenters import Classical, Learned
 segmenters = importlib.import_module("pipeline.vision.segmenters")
 
 WALL = (150, 160, 170)
-
-
-class _FixedDetector(Detector):
-    """Always sees the same box, with the same peak."""
-
-    def __init__(self, box, score):
-        super().__init__()
-        self.box, self.score = box, score
-
-    def detect(self, rgb):
-        b = self.box
-        return Detection(self.score, b, ((b[0] + b[2]) / 2, (b[1] + b[3]) / 2))
 
 
 def _noisy(img: np.ndarray) -> np.ndarray:
@@ -71,7 +59,7 @@ def test_a_hand_touching_a_face_on_a_plain_wall_is_cut_by_the_mask_network(monke
 
 
 def test_the_mask_network_overrules_a_plain_find_only_when_sure(monkeypatch):
-    img, _, (fx, fy) = _hand_touching_a_face()
+    img, _, _ = _hand_touching_a_face()
     monkeypatch.setattr(segmenters, "PLAIN_OVERRULE", 1.01)  # no network is that sure
     assert perceive(img).path == "classical"
     # without the mask network there is nothing to overrule with
@@ -96,7 +84,7 @@ def _wall_with_a_face_and_books(books: bool) -> np.ndarray:
 
 
 def test_a_plain_wall_round_a_busy_middle_is_no_plain_photo(monkeypatch):
-    unsure = Learned(detector=_FixedDetector((110.0, 70.0, 190.0, 160.0), NO_HAND_BELOW - 0.1), masker=None,
+    unsure = Learned(detector=fixed_detector((110.0, 70.0, 190.0, 160.0), NO_HAND_BELOW - 0.1), masker=None,
                      counter=None)
     busy = _wall_with_a_face_and_books(True)
     assert border_spread(busy) < segmenters.PLAIN_BORDER
@@ -107,6 +95,6 @@ def test_a_plain_wall_round_a_busy_middle_is_no_plain_photo(monkeypatch):
     monkeypatch.setattr(segmenters, "PLAIN_REST", np.inf)  # the borders alone would have kept the face
     assert perceive(busy, segmenter=unsure).path == "classical"
     # the face alone on the wall is what a plain photo is: there the classical find stands
-    monkeypatch.setattr(segmenters, "PLAIN_REST", 30.0)
+    monkeypatch.undo()
     alone = _wall_with_a_face_and_books(False)
     assert rest_spread(alone, Classical().find(alone, False, 256)) < segmenters.PLAIN_REST

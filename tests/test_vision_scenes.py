@@ -207,7 +207,7 @@ def test_nothing_found_at_the_working_size_is_looked_for_at_twice_the_size(monke
     real, sizes = segment_module.segment, []
 
     def lost_when_small(work, binary, **kw):
-        if kw:  # the learned cut of the detector's box, which the plain photo's find is checked against
+        if kw:  # the learned cut of the detector's box (where the mask network overrules the plain find)
             return real(work, binary, **kw)
         sizes.append(max(work.shape[:2]))
         if max(work.shape[:2]) <= 256:

@@ -44,7 +44,8 @@ def border_spread(rgb: np.ndarray) -> float:
 
 def small_lab(rgb: np.ndarray) -> np.ndarray:
     """``rgb`` shrunk to 128x96 (area) in float32 Lab: what the spreads are measured on."""
-    return cv2.cvtColor(cv2.resize(rgb, SPREAD_SIZE, interpolation=cv2.INTER_AREA), cv2.COLOR_RGB2LAB).astype(np.float32)
+    small = cv2.resize(rgb, SPREAD_SIZE, interpolation=cv2.INTER_AREA)
+    return cv2.cvtColor(small, cv2.COLOR_RGB2LAB).astype(np.float32)
 
 
 def rest_spread(rgb: np.ndarray, f: _Find) -> float:
