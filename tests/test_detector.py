@@ -12,6 +12,8 @@ from pipeline.errors import NoHandFound
 from pipeline.vision import load_image, perceive
 from pipeline.vision.detector import (INPUT_H, INPUT_W, MODEL_PATH, NO_HAND_BELOW, Detection, Detector, decode,
                                       default_detector, preprocess)
+from pipeline.vision.counter import CountReading
+from pipeline.vision.masker import SURE_MASK, Masker
 from pipeline.vision.segmenters import Classical, Found, Learned, choose
 
 segmenters = importlib.import_module("pipeline.vision.segmenters")
@@ -116,19 +118,21 @@ def test_a_plain_border_round_a_face_and_a_far_hand_is_no_plain_photo():
     assert perceive(img, segmenter=unsure).path == "classical"
 
 
+class HalfSure(Masker):
+    """The bundled mask network's mask, with a confidence between SURE_MASK and WEAK_PEAK_SURE (or ``sure``)."""
+
+    def __init__(self, sure: float | None = None):
+        super().__init__()
+        self.sure = (SURE_MASK + segmenters.WEAK_PEAK_SURE) / 2 if sure is None else sure
+
+    def surest_turn(self, rgb, box, *args, **kwargs):
+        prob, _, turn = super().surest_turn(rgb, box, *args, **kwargs)
+        return prob, self.sure, turn
+
+
 @pytest.mark.parametrize("peak, far", [(0.45, False), (0.55, False), (0.45, True)])
 def test_a_peak_just_over_the_no_hand_line_needs_a_surer_mask_network_unless_the_hand_is_far(peak, far):
-    from pipeline.vision.masker import SURE_MASK, Masker
-
     assert NO_HAND_BELOW < 0.45 < segmenters.WEAK_PEAK < 0.55 and SURE_MASK < segmenters.WEAK_PEAK_SURE
-
-    class HalfSure(Masker):
-        """The bundled network's mask, with a confidence between the two thresholds."""
-
-        def surest_turn(self, rgb, box, *args, **kwargs):
-            prob, _, turn = super().surest_turn(rgb, box, *args, **kwargs)
-            return prob, (SURE_MASK + segmenters.WEAK_PEAK_SURE) / 2, turn
-
     name = "indoor_3_brick_wall.jpg"
     img, box = load_image(DATA / name), np.array(INDOOR[name][1], float)
     if far:  # the photo at a quarter of its size in a frame of its own median colour: a far hand's small box
@@ -146,6 +150,51 @@ def test_a_peak_just_over_the_no_hand_line_needs_a_surer_mask_network_unless_the
         hand = perceive(img, segmenter=seg)
         bx0, by0, bx1, by1 = box
         assert hand.path == "learned" and bx0 <= hand.palm_center[0] <= bx1 and by0 <= hand.palm_center[1] <= by1
+
+
+TWO_SURELY, TWO_LIKELY = (0.02, 0.03, 0.85, 0.05, 0.03, 0.02), (0.05, 0.05, 0.7, 0.1, 0.05, 0.05)
+HALF = (SURE_MASK + segmenters.WEAK_PEAK_SURE) / 2  # sure enough for a strong peak, not for a weak one
+UNDER = (segmenters.FINGERS_MASK + SURE_MASK) / 2  # sure enough for neither
+
+
+@pytest.mark.parametrize("peak, sure, reading, found, asked", [
+    (0.45, HALF, TWO_SURELY, True, True),   # a weak peak, two fingers surely: a hand
+    (0.45, HALF, TWO_LIKELY, True, True),   # ... likely will do, the mask network being sure of a hand
+    (0.45, HALF, (0.90, 0.04, 0.03, 0.01, 0.01, 0.01), False, True),  # a fist, or a room's blob: no hand
+    (0.45, HALF, (0.10, 0.05, 0.55, 0.15, 0.10, 0.05), False, True),  # fingers, but unsure
+    (0.70, UNDER, TWO_SURELY, True, True),  # the mask network unsure of any hand: fingers surely seen
+    (0.70, UNDER, TWO_LIKELY, False, True),  # ... and only likely: no hand
+    (0.70, segmenters.FINGERS_MASK - 0.05, TWO_SURELY, False, False),  # a mask network this unsure: no hand
+])
+def test_a_hand_the_mask_network_doubts_is_still_one_where_the_count_network_sees_fingers(peak, sure, reading,
+                                                                                       found, asked):
+    from pipeline.vision.counter import COUNT_SURE
+
+    assert segmenters.WEAK_PEAK_FINGERS <= 0.7 < COUNT_SURE <= 0.85  # the readings lie on both sides of the bars
+    reads = []
+
+    class Reads:
+        """A count network that reads ``reading`` in any box."""
+
+        available = True
+
+        def read(self, photo, box, quarter_turns=0, **kwargs):
+            reads.append(box)
+            return CountReading.from_probabilities(reading)
+
+    name = "indoor_3_brick_wall.jpg"
+    box = tuple(float(v) for v in INDOOR[name][1])
+    seg = Learned(detector=fixed_detector(box, score=peak), masker=HalfSure(sure), counter=Reads())
+    if found:
+        hand = perceive(DATA / name, segmenter=seg)
+        bx0, by0, bx1, by1 = box
+        assert hand.path == "learned" and bx0 <= hand.palm_center[0] <= bx1 and by0 <= hand.palm_center[1] <= by1
+        assert len(reads) == 1  # the reading that let it in is the one counted
+        assert hand.finger_count == 2 or not CountReading.from_probabilities(reading).sure
+    else:
+        with pytest.raises(NoHandFound, match="mask network's confidence") as e:
+            perceive(DATA / name, segmenter=seg)
+        assert ("sees no fingers there" in str(e.value)) == asked and len(reads) == asked
 
 
 def test_a_silhouette_takes_the_classical_path_without_the_detector():

@@ -82,6 +82,22 @@ class CountReading:
         """Whether :attr:`confidence` reaches :data:`COUNT_SURE`."""
         return self.confidence >= COUNT_SURE
 
+    def shows_fingers(self, least: float) -> bool:
+        """Whether this reading is one finger or more with a probability of at least ``least``.
+
+        The network was trained on hands alone: a shapeless blob mostly reads as a fist.
+
+        Examples
+        --------
+        >>> CountReading.from_probabilities([0.1, 0.7, 0.1, 0.05, 0.03, 0.02]).shows_fingers(0.6)
+        True
+        >>> CountReading.from_probabilities([0.1, 0.7, 0.1, 0.05, 0.03, 0.02]).shows_fingers(0.75)
+        False
+        >>> CountReading.from_probabilities([0.9, 0.05, 0.02, 0.01, 0.01, 0.01]).shows_fingers(0.6)  # a fist
+        False
+        """
+        return self.count >= 1 and self.confidence >= least
+
     def overrules(self, found: int) -> bool:
         """Whether this reading replaces a geometric count of ``found`` fingers.
 

@@ -34,7 +34,7 @@ import cv2
 import numpy as np
 
 from ..errors import NoHandFound
-from .counter import CountReading, Counter, default_counter
+from .counter import COUNT_SURE, CountReading, Counter, default_counter
 from .detector import NO_HAND_BELOW, Detection, Detector, default_detector
 from .lighting import as_trained
 from .masker import SURE_MASK, Masker, Photo, default_masker, onto
@@ -70,6 +70,19 @@ GRABCUT_ITERATIONS = 0
 #: to hold none; without the size bar, the hand at 1/4 of the frame lost 6 of 150 training photos
 #: (their boxes 0.10-0.16 of the photo's side; the rooms' median 0.24).
 WEAK_PEAK, WEAK_PEAK_SIDE, WEAK_PEAK_SURE = 0.5, 0.18, 0.92
+#: ... or where, short of that bar but at least :data:`~.masker.SURE_MASK` sure, the count network
+#: reads one finger or more in the box with at least this probability
+#: (:meth:`~.counter.CountReading.shows_fingers`). A room's blob that both networks half-believe is
+#: read as a fist: of the 35 painted-out training rooms and generated empty scenes with such a weak
+#: peak, 30 were read as 0 fingers, the other five with 0.53 at most; of the 17 hands there (training
+#: sessions as taken and under ten variants), 11 were read as fingers with 0.68 or more (21st session).
+WEAK_PEAK_FINGERS = 0.6
+#: Under :data:`~.masker.SURE_MASK` itself, down to this confidence of the mask network, the box is
+#: still a hand where the count network is sure (:data:`~.counter.COUNT_SURE`) of one finger or more.
+#: Of the 983 painted-out training rooms under SURE_MASK, two were read as fingers with 0.5 or more
+#: (0.59, 0.66); the seven training hands said to hold none that it read as fingers were read so with
+#: 0.88 or more, each with its right count, at mask confidences of 0.69-0.84 (21st session).
+FINGERS_MASK = 0.65
 #: When the mask network cuts nothing hand-like out of the box, a detection under this peak is
 #: taken for no hand (above it, the classical path gets its chance).
 SURE_HAND = 0.6
@@ -293,7 +306,10 @@ class Learned:
         before (made here if not given); ``view`` the mask network's
         :meth:`~.masker.Masker.surest_turn` of the box, where it has run already.
 
-        Raises :class:`~pipeline.errors.NoHandFound` when nothing hand-like is cut out.
+        Raises :class:`~pipeline.errors.NoHandFound` when nothing hand-like is cut out, and
+        :class:`NoHandHere` when the mask network doubts the box (under :data:`~.masker.SURE_MASK`,
+        or :data:`WEAK_PEAK_SURE` for a weak peak) and the count network sees no fingers in it
+        (:data:`WEAK_PEAK_FINGERS`, :data:`FINGERS_MASK`).
         """
         H, W = rgb.shape[:2]
         x0, y0, x1, y1 = det.box
@@ -314,20 +330,25 @@ class Learned:
             return out
 
         roi = None if ROI_GROW is None else grown(ROI_GROW)
-        prob, turn = None, 0
+        prob, turn, count = None, 0, None
         photo = Photo(rgb) if photo is None else photo
+        counting = self.counter is not None and self.counter.available
         if self.masker is not None and self.masker.available:
             # a sideways hand: shown upright too
             crop_prob, sure, turn = self.masker.surest_turn(photo, det.box) if view is None else view
             weak = det.score < WEAK_PEAK and max(bw, bh) >= WEAK_PEAK_SIDE * max(H, W)
             least = WEAK_PEAK_SURE if weak else SURE_MASK
             if sure < least:
-                raise NoHandHere(f"no hand found: the mask network's confidence in the detector's box, at its "
-                                 f"best quarter turn, is {sure:.2f} (below {least} for a peak of {det.score:.2f})")
+                unsure = (f"no hand found: the mask network's confidence in the detector's box, at its best "
+                          f"quarter turn, is {sure:.2f} (below {least} for a peak of {det.score:.2f})")
+                if sure < FINGERS_MASK or not counting:
+                    raise NoHandHere(unsure)
+                count = self.counter.read(photo, det.box, turn)
+                if not count.shows_fingers(WEAK_PEAK_FINGERS if sure >= SURE_MASK else COUNT_SURE):
+                    raise NoHandHere(f"{unsure}, and the count network sees no fingers there")
             prob = onto(crop_prob, det.box, (cx0, cy0, cx1, cy1), scale, work.shape[:2])
         seg = segment(work, False, roi=roi, grabcut=GRABCUT_ITERATIONS, prior=grown(PRIOR_GROW), score=prob)
-        count = None
-        if self.counter is not None and self.counter.available:
+        if count is None and counting:
             count = self.counter.read(photo, det.box, turn)  # the crop as the mask network saw it
         return Found(seg, (cx0, cy0, cx1, cy1), scale, self.name, det, count)
 
