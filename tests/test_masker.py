@@ -14,7 +14,7 @@ from pipeline.vision.counter import tilted
 from pipeline.vision.masker import (CROP_GROW, MODEL_PATH, SIDE, SURE_MASK, Masker, Photo, as_photo, confidence, crop,
                                    crop_affine, default_masker, to_blob)
 from pipeline.vision.segment import segment
-from pipeline.vision.segmenters import Learned
+from pipeline.vision.segmenters import FINGERS_MASK, Learned
 
 ROOT = Path(__file__).resolve().parents[1]
 DATA = ROOT / "data" / "hands"
@@ -104,6 +104,30 @@ def test_segment_thresholds_a_given_probability_instead_of_the_colour_score():
         segment(rgb, False, score=np.zeros_like(prob))
 
 
+@pytest.mark.parametrize("large_score, small_taken", [(0.5, False), (0.05, True)])
+def test_a_sliver_beside_the_networks_hand_is_taken_only_where_nothing_larger_is_hand_like(
+        monkeypatch, large_score, small_taken):
+    from pipeline.vision import candidates
+    from pipeline.vision.segment import PROBABILITY_SMALLEST
+
+    rgb = np.full((200, 200, 3), 128, np.uint8)
+    prob = np.zeros((200, 200), np.float32)
+    cv2.rectangle(prob, (60, 40), (159, 179), 0.9, -1)  # the network's hand, its score below
+    cv2.rectangle(prob, (10, 100), (25, 179), 0.9, -1)  # a sliver, under a fifth of its area ...
+    assert 16 * 80 < PROBABILITY_SMALLEST * 100 * 140 and 16 * 80 > candidates.MIN_AREA * 200 * 200
+
+    def assess(blob, area, lab):  # ... which looks the more hand-like
+        return (0.95 if np.count_nonzero(blob) < 5000 else large_score), blob, None
+
+    monkeypatch.setattr(candidates, "assess", assess)
+    seg = segment(rgb, False, score=prob)
+    xs = np.nonzero(seg.mask)[1]
+    assert (xs.max() < 30) == small_taken and seg.score == (0.95 if small_taken else large_score)
+    # the colour score's candidates are ranked as before: there the sliver wins
+    taken = candidates.best_candidate((prob > 0).astype(np.uint8), rgb)
+    assert taken.score == 0.95 and np.nonzero(taken.blob)[1].max() < 30
+
+
 @pytest.mark.parametrize("name", sorted(INDOOR))
 def test_the_network_cuts_an_indoor_hand_it_never_saw(name):
     count, (x0, y0, x1, y1) = INDOOR[name]
@@ -141,9 +165,10 @@ def test_an_unsure_mask_says_no_hand_and_tries_no_fallback():
             raise AssertionError("the fallback must not run")
 
     img = load_image(DATA / "indoor_3_brick_wall.jpg")  # the detector is sure of this hand
-    assert confidence(_Unsure(SURE_MASK - 0.05).predict(img, (72, 148, 194, 454))) < SURE_MASK
+    doubt = FINGERS_MASK - 0.05  # too unsure for even the count network's fingers to vouch for the box
+    assert confidence(_Unsure(doubt).predict(img, (72, 148, 194, 454))) < FINGERS_MASK < SURE_MASK
     with pytest.raises(NoHandFound, match="mask network's confidence"):
-        Learned(fallback=Spy(), masker=_Unsure(SURE_MASK - 0.05)).find(img, False, 256)
+        Learned(fallback=Spy(), masker=_Unsure(doubt)).find(img, False, 256)
     assert not calls
     # a sure mask over the whole crop is cut (and is no hand-like shape: then the fallback runs)
     with pytest.raises(AssertionError, match="fallback"):

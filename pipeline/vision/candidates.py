@@ -224,13 +224,16 @@ class Choice:
 OUTSIDE_PRIOR = 0.25
 
 
-def best_candidate(mask: np.ndarray, rgb: np.ndarray | None, prior: np.ndarray | None = None) -> Choice:
+def best_candidate(mask: np.ndarray, rgb: np.ndarray | None, prior: np.ndarray | None = None,
+                   smallest: float = 0.0) -> Choice:
     """The most hand-like region of a 0/1 foreground ``mask``.
 
     The mask is cleaned by morphology (:func:`clean`) and its :data:`MAX_CANDIDATES` largest
     regions are scored with :func:`assess` (with the colours of ``rgb`` when
     given; silhouettes have none). With ``prior`` (0/1, where a detector says the
     hand is) a region whose palm centre lies outside it ranks :data:`OUTSIDE_PRIOR` times lower.
+    A region under ``smallest`` times the largest one's area is chosen only where none of the
+    larger ones is hand-like (:data:`MIN_SCORE`).
     """
     h, w = mask.shape
     mask = clean(mask, photo=rgb is not None)
@@ -250,5 +253,11 @@ def best_candidate(mask: np.ndarray, rgb: np.ndarray | None, prior: np.ndarray |
         x, y = int(min(max(p.center[0], 0), w - 1)), int(min(max(p.center[1], 0), h - 1))
         return found[i][0] * (1.0 if prior[y, x] else OUTSIDE_PRIOR)
 
-    best = sorted(range(len(blobs)), key=lambda i: (rank(i), i), reverse=True)[0]  # ties: the later region
+    def best_of(regions) -> int:
+        return sorted(regions, key=lambda i: (rank(i), i), reverse=True)[0]  # ties: the later region
+
+    least = smallest * np.count_nonzero(blobs[0])  # components come largest first
+    best = best_of([i for i, b in enumerate(blobs) if np.count_nonzero(b) >= least])
+    if found[best][0] < MIN_SCORE:
+        best = best_of(range(len(blobs)))
     return Choice(found[best][0], blobs[best], found[best][1], found[best][2], int(np.count_nonzero(blobs[0])))

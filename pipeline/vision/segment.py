@@ -33,8 +33,14 @@ from .features import Palm
 #: When nothing passes Otsu's threshold as hand-like, a second Otsu threshold over the pixels
 #: above the first is tried; what it finds is kept only when at least this hand-like.
 RETRY_ACCEPT = 0.4
-#: A probability map given to :func:`segment` (the mask network's) is hand where at least this.
+#: A probability map given to :func:`segment` (the mask network's) is hand where at least this ...
 PROBABILITY_ABOVE = 0.5
+#: ... and there a region under this fraction of the largest one's area is no candidate: the network's
+#: hand is its large region, and a sliver beside it (a sofa's edge, a wrist the box cuts) can look more
+#: finger-like than a hand merged with its sleeve. On the 983 training photos, the three whose chosen
+#: region was under 0.4 of the largest had the palm outside the hand's box; the largest held it
+#: (flat from 0.15 to 0.4; 21st session).
+PROBABILITY_SMALLEST = 0.25
 
 # Generic skin chroma (YCrCb, 8-bit): centre and covariance from common skin-detection practice.
 _SKIN_MEAN = np.array([152.0, 110.0])
@@ -196,7 +202,7 @@ def segment(rgb: np.ndarray, binary: bool | None = None, roi: np.ndarray | None 
         passed = (score >= PROBABILITY_ABOVE).astype(np.uint8)
         if roi is not None:
             passed &= roi
-        choice = best_candidate(passed, rgb, prior)
+        choice = best_candidate(passed, rgb, prior, PROBABILITY_SMALLEST)
         method = "learned"
     else:
         score = skin_score(rgb)
