@@ -197,6 +197,26 @@ def test_a_hand_the_mask_network_doubts_is_still_one_where_the_count_network_see
         assert ("sees no fingers there" in str(e.value)) == asked and len(reads) == asked
 
 
+@pytest.mark.parametrize("moved", [0, 400])
+def test_a_box_filling_the_frame_keeps_the_classical_find_unless_it_lies_outside_the_box(moved):
+    class Elsewhere:
+        """The classical find, its place in the photo moved ``moved`` pixels to the right."""
+
+        name = "elsewhere"
+
+        def find(self, rgb, binary, work_side):
+            f = Classical().find(rgb, binary, work_side)
+            return Found(f.seg, (f.box[0] + moved, f.box[1], f.box[2] + moved, f.box[3]), f.scale, self.name)
+
+    name = "indoor_3_brick_wall.jpg"
+    (hx0, hy0, hx1, hy1), big = INDOOR[name][1], (20.0, 60.0, 420.0, 480.0)
+    assert (big[2] - big[0]) * (big[3] - big[1]) >= segmenters.FILLS_FRAME * 640 * 480
+    hand = perceive(DATA / name, segmenter=Learned(detector=fixed_detector(big), fallback=Elsewhere()))
+    assert hand.path == ("elsewhere" if moved == 0 else "learned")
+    x, y = hand.palm_center
+    assert hx0 <= x <= hx1 and hy0 <= y <= hy1  # the moved find (400 px right) is outside the hand's box
+
+
 def test_a_silhouette_takes_the_classical_path_without_the_detector():
     hand = perceive(DATA / "silhouette_five.png")
     assert hand.path == "classical" and hand.detection is None and hand.detection_box is None

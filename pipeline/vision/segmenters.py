@@ -90,7 +90,9 @@ SURE_HAND = 0.6
 #: path (a hand filling a plain photo: cropping would change nothing the detector knows better; and a
 #: box that large is often the detector's doubt: without the rule, 19th session, the training sessions
 #: gained 3 of 852 photos, a hand near the camera beside a face, but on the held-out photos turned by
-#: 90 degrees five frame-filling turned finds moved the palm out of the hand, 72.3 -> 70.4 %).
+#: 90 degrees five frame-filling turned finds moved the palm out of the hand, 72.3 -> 70.4 %) ...
+#: unless the classical palm lies outside the box (:data:`PLAIN_AGREE_GROW`): then the box is cut
+#: (a neck taken beside a hand near the camera; 21st session, one training photo, no other change).
 FILLS_FRAME = 0.45
 #: Gate, decided by measurement: a photo whose top, left and right borders vary less than this
 #: (Lab, root of the summed variances; plain digit photos 21 median, 29 at most; indoor photos 37
@@ -287,7 +289,13 @@ class Learned:
                 return plain_find
         x0, y0, x1, y1 = det.box
         if (x1 - x0) * (y1 - y0) >= FILLS_FRAME * W * H:
-            return self._fallback(rgb, binary, work_side, det)
+            whole = self._fallback(rgb, binary, work_side, det)
+            if palm_inside(whole, det.box, PLAIN_AGREE_GROW):
+                return whole
+            try:  # the classical find lies outside the box (a neck beside a hand near the camera)
+                return self.cut(rgb, det, photo)
+            except NoHandFound:
+                return whole
         try:
             return self.cut(rgb, det, photo)
         except NoHandHere:
