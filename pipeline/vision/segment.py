@@ -178,7 +178,8 @@ def segment(rgb: np.ndarray, binary: bool | None = None, roi: np.ndarray | None 
     ``score`` (float, ``rgb``'s height and width, photos only) is a hand
     probability from elsewhere (the mask network): it is thresholded at
     :data:`PROBABILITY_ABOVE` instead of the colour score at Otsu's threshold;
-    the candidates are scored as always.
+    the candidates are scored as always, a sliver under :data:`PROBABILITY_SMALLEST` of the largest
+    region passed over where a larger one is hand-like.
 
     Raises
     ------
