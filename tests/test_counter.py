@@ -1,6 +1,5 @@
 """The finger-count network (ONNX through cv2.dnn) and the fingertips made to agree with it (recount)."""
 
-import importlib
 from pathlib import Path
 
 import cv2
@@ -13,7 +12,8 @@ from pipeline.vision.counter import (COUNT_LIKELY, COUNT_SURE, FOUND_UNLIKELY, M
                                      CountReading, default_counter, tilted)
 from pipeline.vision.detector import default_detector
 from pipeline.vision.masker import crop, crop_affine, to_blob
-from pipeline.vision.recount import ANY_EXTENDED, ANY_PROMINENCE, LOOSE_EXTENDED, LOOSE_PROMINENCE, tips_for_count
+from pipeline.vision.recount import (ANY_EXTENDED, ANY_PROMINENCE, LOOSE_EXTENDED, LOOSE_PROMINENCE, extended_tips,
+                                     tips_for_count)
 from pipeline.vision.segmenters import Learned
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -175,7 +175,7 @@ def _hand(fingers, r=30, centre=(150, 220)):
 def _tips(m):
     """The geometry's fingertips on mask ``m`` (as ``perceive`` finds them) and its palm."""
     p = features.palm(m, thick_arm=True)
-    return importlib.import_module("pipeline.vision.perceive").extended_tips(m, p, []), p
+    return extended_tips(m, p, []), p
 
 
 def test_more_fingers_than_tips_adds_a_short_finger_the_strict_rules_turned_down():
@@ -222,7 +222,7 @@ def test_more_fingers_than_tips_takes_a_finger_a_ring_of_wall_closed_last():
     m[155:180, 105:124] = 0  # a loop of wall against the left finger: a ring, as a thumb and finger close
     p = features.palm(m, thick_arm=True)
     holes = rings.holes(m)
-    tips = importlib.import_module("pipeline.vision.perceive").extended_tips(m, p, holes)
+    tips = extended_tips(m, p, holes)
     assert len(holes) == 1 and len(tips) == 2  # the left finger is taken to curl round the ring
     assert len(tips_for_count(tips, 2, m, p, holes)) == 2  # a count that agrees changes nothing
     out = tips_for_count(tips, 3, m, p, holes)

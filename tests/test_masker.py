@@ -152,6 +152,48 @@ class _Unsure(Masker):
         return np.full((1, 1, SIDE, SIDE), self.p, np.float32)
 
 
+class _FaintFinger(Masker):
+    """A masker that sees a hand of four fingers in every crop, the fourth (at ``faint``) half-seen."""
+
+    def __init__(self, faint: float):
+        super().__init__(path=MODEL_PATH)
+        prob = np.zeros((SIDE, SIDE), np.float32)
+        cv2.circle(prob, (72, 100), 24, 0.97, -1)
+        for x, top in ((48, 34), (64, 26), (80, 26)):
+            cv2.rectangle(prob, (x - 4, top), (x + 4, 96), 0.97, -1)
+        cv2.rectangle(prob, (92, 38), (100, 96), faint, -1)
+        self.prob = prob
+
+    def forward(self, blob):
+        return self.prob[None, None]
+
+
+@pytest.mark.parametrize("reading, faint, fingers", [
+    ((0.01, 0.01, 0.02, 0.05, 0.9, 0.01), 0.35, 4),  # four, surely: the half-seen finger is cut too
+    ((0.01, 0.01, 0.02, 0.05, 0.9, 0.01), 0.10, 3),  # ... not where the network sees none
+    ((0.02, 0.03, 0.05, 0.9, 0.05, 0.05), 0.35, 3),  # three, surely: the faint pixels stay out
+    ((0.05, 0.05, 0.1, 0.2, 0.55, 0.05), 0.35, 3),   # four, unsure: the mask at 0.5 stands
+])
+def test_fingers_the_count_network_is_sure_of_are_cut_from_the_masks_fainter_pixels(reading, faint, fingers):
+    from hands import fixed_detector
+    from pipeline.vision.counter import CountReading
+    from pipeline.vision.segment import PROBABILITY_ABOVE
+    from pipeline.vision.recount import FAINT_ABOVE
+
+    assert min(FAINT_ABOVE) <= 0.35 < PROBABILITY_ABOVE and 0.10 < min(FAINT_ABOVE)
+
+    class Reads:
+        available = True
+
+        def read(self, photo, box, quarter_turns=0, **kwargs):
+            return CountReading.from_probabilities(reading)
+
+    img = np.full((480, 640, 3), 128, np.uint8)  # no colour cue: the mask network's map alone
+    seg = Learned(detector=fixed_detector((220.0, 100.0, 420.0, 380.0)), masker=_FaintFinger(faint), counter=Reads())
+    hand = perceive(img, segmenter=seg)
+    assert hand.segmentation == "learned" and hand.finger_count == fingers
+
+
 def test_an_unsure_mask_says_no_hand_and_tries_no_fallback():
     from pipeline.vision.masker import SURE_MASK, confidence
 

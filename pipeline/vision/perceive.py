@@ -27,7 +27,7 @@ from . import classify, features, rings
 from .counter import CountReading
 from .features import Tip
 from .io import load_image
-from .recount import tips_for_count
+from .recount import counted_tips
 from .segment import Segmentation, is_binary
 from .segmenters import Found, Segmenter, choose
 from .shape import Finger, HandShape
@@ -129,19 +129,10 @@ def finger_features(seg: Segmentation, count: CountReading | None = None) -> Fea
     (:func:`.recount.tips_for_count`).
     """
     hole_list = rings.holes(seg.hand)
-    tips = extended_tips(seg.hand, seg.palm, hole_list)
-    if count is not None and count.overrules(len(tips)):
-        tips = tips_for_count(tips, count.count, seg.hand, seg.palm, hole_list)
+    tips = counted_tips(seg.hand, seg.palm, hole_list, count)
     lines = finger_polylines(seg.hand, seg.palm.center, [t.point for t in tips])
     side = [i for i, t in enumerate(tips) if t.side_thumb]
     return Features(hole_list, tips, side[0] if side else features.thumb_index(tips), lines)
-
-
-def extended_tips(hand: np.ndarray, p: features.Palm, hole_list: list[np.ndarray]) -> list[Tip]:
-    """Fingertips, less those curling round a hole, at most five, less those short beside the longest."""
-    tips = features.fingertips(features.outer_contour(hand), p, mask=hand)
-    tips = [t for t in tips if not rings.closed_by_hole(t, p, hole_list)][:5]
-    return features.drop_short(tips)
 
 
 def mask_at_input(found: Found, size: tuple[int, int]) -> np.ndarray:

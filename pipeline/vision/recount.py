@@ -24,10 +24,17 @@ without a place on the hand to put the finger.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING, Callable
+
 import numpy as np
 
+from ..errors import NoHandFound
 from . import features, rings
 from .features import Palm, Tip
+
+if TYPE_CHECKING:
+    from .counter import CountReading
+    from .segment import Segmentation
 
 #: The looser radial-profile peaks proposed when the count asks for more fingers: this reach ...
 LOOSE_EXTENDED = 1.3
@@ -40,6 +47,12 @@ ANY_EXTENDED = 1.2
 #: session ``2``, both networks trained without it: 75.1 % exact without this tier; at 1.0 / 0.03,
 #: 1.1 / 0.05 and 1.2 / 0.1 77.8 / 78.0 / 78.4 % (README, 17th session).
 ANY_PROMINENCE = 0.1
+#: Where the count network is sure of more fingers than a probability map's hand gives (at
+#: :data:`.segment.PROBABILITY_ABOVE`), the hand is cut again from its fainter pixels, at these
+#: probabilities in turn (:func:`with_faint_fingers`): a finger the mask network half-sees against a
+#: wall of its colour (README, 21st session: 9 / 10 / 12 of 20 such training photos came right at
+#: 0.4 / 0.3 / 0.2 alone).
+FAINT_ABOVE = (0.3, 0.2)
 #: A proposed tip closer than this (palm radii) to a tip already kept is the same finger.
 SAME_FINGER = 0.45
 
@@ -51,7 +64,7 @@ def tips_for_count(tips: list[Tip], count: int, hand: np.ndarray, p: Palm,
     Parameters
     ----------
     tips : list of Tip
-        The fingertips the geometry found (:func:`.perceive.extended_tips`).
+        The fingertips the geometry found (:func:`extended_tips`).
     count : int
         The count to agree with, 0-5.
     hand : (h, w) uint8
@@ -100,3 +113,43 @@ def tips_for_count(tips: list[Tip], count: int, hand: np.ndarray, p: Palm,
             break
         out[i:i + 1] = features.halves(out[i], wd, p)
     return sorted(out, key=lambda t: t.angle)
+
+
+def extended_tips(hand: np.ndarray, p: Palm, hole_list: list[np.ndarray]) -> list[Tip]:
+    """Fingertips, less those curling round a hole, at most five, less those short beside the longest."""
+    tips = features.fingertips(features.outer_contour(hand), p, mask=hand)
+    tips = [t for t in tips if not rings.closed_by_hole(t, p, hole_list)][:5]
+    return features.drop_short(tips)
+
+
+def counted_tips(hand: np.ndarray, p: Palm, hole_list: list[np.ndarray],
+                 count: "CountReading | None" = None) -> list[Tip]:
+    """The hand's fingertips: :func:`extended_tips`, made to agree with ``count`` where it overrules them."""
+    tips = extended_tips(hand, p, hole_list)
+    if count is not None and count.overrules(len(tips)):
+        tips = tips_for_count(tips, count.count, hand, p, hole_list)
+    return tips
+
+
+def with_faint_fingers(seg: "Segmentation", count: "CountReading",
+                       cut: "Callable[[float], Segmentation]") -> "Segmentation":
+    """``seg``, or, where its tips fall short of ``count``, the first fainter cut whose tips reach it.
+
+    The fainter cuts are ``cut(p)`` for each ``p`` of :data:`FAINT_ABOVE` in turn.
+
+    ``cut`` segments the same probability map thresholded at ``p``; one that finds nothing hand-like
+    (:class:`~pipeline.errors.NoHandFound`) is passed over, and the count never outruns the mask.
+    """
+    def enough(s: "Segmentation") -> bool:
+        return len(counted_tips(s.hand, s.palm, rings.holes(s.hand), count)) >= count.count
+
+    if enough(seg):
+        return seg
+    for above in FAINT_ABOVE:
+        try:
+            fainter = cut(above)
+        except NoHandFound:
+            continue
+        if enough(fainter):
+            return fainter
+    return seg

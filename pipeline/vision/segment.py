@@ -165,7 +165,8 @@ def _grabcut(rgb: np.ndarray, passed: np.ndarray, roi: np.ndarray, iterations: i
 
 
 def segment(rgb: np.ndarray, binary: bool | None = None, roi: np.ndarray | None = None,
-            grabcut: int = 0, prior: np.ndarray | None = None, score: np.ndarray | None = None) -> Segmentation:
+            grabcut: int = 0, prior: np.ndarray | None = None, score: np.ndarray | None = None,
+            above: float = PROBABILITY_ABOVE) -> Segmentation:
     """Segment the most hand-like region of ``rgb`` (uint8, working resolution).
 
     ``binary`` says whether the image is a silhouette (decided with
@@ -177,7 +178,7 @@ def segment(rgb: np.ndarray, binary: bool | None = None, roi: np.ndarray | None 
     (0/1, the detector's box) ranks down a region whose palm lies outside it.
     ``score`` (float, ``rgb``'s height and width, photos only) is a hand
     probability from elsewhere (the mask network): it is thresholded at
-    :data:`PROBABILITY_ABOVE` instead of the colour score at Otsu's threshold;
+    ``above`` (default :data:`PROBABILITY_ABOVE`) instead of the colour score at Otsu's threshold;
     the candidates are scored as always, a sliver under :data:`PROBABILITY_SMALLEST` of the largest
     region passed over where a larger one is hand-like.
 
@@ -200,7 +201,7 @@ def segment(rgb: np.ndarray, binary: bool | None = None, roi: np.ndarray | None 
     elif score is not None:
         if score.shape != (h, w):
             raise ValueError(f"score has shape {score.shape}, expected {(h, w)}")
-        passed = (score >= PROBABILITY_ABOVE).astype(np.uint8)
+        passed = (score >= above).astype(np.uint8)
         if roi is not None:
             passed &= roi
         choice = best_candidate(passed, rgb, prior, PROBABILITY_SMALLEST)

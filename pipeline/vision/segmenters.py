@@ -39,6 +39,7 @@ from .detector import NO_HAND_BELOW, Detection, Detector, default_detector
 from .lighting import as_trained
 from .masker import SURE_MASK, Masker, Photo, default_masker, onto
 from .plain import border_spread, iou, palm_inside, rest_spread
+from .recount import with_faint_fingers
 from .segment import Segmentation, segment
 
 #: Smaller photos are upsampled to this longest side before segmentation (see ``perceive``).
@@ -355,9 +356,13 @@ class Learned:
                 if not count.shows_fingers(WEAK_PEAK_FINGERS if sure >= SURE_MASK else COUNT_SURE):
                     raise NoHandHere(f"{unsure}, and the count network sees no fingers there")
             prob = onto(crop_prob, det.box, (cx0, cy0, cx1, cy1), scale, work.shape[:2])
-        seg = segment(work, False, roi=roi, grabcut=GRABCUT_ITERATIONS, prior=grown(PRIOR_GROW), score=prob)
+        prior = grown(PRIOR_GROW)
+        seg = segment(work, False, roi=roi, grabcut=GRABCUT_ITERATIONS, prior=prior, score=prob)
         if count is None and counting:
             count = self.counter.read(photo, det.box, turn)  # the crop as the mask network saw it
+        if prob is not None and count is not None and count.sure:
+            seg = with_faint_fingers(seg, count, lambda above: segment(work, False, roi=roi, prior=prior,
+                                                                       score=prob, above=above))
         return Found(seg, (cx0, cy0, cx1, cy1), scale, self.name, det, count)
 
     def _plain_or_cut(self, rgb: np.ndarray, det: Detection, photo: Photo, plain: Found) -> Found:
