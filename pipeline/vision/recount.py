@@ -123,7 +123,7 @@ def extended_tips(hand: np.ndarray, p: Palm, hole_list: list[np.ndarray]) -> lis
 
 
 def counted_tips(hand: np.ndarray, p: Palm, hole_list: list[np.ndarray],
-                 count: "CountReading | None" = None) -> list[Tip]:
+                 count: CountReading | None = None) -> list[Tip]:
     """The hand's fingertips: :func:`extended_tips`, made to agree with ``count`` where it overrules them."""
     tips = extended_tips(hand, p, hole_list)
     if count is not None and count.overrules(len(tips)):
@@ -131,8 +131,8 @@ def counted_tips(hand: np.ndarray, p: Palm, hole_list: list[np.ndarray],
     return tips
 
 
-def with_faint_fingers(seg: "Segmentation", count: "CountReading",
-                       cut: "Callable[[float], Segmentation]") -> "Segmentation":
+def with_faint_fingers(seg: Segmentation, count: CountReading,
+                       cut: Callable[[float], Segmentation]) -> Segmentation:
     """``seg``, or, where its tips fall short of ``count``, the first fainter cut whose tips reach it.
 
     The fainter cuts are ``cut(p)`` for each ``p`` of :data:`FAINT_ABOVE` in turn.
@@ -140,7 +140,7 @@ def with_faint_fingers(seg: "Segmentation", count: "CountReading",
     ``cut`` segments the same probability map thresholded at ``p``; one that finds nothing hand-like
     (:class:`~pipeline.errors.NoHandFound`) is passed over, and the count never outruns the mask.
     """
-    def enough(s: "Segmentation") -> bool:
+    def enough(s: Segmentation) -> bool:
         return len(counted_tips(s.hand, s.palm, rings.holes(s.hand), count)) >= count.count
 
     if enough(seg):

@@ -361,8 +361,8 @@ class Learned:
         if count is None and counting:
             count = self.counter.read(photo, det.box, turn)  # the crop as the mask network saw it
         if prob is not None and count is not None and count.sure:
-            seg = with_faint_fingers(seg, count, lambda above: segment(work, False, roi=roi, prior=prior,
-                                                                       score=prob, above=above))
+            seg = with_faint_fingers(seg, count, lambda above: segment(
+                work, False, roi=roi, grabcut=GRABCUT_ITERATIONS, prior=prior, score=prob, above=above))
         return Found(seg, (cx0, cy0, cx1, cy1), scale, self.name, det, count)
 
     def _plain_or_cut(self, rgb: np.ndarray, det: Detection, photo: Photo, plain: Found) -> Found:
