@@ -79,7 +79,7 @@ def exp_neg(x):
     ``|x/8| <= 1/2``), then three squarings. Unlike the library's ``exp`` it has no call and no
     branch, so a loop over a neighbour row of it is vectorised: the neighbour search at 40k
     particles on one thread took 7.7 ms a step instead of 10.9 (``benchmarks/bench_sph.py
-    --pysph-only``, the README's side-by-side table).
+    --pysph-only``, the side-by-side table of docs/MEASURED.md).
 
     Examples
     --------

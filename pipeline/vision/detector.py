@@ -45,7 +45,7 @@ ZOOMED_AT_LEAST = 0.7
 #: Still unsure after the corners, it looks closer where the whole photo's heat map peaks: a tile this
 #: fraction of the photo's sides centred on a peak (kept inside the photo), seen at the network's input
 #: size (a hand at a quarter of the frame is a dozen pixels of the whole photo's input, and two corners
-#: cut it). Chosen on the training sessions (README, 16th session).
+#: cut it). Chosen on the training sessions (docs/MEASURED.md, 16th session).
 CLOSER_TILE = 0.3
 #: ... where the tile is at least this many pixels on its shorter side (a photo too small to need it),
 CLOSER_LEAST = 96

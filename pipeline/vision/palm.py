@@ -12,7 +12,7 @@ import numpy as np
 
 #: A stretch of image border the blob touches is where the arm comes in when it is at least this many
 #: palm radii long; a shorter one is a finger the frame cuts (a forearm or a wrist is wider than a
-#: palm radius, a finger half of one). Measured: README, "A finger the frame cuts is not the arm".
+#: palm radius, a finger half of one). Measured: docs/MEASURED.md, "A finger the frame cuts is not the arm".
 ARM_RUN = 1.0
 # The arm of a blob that touches no border (:func:`floating_arm`), in palm radii:
 #: the blob must pass the palm centre by this much along its long axis for the axis to decide ...

@@ -106,7 +106,7 @@ PLAIN_BORDER = 32.0
 #: ceiling at the edges, a person far from the camera) is no plain photo: where the two disagree the
 #: detector's box is cut first, and the classical find stands only when nothing hand-like is there.
 PLAIN_ACCEPT = 0.15
-PLAIN_AGREE_GROW = 0.1  # as PRIOR_GROW; chosen on the training sessions (README, 16th session)
+PLAIN_AGREE_GROW = 0.1  # as PRIOR_GROW; chosen on the training sessions (docs/MEASURED.md, 16th session)
 #: ... and when the rest of the photo, outside the classical find, is plain too (:func:`rest_spread`
 #: under this: digit photos 26 median, 30 at the 95th percentile; generated cluttered rooms with plain
 #: walls 34 median, and 32-48 on the empty ones whose walls fooled the border test; 20th session).
