@@ -78,11 +78,29 @@ def test_shares_of_zero_draw_nothing_so_the_default_samples_are_unchanged():
     room = _room((440, 120, 560, 280))
     pts = skin_points(room)
     a_img, a_m = paste_into_room(np.random.default_rng(7), room, _hand())
-    b_img, b_m = paste_into_room(np.random.default_rng(7), room, _hand(), pts, skin_share=0.0, motion_share=0.0)
+    b_img, b_m = paste_into_room(np.random.default_rng(7), room, _hand(), pts, skin_share=0.0, motion_share=0.0,
+                                 darken_share=0.0)
     np.testing.assert_array_equal(a_img, b_img)
     np.testing.assert_array_equal(a_m, b_m)
     c_img, _ = paste_into_room(np.random.default_rng(7), room, _hand(), pts, skin_share=1.0)
     assert not np.array_equal(a_img, c_img)
+
+
+def test_a_darkened_paste_is_the_same_paste_with_the_hands_lightness_scaled():
+    room = _room()
+    for seed in range(6):
+        rng = np.random.default_rng(seed)
+        rng.random()  # the darkened paste's two draws first: whether, and by how much
+        factor = rng.uniform(0.3, 1.0)
+        p_img, p_m = paste_into_room(rng, room, _hand(80))  # then the same place, size, angle and gain
+        d_img, d_m = paste_into_room(np.random.default_rng(seed), room, _hand(80), darken_share=1.0)
+        np.testing.assert_array_equal(p_m, d_m)
+        inner = cv2.erode(d_m, np.ones((5, 5), np.uint8)) > 0
+        lp = cv2.cvtColor(p_img, cv2.COLOR_RGB2LAB)[..., 0][inner].astype(float).mean()
+        ld = cv2.cvtColor(d_img, cv2.COLOR_RGB2LAB)[..., 0][inner].astype(float).mean()
+        assert ld / lp == pytest.approx(factor, abs=0.05)
+        outside = cv2.dilate(d_m, np.ones((9, 9), np.uint8)) == 0  # the room is the room
+        np.testing.assert_array_equal(d_img[outside], p_img[outside])
 
 
 def test_a_jittered_crop_is_the_crop_of_its_side_moved_and_scaled_as_a_detector_errs():

@@ -26,7 +26,7 @@ from pathlib import Path
 
 import cv2
 import numpy as np
-from detector_data import digit_hands, paint_out, photometric
+from detector_data import darkened, digit_hands, paint_out, photometric
 
 from pipeline.vision.masker import SIDE, crop, crop_affine
 
@@ -116,6 +116,9 @@ def _warp_mask(m: np.ndarray, M: np.ndarray) -> np.ndarray:
 SKIN_SHARE = 0.0
 #: share of composites smeared by a motion blur, hand and alpha together (``--motion-share``).
 MOTION_SHARE = 0.0
+#: share of composites whose hand is darkened (Lab lightness x 0.3-1, as the detector's pasted hands:
+#: :func:`detector_data.darkened`) (``--darken-share``): the photos' people are light-skinned.
+DARKEN_SHARE = 0.0
 
 
 def skin_points(room: np.ndarray, most: int = 400, seed: int = 0) -> np.ndarray:
@@ -146,13 +149,18 @@ def motion_blur(rng, rgb: np.ndarray, alpha: np.ndarray) -> tuple[np.ndarray, np
 
 
 def paste_into_room(rng, room: np.ndarray, hand: tuple[np.ndarray, np.ndarray], skin: np.ndarray | None = None,
-                    skin_share: float = 0.0, motion_share: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+                    skin_share: float = 0.0, motion_share: float = 0.0,
+                    darken_share: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
     """A hand cut-out pasted into ``room`` at a random size, place and angle: image and 0/1 mask.
 
     With probability ``skin_share`` (where ``skin`` has points) the hand is centred on one of the
-    room's skin-coloured pixels; with probability ``motion_share`` it is smeared by :func:`motion_blur`.
+    room's skin-coloured pixels; with probability ``motion_share`` it is smeared by :func:`motion_blur`;
+    with probability ``darken_share`` its skin is darkened first. A share of 0 draws nothing, so the
+    samples are those of a version without the option.
     """
     rgb, alpha = hand
+    if darken_share > 0 and rng.random() < darken_share:
+        rgb = darkened(rgb, rng.uniform(0.3, 1.0))
     h, w = room.shape[:2]
     s = rng.uniform(0.25, 0.75) * h / rgb.shape[0]
     a = np.radians(rng.uniform(-35, 35))
@@ -178,8 +186,10 @@ class MaskSampler:
     """Draws ``(crop uint8 SIDE x SIDE x 3, target float32 (SIDE, SIDE), weight float32 (SIDE, SIDE))``."""
 
     def __init__(self, indoor_root: Path, digits_root: Path, records: list[dict], mix=(0.5, 0.4, 0.1),
-                 turn: float = TURN_SHARE, skin_share: float = SKIN_SHARE, motion_share: float = MOTION_SHARE):
+                 turn: float = TURN_SHARE, skin_share: float = SKIN_SHARE, motion_share: float = MOTION_SHARE,
+                 darken_share: float = DARKEN_SHARE):
         self.turn, self.skin_share, self.motion_share = turn, skin_share, motion_share
+        self.darken_share = darken_share
         self.imgs, self.rooms, self.skin = [], [], []
         for r in records:
             img = cv2.cvtColor(cv2.imread(str(indoor_root / r["file"])), cv2.COLOR_BGR2RGB)
@@ -212,7 +222,7 @@ class MaskSampler:
         elif u < self.mix[1]:
             room, skin = self._room(rng)
             img, m = paste_into_room(rng, room, self.hands[int(rng.integers(len(self.hands)))], skin,
-                            self.skin_share, self.motion_share)
+                                     self.skin_share, self.motion_share, self.darken_share)
             ys, xs = np.nonzero(m)
             if xs.size < 30:
                 return self.sample(rng)

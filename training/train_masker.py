@@ -34,7 +34,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from masker_data import MOTION_SHARE, SKIN_SHARE, TURN_SHARE, MaskSampler, pseudo_masks  # noqa: E402
+from masker_data import DARKEN_SHARE, MOTION_SHARE, SKIN_SHARE, TURN_SHARE, MaskSampler, pseudo_masks  # noqa: E402
 from train_detector import arguments, dws, finish, prefetched, prepare  # noqa: E402
 
 from pipeline.vision.masker import SIDE, crop, crop_affine, to_blob  # noqa: E402
@@ -200,6 +200,8 @@ def main() -> int:
                     help="share of pasted hands centred on a skin-coloured pixel of the room (default %(default)s)")
     ap.add_argument("--motion-share", type=float, default=MOTION_SHARE,
                     help="share of pasted hands smeared by a motion blur (default %(default)s)")
+    ap.add_argument("--darken-share", type=float, default=DARKEN_SHARE,
+                    help="share of pasted hands whose skin is darkened, Lab lightness x 0.3-1 (default %(default)s)")
     a = ap.parse_args()
     ready = prepare(a, "train_masker")
     if ready is None:
@@ -208,7 +210,7 @@ def main() -> int:
     val_sessions = set(a.val_sessions.split(","))
     t0 = time.time()
     sampler = MaskSampler(indoor, digits, train, tuple(float(v) for v in a.mix.split(",")), a.turn_share,
-                          a.skin_share, a.motion_share)
+                          a.skin_share, a.motion_share, a.darken_share)
     n_hands = sum(len(r["counts"]) for r in train)
     print(f"train photos {len(train)} ({len({r['session'] for r in train})} sessions), held out {len(val)} "
           f"(sessions {sorted(val_sessions)}); pseudo-masks {len(sampler.pseudo)} of {n_hands} hands, "
