@@ -413,6 +413,77 @@ def test_a_turned_or_corner_find_between_the_thresholds_is_taken_when_the_judge_
         assert found.box != (10.0, 20.0, 30.0, 60.0)
 
 
+@pytest.mark.parametrize("scores,judged,read,taken,reads", [
+    ([0.50, 0.60, 0.30, 0.30], False, True, 0.60, 1),   # a turned 0.60 the reader vouches for: taken
+    ([0.50, 0.60, 0.30, 0.30], False, False, 0.50, 1),  # ... it does not: the upright find stays
+    ([0.50, 0.58, 0.60, 0.30], False, True, 0.60, 1),   # the strongest such find is read first
+    ([0.50, 0.52, 0.30, 0.30], False, True, 0.50, 0),   # under READ_AT_LEAST: never read
+    ([0.56, 0.55, 0.30, 0.30], False, True, 0.56, 0),   # no stronger than the upright peak: never read
+    ([0.50, 0.68, 0.60, 0.30], True, True, 0.68, 0),    # the judge took a find: nothing is read
+    ([0.50, 0.68, 0.60, 0.30], False, True, 0.60, 1),   # the judge turned 0.68 down: only 0.60 is read
+    ([0.50, 0.30, 0.30, 0.30, 0.10, 0.10, 0.10, 0.60], False, True, 0.50, 0),  # a corner's find is never read
+])
+def test_a_weaker_turned_find_is_taken_where_the_stricter_reader_vouches_for_it(scores, judged, read, taken, reads):
+    from pipeline.vision.detector import JUDGED_AT_LEAST, READ_AT_LEAST, TRY_TURNS_BELOW
+
+    assert 0.52 < READ_AT_LEAST <= 0.55 < 0.58 < TRY_TURNS_BELOW <= 0.60 < JUDGED_AT_LEAST <= 0.68
+    read_boxes = []
+
+    def reader(box):
+        read_boxes.append(box)
+        return read
+
+    found = ScriptedDetector(scores).surest(np.zeros((48, 64, 3), np.uint8), judge=lambda box: judged,
+                                            reader=reader)
+    assert found.score == pytest.approx(taken)
+    assert len(read_boxes) == reads
+    unread = ScriptedDetector(scores).surest(np.zeros((48, 64, 3), np.uint8), judge=lambda box: judged)
+    assert unread.score == pytest.approx(taken if reads == 0 else scores[0])  # no reader: as before
+
+
+@pytest.mark.parametrize("sure, confidence, vouched", [
+    (segmenters.READ_MASK + 0.01, segmenters.READ_COUNT + 0.01, True),
+    (segmenters.READ_MASK - 0.01, 0.99, False),   # the mask network not sure enough, however sure the count
+    (0.99, segmenters.READ_COUNT - 0.01, False),  # the count not sure enough, however sure the mask
+])
+def test_the_reader_wants_both_networks_sure(sure, confidence, vouched):
+    from pipeline.vision.masker import Photo
+
+    turns = []
+
+    class Reads:
+        available = True
+
+        def read(self, photo, box, quarter_turns=0, **kwargs):
+            turns.append(quarter_turns)
+            rest = (1 - confidence) / 5
+            return CountReading.from_probabilities([confidence] + [rest] * 5)
+
+    photo = Photo(load_image(DATA / "indoor_3_brick_wall.jpg"))
+    seg = Learned(masker=HalfSure(sure), counter=Reads())
+    box = tuple(float(v) for v in INDOOR["indoor_3_brick_wall.jpg"][1])
+    assert seg.reads_hand(photo, box) is vouched
+    assert len(turns) == (sure >= segmenters.READ_MASK)  # the count network only where the mask is sure
+    assert turns in ([], [seg.masker.surest_turn(photo, box)[2]])  # read at the mask network's turn
+
+
+def test_a_sideways_hand_the_detector_half_believes_is_found_where_both_networks_vouch_for_it(monkeypatch):
+    """A pointing hand of a training session turned a quarter: the detector's turned-back peak (about
+    0.6) is under the judged 0.65, but the mask network is sure of a hand in its box and the count
+    network sure of one finger: the hand is found and counted; without the reader, no hand."""
+    photo = np.ascontiguousarray(np.rot90(load_image(DATA / "indoor_1_point.jpg")))  # 480 x 640 now
+    x0, y0, x1, y1 = 384, 101, 481, 378  # its labelled box (SOURCE.md), turned as the photo was
+    box = (y0, 640 - x1, y1, 640 - x0)
+    hand = perceive(photo)
+    assert segmenters.READ_MASK <= 0.9 and segmenters.READ_COUNT >= 0.95
+    assert 0.55 <= hand.detection < 0.65 and hand.finger_count == 1
+    assert box[0] <= hand.palm_center[0] <= box[2] and box[1] <= hand.palm_center[1] <= box[3]
+    assert hand.network_count == 1 and hand.network_confidence >= segmenters.READ_COUNT
+    monkeypatch.setattr(segmenters, "READ_COUNT", 1.01)  # no reading is that sure
+    with pytest.raises(NoHandFound):
+        perceive(photo)
+
+
 @pytest.mark.parametrize("upright_box,corner_box,corner,expect", [
     # the corner's find runs past its bottom edge, inside the photo: the hand's box is the upright one's
     ((8.0, 4.0, 30.0, 46.0), (10.0, 0.0, 30.0, 28.0), 2, "upright"),

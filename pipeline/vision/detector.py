@@ -37,6 +37,10 @@ TURNED_AT_LEAST = 0.7
 #: finds (below) get the same judge from the same peak: on every 6th training photo (164), the hand at
 #: 1/4 of the frame "no hand" 29.9 -> 25.0 %, their rooms 91.5 -> 90.9 % (from 0.6: 20.1 %, 87.2 %).
 JUDGED_AT_LEAST = 0.65
+#: ... or, a turned find only, at least this sure when a stricter judge (the segmenter's: the mask network
+#: surer of a hand in its box, and the count network sure of how many fingers it holds) accepts it.
+#: Chosen on the training sessions, see ``Learned``'s :data:`~.segmenters.READ_MASK`.
+READ_AT_LEAST = 0.55
 #: Still unsure, it looks at the four corners of the photo, each this fraction of its sides (a hand far
 #: from the camera, seen larger) ...
 ZOOM_TILE = 0.6
@@ -157,7 +161,8 @@ class Detector(OnnxNet):
                           offset, rgb.shape[1], rgb.shape[0]) for iy, ix in cells]
 
     def surest(self, rgb: np.ndarray, below: float = TRY_TURNS_BELOW, at_least: float = TURNED_AT_LEAST,
-               judge: Callable[[tuple[float, float, float, float]], bool] | None = None) -> Detection:
+               judge: Callable[[tuple[float, float, float, float]], bool] | None = None,
+               reader: Callable[[tuple[float, float, float, float]], bool] | None = None) -> Detection:
         """:meth:`detect`; under ``below``, also in the photo turned by one, three and two quarter turns.
 
         The network saw few hands pointing sideways or down, and its peak on them is weak;
@@ -167,7 +172,9 @@ class Detector(OnnxNet):
         turned back into this photo's pixels. With ``judge`` (a test of a box in this photo's
         pixels), a turned find from :data:`JUDGED_AT_LEAST` that beats the upright peak is taken
         too when none reached ``at_least`` and the judge accepts its box; the strongest such one
-        is tried first (and so for the corners below). Still under ``below``, the four corners of the photo
+        is tried first (and so for the corners below). With ``reader`` (a stricter test), a turned
+        find from :data:`READ_AT_LEAST` that beats the upright peak is taken when none was and the
+        reader accepts its box. Still under ``below``, the four corners of the photo
         (:data:`ZOOM_TILE` of its sides each) are looked at too, each seen larger: a hand far from
         the camera, smaller than the network saw in training; a corner's find of at least
         :data:`ZOOMED_AT_LEAST` is taken; one the corner cuts (:func:`cut_by_corner`) is taken with the
@@ -185,6 +192,8 @@ class Detector(OnnxNet):
         h, w = rgb.shape[:2]
         turned = [unturned(self.detect(np.ascontiguousarray(np.rot90(rgb, k))), k, w, h) for k in (1, 3, 2)]
         best = _stronger(best, turned, at_least, judge)
+        if best is upright and reader is not None:
+            best = _stronger(best, turned, JUDGED_AT_LEAST, reader, READ_AT_LEAST, sure_taken=False)
         tw, th = int(ZOOM_TILE * w), int(ZOOM_TILE * h)
         if best.score >= below or min(tw, th) < 8:  # sure by now, or a thumbnail with no corners to enlarge
             return best
@@ -259,15 +268,19 @@ def cut_by_corner(box: tuple[float, float, float, float], tile: tuple[int, int, 
 
 
 def _stronger(best: Detection, finds: list[Detection], at_least: float,
-              judge: Callable[[tuple[float, float, float, float]], bool] | None) -> Detection:
+              judge: Callable[[tuple[float, float, float, float]], bool] | None,
+              judged_from: float = JUDGED_AT_LEAST, sure_taken: bool = True) -> Detection:
     """The strongest of ``finds`` of at least ``at_least`` that beats ``best``; failing that, with ``judge``,
-    the strongest from :data:`JUDGED_AT_LEAST` that beats it and that the judge accepts; else ``best``."""
+    the strongest from ``judged_from`` that beats it and that the judge accepts; else ``best``.
+
+    With ``sure_taken=False`` a find of at least ``at_least`` is not taken unjudged (it was weighed before).
+    """
     sure = [d for d in finds if d.score >= at_least and d.score > best.score]
-    if sure:
+    if sure and sure_taken:
         return max(sure, key=lambda d: d.score)
     if judge is not None:
         for d in sorted(finds, key=lambda d: -d.score):
-            if JUDGED_AT_LEAST <= d.score < at_least and d.score > best.score and judge(d.box):
+            if judged_from <= d.score < at_least and d.score > best.score and judge(d.box):
                 return d
     return best
 

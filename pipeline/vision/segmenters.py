@@ -84,6 +84,15 @@ WEAK_PEAK_FINGERS = 0.6
 #: (0.59, 0.66); the seven training hands said to hold none that it read as fingers were read so with
 #: 0.88 or more, each with its right count, at mask confidences of 0.69-0.84 (21st session).
 FINGERS_MASK = 0.65
+#: A turned find of the detector from :data:`~.detector.READ_AT_LEAST` (under its judged 0.65) is taken
+#: where the mask network is this sure of a hand in its box ...
+READ_MASK = 0.9
+#: ... and the count network, shown the crop at the mask network's surest turn, this sure of its count
+#: (:meth:`Learned.reads_hand`). Chosen on 300 training photos turned 90 degrees, 29 said to hold no
+#: hand: their turned-back peaks were mostly 0.55-0.65, and both networks read 14 of them so surely,
+#: the right count each, against none of the 983 painted-out training rooms and 1 of 277 of them turned
+#: (from 0.5: 3; with the count from 0.9: 16 hands, 3 and 2 rooms) (22nd session, docs/MEASURED.md).
+READ_COUNT = 0.95
 #: When the mask network cuts nothing hand-like out of the box, a detection under this peak is
 #: taken for no hand (above it, the classical path gets its chance).
 SURE_HAND = 0.6
@@ -260,12 +269,16 @@ class Learned:
         H, W = rgb.shape[:2]
         photo = Photo(rgb)  # the networks' crops, shrunk once per scale
         # a sideways, upside-down or far hand: looked for turned upright and in the corners too, a weak
-        # find there taken when the mask network is sure of a hand in its box
-        judge = None
+        # find there taken when the mask network is sure of a hand in its box, a weaker turned one when
+        # the count network is also sure of its count
+        judge = reader = None
         if self.masker is not None and self.masker.available:
             def judge(box):
                 return self.masker.sure_of(photo, box)
-        det = self.detector.surest(rgb, judge=judge)
+            if self.counter is not None and self.counter.available:
+                def reader(box):
+                    return self.reads_hand(photo, box)
+        det = self.detector.surest(rgb, judge=judge, reader=reader)
         plain_miss = plain_find = None
         if border_spread(rgb) < PLAIN_BORDER:
             try:
@@ -306,6 +319,15 @@ class Learned:
                 raise NoHandFound(f"no hand found: nothing hand-like in the detector's box "
                                   f"(its peak {det.score:.2f} is under {SURE_HAND})") from None
             return self._fallback(rgb, binary, work_side, det)
+
+    def reads_hand(self, photo: Photo, box: tuple[float, float, float, float]) -> bool:
+        """Whether the mask network is :data:`READ_MASK` sure of a hand in ``box`` and the count network,
+        shown the crop at the mask network's surest turn, :data:`READ_COUNT` sure of its count.
+
+        The detector's ``reader`` (:meth:`.detector.Detector.surest`) for a weaker turned find.
+        """
+        _, sure, turn = self.masker.surest_turn(photo, box)
+        return sure >= READ_MASK and self.counter.read(photo, box, turn).confidence >= READ_COUNT
 
     def cut(self, rgb: np.ndarray, det: Detection, photo: Photo | None = None,
             view: tuple[np.ndarray, float, int] | None = None) -> Found:
