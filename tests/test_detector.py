@@ -17,6 +17,7 @@ from pipeline.vision.masker import SURE_MASK, Masker
 from pipeline.vision.segmenters import Classical, Found, Learned, choose
 
 segmenters = importlib.import_module("pipeline.vision.segmenters")
+vouch = importlib.import_module("pipeline.vision.vouch")
 ROOT = Path(__file__).resolve().parents[1]
 DATA = ROOT / "data" / "hands"
 REFERENCE = ROOT / "data" / "models" / "hand_detector_reference.npz"
@@ -123,7 +124,7 @@ class HalfSure(Masker):
 
     def __init__(self, sure: float | None = None):
         super().__init__()
-        self.sure = (SURE_MASK + segmenters.WEAK_PEAK_SURE) / 2 if sure is None else sure
+        self.sure = (SURE_MASK + vouch.WEAK_PEAK_SURE) / 2 if sure is None else sure
 
     def surest_turn(self, rgb, box, *args, **kwargs):
         prob, _, turn = super().surest_turn(rgb, box, *args, **kwargs)
@@ -132,7 +133,7 @@ class HalfSure(Masker):
 
 @pytest.mark.parametrize("peak, far", [(0.45, False), (0.55, False), (0.45, True)])
 def test_a_peak_just_over_the_no_hand_line_needs_a_surer_mask_network_unless_the_hand_is_far(peak, far):
-    assert NO_HAND_BELOW < 0.45 < segmenters.WEAK_PEAK < 0.55 and SURE_MASK < segmenters.WEAK_PEAK_SURE
+    assert NO_HAND_BELOW < 0.45 < vouch.WEAK_PEAK < 0.55 and SURE_MASK < vouch.WEAK_PEAK_SURE
     name = "indoor_3_brick_wall.jpg"
     img, box = load_image(DATA / name), np.array(INDOOR[name][1], float)
     if far:  # the photo at a quarter of its size in a frame of its own median colour: a far hand's small box
@@ -140,10 +141,10 @@ def test_a_peak_just_over_the_no_hand_line_needs_a_surer_mask_network_unless_the
         img = np.full_like(img, np.median(img.reshape(-1, 3), axis=0).astype(np.uint8))
         img[240:240 + small.shape[0], 320:320 + small.shape[1]] = small
         box = box * 0.25 + (320, 240, 320, 240)
-        assert max(box[2] - box[0], box[3] - box[1]) < segmenters.WEAK_PEAK_SIDE * 640
+        assert max(box[2] - box[0], box[3] - box[1]) < vouch.WEAK_PEAK_SIDE * 640
     box = tuple(float(v) for v in box)
     seg = Learned(detector=fixed_detector(box, score=peak), masker=HalfSure(), counter=None)
-    if peak < segmenters.WEAK_PEAK and not far:  # a weak peak and a half-sure mask: no hand
+    if peak < vouch.WEAK_PEAK and not far:  # a weak peak and a half-sure mask: no hand
         with pytest.raises(NoHandFound, match="mask network's confidence"):
             perceive(img, segmenter=seg)
     else:  # the same mask under a stronger peak, or round a far hand: the hand
@@ -153,8 +154,8 @@ def test_a_peak_just_over_the_no_hand_line_needs_a_surer_mask_network_unless_the
 
 
 TWO_SURELY, TWO_LIKELY = (0.02, 0.03, 0.85, 0.05, 0.03, 0.02), (0.05, 0.05, 0.7, 0.1, 0.05, 0.05)
-HALF = (SURE_MASK + segmenters.WEAK_PEAK_SURE) / 2  # sure enough for a strong peak, not for a weak one
-UNDER = (segmenters.FINGERS_MASK + SURE_MASK) / 2  # sure enough for neither
+HALF = (SURE_MASK + vouch.WEAK_PEAK_SURE) / 2  # sure enough for a strong peak, not for a weak one
+UNDER = (vouch.FINGERS_MASK + SURE_MASK) / 2  # sure enough for neither
 
 
 @pytest.mark.parametrize("peak, sure, reading, found, asked", [
@@ -164,13 +165,13 @@ UNDER = (segmenters.FINGERS_MASK + SURE_MASK) / 2  # sure enough for neither
     (0.45, HALF, (0.10, 0.05, 0.55, 0.15, 0.10, 0.05), False, True),  # fingers, but unsure
     (0.70, UNDER, TWO_SURELY, True, True),  # the mask network unsure of any hand: fingers surely seen
     (0.70, UNDER, TWO_LIKELY, False, True),  # ... and only likely: no hand
-    (0.70, segmenters.FINGERS_MASK - 0.05, TWO_SURELY, False, False),  # a mask network this unsure: no hand
+    (0.70, vouch.FINGERS_MASK - 0.05, TWO_SURELY, False, False),  # a mask network this unsure: no hand
 ])
 def test_a_hand_the_mask_network_doubts_is_still_one_where_the_count_network_sees_fingers(peak, sure, reading,
                                                                                        found, asked):
     from pipeline.vision.counter import COUNT_SURE
 
-    assert segmenters.WEAK_PEAK_FINGERS <= 0.7 < COUNT_SURE <= 0.85  # the readings lie on both sides of the bars
+    assert vouch.WEAK_PEAK_FINGERS <= 0.7 < COUNT_SURE <= 0.85  # the readings lie on both sides of the bars
     reads = []
 
     class Reads:
@@ -442,9 +443,9 @@ def test_a_weaker_turned_find_is_taken_where_the_stricter_reader_vouches_for_it(
 
 
 @pytest.mark.parametrize("sure, confidence, vouched", [
-    (segmenters.READ_MASK + 0.01, segmenters.READ_COUNT + 0.01, True),
-    (segmenters.READ_MASK - 0.01, 0.99, False),   # the mask network not sure enough, however sure the count
-    (0.99, segmenters.READ_COUNT - 0.01, False),  # the count not sure enough, however sure the mask
+    (vouch.READ_MASK + 0.01, vouch.READ_COUNT + 0.01, True),
+    (vouch.READ_MASK - 0.01, 0.99, False),   # the mask network not sure enough, however sure the count
+    (0.99, vouch.READ_COUNT - 0.01, False),  # the count not sure enough, however sure the mask
 ])
 def test_the_reader_wants_both_networks_sure(sure, confidence, vouched):
     from pipeline.vision.masker import Photo
@@ -463,7 +464,7 @@ def test_the_reader_wants_both_networks_sure(sure, confidence, vouched):
     seg = Learned(masker=HalfSure(sure), counter=Reads())
     box = tuple(float(v) for v in INDOOR["indoor_3_brick_wall.jpg"][1])
     assert seg.reads_hand(photo, box) is vouched
-    assert len(turns) == (sure >= segmenters.READ_MASK)  # the count network only where the mask is sure
+    assert len(turns) == (sure >= vouch.READ_MASK)  # the count network only where the mask is sure
     assert turns in ([], [seg.masker.surest_turn(photo, box)[2]])  # read at the mask network's turn
 
 
@@ -475,11 +476,11 @@ def test_a_sideways_hand_the_detector_half_believes_is_found_where_both_networks
     x0, y0, x1, y1 = 384, 101, 481, 378  # its labelled box (SOURCE.md), turned as the photo was
     box = (y0, 640 - x1, y1, 640 - x0)
     hand = perceive(photo)
-    assert segmenters.READ_MASK <= 0.9 and segmenters.READ_COUNT >= 0.95
+    assert vouch.READ_MASK <= 0.9 and vouch.READ_COUNT >= 0.95
     assert 0.55 <= hand.detection < 0.65 and hand.finger_count == 1
     assert box[0] <= hand.palm_center[0] <= box[2] and box[1] <= hand.palm_center[1] <= box[3]
-    assert hand.network_count == 1 and hand.network_confidence >= segmenters.READ_COUNT
-    monkeypatch.setattr(segmenters, "READ_COUNT", 1.01)  # no reading is that sure
+    assert hand.network_count == 1 and hand.network_confidence >= vouch.READ_COUNT
+    monkeypatch.setattr(vouch, "READ_COUNT", 1.01)  # no reading is that sure
     with pytest.raises(NoHandFound):
         perceive(photo)
 

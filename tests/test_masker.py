@@ -14,7 +14,8 @@ from pipeline.vision.counter import tilted
 from pipeline.vision.masker import (CROP_GROW, MODEL_PATH, SIDE, SURE_MASK, Masker, Photo, as_photo, confidence, crop,
                                    crop_affine, default_masker, to_blob)
 from pipeline.vision.segment import segment
-from pipeline.vision.segmenters import FINGERS_MASK, Learned
+from pipeline.vision.segmenters import Learned
+from pipeline.vision.vouch import FINGERS_MASK
 
 ROOT = Path(__file__).resolve().parents[1]
 DATA = ROOT / "data" / "hands"

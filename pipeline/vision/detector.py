@@ -39,7 +39,7 @@ TURNED_AT_LEAST = 0.7
 JUDGED_AT_LEAST = 0.65
 #: ... or, a turned find only, at least this sure when a stricter judge (the segmenter's: the mask network
 #: surer of a hand in its box, and the count network sure of how many fingers it holds) accepts it.
-#: Chosen on the training sessions, see ``Learned``'s :data:`~.segmenters.READ_MASK`.
+#: Chosen on the training sessions, see :data:`.vouch.READ_MASK`.
 READ_AT_LEAST = 0.55
 #: Still unsure, it looks at the four corners of the photo, each this fraction of its sides (a hand far
 #: from the camera, seen larger) ...

@@ -34,13 +34,15 @@ import cv2
 import numpy as np
 
 from ..errors import NoHandFound
-from .counter import COUNT_SURE, CountReading, Counter, default_counter
+from . import vouch
+from .counter import CountReading, Counter, default_counter
 from .detector import NO_HAND_BELOW, Detection, Detector, default_detector
 from .lighting import as_trained
-from .masker import SURE_MASK, Masker, Photo, default_masker, onto
+from .masker import Masker, Photo, default_masker, onto
 from .plain import border_spread, iou, palm_inside, rest_spread
 from .recount import with_faint_fingers
 from .segment import Segmentation, segment
+from .vouch import NoHandHere
 
 #: Smaller photos are upsampled to this longest side before segmentation (see ``perceive``).
 MIN_PHOTO_SIDE = 150
@@ -62,37 +64,6 @@ ROI_GROW: float | None = 0.05
 PRIOR_GROW = 0.1
 #: ... refined by this many GrabCut iterations (0: the score's threshold alone).
 GRABCUT_ITERATIONS = 0
-#: A detection under this peak (just above :data:`~.detector.NO_HAND_BELOW`) whose box's longer side
-#: is at least this fraction of the photo's is taken for a hand only where the mask network is at
-#: least this sure of one in its box (elsewhere :data:`~.masker.SURE_MASK`). A far hand's small box,
-#: blown up from a few pixels, leaves the network less sure: its bar stays lower. Chosen on the training
-#: sessions and on session 2 with networks trained without it (20th session): "no hand" on their
-#: painted-out rooms 89.0 -> 92.3 % and 88.6 -> 91.6 %, for 2 more hand photos each (of 983 and 546) said
-#: to hold none; without the size bar, the hand at 1/4 of the frame lost 6 of 150 training photos
-#: (their boxes 0.10-0.16 of the photo's side; the rooms' median 0.24).
-WEAK_PEAK, WEAK_PEAK_SIDE, WEAK_PEAK_SURE = 0.5, 0.18, 0.92
-#: ... or where, short of that bar but at least :data:`~.masker.SURE_MASK` sure, the count network
-#: reads one finger or more in the box with at least this probability
-#: (:meth:`~.counter.CountReading.shows_fingers`). A room's blob that both networks half-believe is
-#: read as a fist: of the 35 painted-out training rooms and generated empty scenes with such a weak
-#: peak, 30 were read as 0 fingers, the other five with 0.53 at most; of the 17 hands there (training
-#: sessions as taken and under ten variants), 11 were read as fingers with 0.68 or more (21st session).
-WEAK_PEAK_FINGERS = 0.6
-#: Under :data:`~.masker.SURE_MASK` itself, down to this confidence of the mask network, the box is
-#: still a hand where the count network is sure (:data:`~.counter.COUNT_SURE`) of one finger or more.
-#: Of the 983 painted-out training rooms under SURE_MASK, two were read as fingers with 0.5 or more
-#: (0.59, 0.66); the seven training hands said to hold none that it read as fingers were read so with
-#: 0.88 or more, each with its right count, at mask confidences of 0.69-0.84 (21st session).
-FINGERS_MASK = 0.65
-#: A turned find of the detector from :data:`~.detector.READ_AT_LEAST` (under its judged 0.65) is taken
-#: where the mask network is this sure of a hand in its box ...
-READ_MASK = 0.9
-#: ... and the count network, shown the crop at the mask network's surest turn, this sure of its count
-#: (:meth:`Learned.reads_hand`). Chosen on 300 training photos turned 90 degrees, 29 said to hold no
-#: hand: their turned-back peaks were mostly 0.55-0.65, and both networks read 14 of them so surely,
-#: the right count each, against none of the 983 painted-out training rooms and 1 of 277 of them turned
-#: (from 0.5: 3; with the count from 0.9: 16 hands, 3 and 2 rooms) (22nd session, docs/MEASURED.md).
-READ_COUNT = 0.95
 #: When the mask network cuts nothing hand-like out of the box, a detection under this peak is
 #: taken for no hand (above it, the classical path gets its chance).
 SURE_HAND = 0.6
@@ -131,10 +102,6 @@ PLAIN_SAME = 0.8
 #: skin on a yellow wall, whose mask the network gets wrong, is cut at 0.87-0.89; the cluttered rooms'
 #: cuts that were right where the classical find was wrong: 0.85 once, 0.9 or more 28 times).
 PLAIN_OVERRULE = 0.9
-
-
-class NoHandHere(NoHandFound):
-    """The mask network is confident that the detector's box holds no hand (no fallback is tried)."""
 
 
 @dataclass(frozen=True)
@@ -321,13 +288,8 @@ class Learned:
             return self._fallback(rgb, binary, work_side, det)
 
     def reads_hand(self, photo: Photo, box: tuple[float, float, float, float]) -> bool:
-        """Whether the mask network is :data:`READ_MASK` sure of a hand in ``box`` and the count network,
-        shown the crop at the mask network's surest turn, :data:`READ_COUNT` sure of its count.
-
-        The detector's ``reader`` (:meth:`.detector.Detector.surest`) for a weaker turned find.
-        """
-        _, sure, turn = self.masker.surest_turn(photo, box)
-        return sure >= READ_MASK and self.counter.read(photo, box, turn).confidence >= READ_COUNT
+        """:func:`.vouch.reads_hand` with this segmenter's networks: the detector's ``reader``."""
+        return vouch.reads_hand(self.masker, self.counter, photo, box)
 
     def cut(self, rgb: np.ndarray, det: Detection, photo: Photo | None = None,
             view: tuple[np.ndarray, float, int] | None = None) -> Found:
@@ -338,9 +300,8 @@ class Learned:
         :meth:`~.masker.Masker.surest_turn` of the box, where it has run already.
 
         Raises :class:`~pipeline.errors.NoHandFound` when nothing hand-like is cut out, and
-        :class:`NoHandHere` when the mask network doubts the box (under :data:`~.masker.SURE_MASK`,
-        or :data:`WEAK_PEAK_SURE` for a weak peak) and the count network sees no fingers in it
-        (:data:`WEAK_PEAK_FINGERS`, :data:`FINGERS_MASK`).
+        :class:`~.vouch.NoHandHere` when the mask network doubts the box and the count network sees
+        no fingers in it (:func:`.vouch.doubted`).
         """
         H, W = rgb.shape[:2]
         x0, y0, x1, y1 = det.box
@@ -367,16 +328,8 @@ class Learned:
         if self.masker is not None and self.masker.available:
             # a sideways hand: shown upright too
             crop_prob, sure, turn = self.masker.surest_turn(photo, det.box) if view is None else view
-            weak = det.score < WEAK_PEAK and max(bw, bh) >= WEAK_PEAK_SIDE * max(H, W)
-            least = WEAK_PEAK_SURE if weak else SURE_MASK
-            if sure < least:
-                unsure = (f"no hand found: the mask network's confidence in the detector's box, at its best "
-                          f"quarter turn, is {sure:.2f} (below {least} for a peak of {det.score:.2f})")
-                if sure < FINGERS_MASK or not counting:
-                    raise NoHandHere(unsure)
-                count = self.counter.read(photo, det.box, turn)
-                if not count.shows_fingers(WEAK_PEAK_FINGERS if sure >= SURE_MASK else COUNT_SURE):
-                    raise NoHandHere(f"{unsure}, and the count network sees no fingers there")
+            count = vouch.doubted(sure, det, (H, W),
+                                  (lambda: self.counter.read(photo, det.box, turn)) if counting else None)
             prob = onto(crop_prob, det.box, (cx0, cy0, cx1, cy1), scale, work.shape[:2])
         prior = grown(PRIOR_GROW)
         seg = segment(work, False, roi=roi, grabcut=GRABCUT_ITERATIONS, prior=prior, score=prob)
