@@ -193,7 +193,7 @@ class Detector(OnnxNet):
         turned = [unturned(self.detect(np.ascontiguousarray(np.rot90(rgb, k))), k, w, h) for k in (1, 3, 2)]
         best = _stronger(best, turned, at_least, judge)
         if best is upright and reader is not None:
-            best = _stronger(best, turned, JUDGED_AT_LEAST, reader, READ_AT_LEAST, sure_taken=False)
+            best = _judged(best, turned, READ_AT_LEAST, JUDGED_AT_LEAST, reader)
         tw, th = int(ZOOM_TILE * w), int(ZOOM_TILE * h)
         if best.score >= below or min(tw, th) < 8:  # sure by now, or a thumbnail with no corners to enlarge
             return best
@@ -268,20 +268,22 @@ def cut_by_corner(box: tuple[float, float, float, float], tile: tuple[int, int, 
 
 
 def _stronger(best: Detection, finds: list[Detection], at_least: float,
-              judge: Callable[[tuple[float, float, float, float]], bool] | None,
-              judged_from: float = JUDGED_AT_LEAST, sure_taken: bool = True) -> Detection:
+              judge: Callable[[tuple[float, float, float, float]], bool] | None) -> Detection:
     """The strongest of ``finds`` of at least ``at_least`` that beats ``best``; failing that, with ``judge``,
-    the strongest from ``judged_from`` that beats it and that the judge accepts; else ``best``.
-
-    With ``sure_taken=False`` a find of at least ``at_least`` is not taken unjudged (it was weighed before).
-    """
+    the strongest from :data:`JUDGED_AT_LEAST` that beats it and that the judge accepts; else ``best``."""
     sure = [d for d in finds if d.score >= at_least and d.score > best.score]
-    if sure and sure_taken:
+    if sure:
         return max(sure, key=lambda d: d.score)
-    if judge is not None:
-        for d in sorted(finds, key=lambda d: -d.score):
-            if judged_from <= d.score < at_least and d.score > best.score and judge(d.box):
-                return d
+    return best if judge is None else _judged(best, finds, JUDGED_AT_LEAST, at_least, judge)
+
+
+def _judged(best: Detection, finds: list[Detection], lo: float, hi: float,
+            judge: Callable[[tuple[float, float, float, float]], bool]) -> Detection:
+    """The strongest of ``finds`` from ``lo`` to under ``hi`` that beats ``best`` and that ``judge`` accepts
+    (asked strongest first); else ``best``."""
+    for d in sorted(finds, key=lambda d: -d.score):
+        if lo <= d.score < hi and d.score > best.score and judge(d.box):
+            return d
     return best
 
 

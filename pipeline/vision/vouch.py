@@ -63,7 +63,7 @@ READ_COUNT = 0.95
 
 def doubted(sure: float, det: Detection, shape: tuple[int, int],
             read: Callable[[], CountReading] | None) -> CountReading | None:
-    """Whether the mask network's confidence ``sure`` in ``det``'s box lets the box hold a hand.
+    """Check the mask network's confidence ``sure`` in ``det``'s box, with the count network below its bar.
 
     The bar is :data:`~.masker.SURE_MASK`, or :data:`WEAK_PEAK_SURE` for a peak under
     :data:`WEAK_PEAK` whose box's longer side is at least :data:`WEAK_PEAK_SIDE` of the photo's
