@@ -1,4 +1,4 @@
-"""The mask network's training data (``training/masker_data.py``): the parts that need no torch."""
+"""The networks' training data (``training/masker_data.py``, ``detector_data.py``): the parts that need no torch."""
 
 import sys
 from pathlib import Path
@@ -116,3 +116,29 @@ def test_a_jittered_crop_is_the_crop_of_its_side_moved_and_scaled_as_a_detector_
         assert np.max(np.abs(np.array(centres) - side / 2)) < 0.45 * side
         assert np.median(scales) == pytest.approx(side / (200 * (1 + 2 * CROP_GROW)), rel=0.05)
         np.testing.assert_allclose(crop_affine(box, side=side) @ [340.0, 200.0, 1.0], side / 2, atol=1e-3)
+
+
+def test_the_detectors_far_photos_come_out_at_the_far_zoom(tmp_path):
+    """``Sampler(far_zoom=...)`` (``train_detector.py --far-least``): the indoor photos shrunk into a room
+    (a far hand) come out at that zoom, the others at 0.75 and more, whatever the far range."""
+    from detector_data import CACHE_H, FAR_ZOOM, H, Sampler
+
+    photo = _room((120, 40, 520, 440))  # a 400 x 400 box on a 640 x 480 photo
+    cv2.imwrite(str(tmp_path / "p.png"), cv2.cvtColor(photo, cv2.COLOR_RGB2BGR))
+    (tmp_path / "labels.csv").write_text("file,finger_count\n")  # no plain photos to paste
+    rec = {"file": "p.png", "size": (640, 480), "boxes": np.array([[120, 40, 520, 440]], np.float32)}
+    full = 400 * CACHE_H / 480 * H / CACHE_H  # the box's height in the network's input, at zoom 1
+
+    def zooms(far_zoom):
+        s = Sampler(tmp_path, tmp_path, [rec], mix=(1, 0, 0, 0), far_zoom=far_zoom)
+        out = []
+        for seed in range(150):
+            _, boxes = s.sample(np.random.default_rng(seed))
+            out += [(b[3] - b[1]) / full for b in boxes if b[1] > 0 and b[3] < H]  # boxes the frame does not cut
+        return np.array(out)
+
+    default, far = zooms(FAR_ZOOM), zooms((0.2, 0.2))
+    assert FAR_ZOOM == (0.3, 0.75)
+    assert 0.29 < default.min() < 0.36 and 0.19 < far.min() < 0.24
+    # the photos not shrunk are the same draws with either range
+    assert np.sort(default[default > 0.8])[:5].tolist() == pytest.approx(np.sort(far[far > 0.8])[:5].tolist())

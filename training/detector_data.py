@@ -117,8 +117,10 @@ def _box_after(M: np.ndarray, box: np.ndarray) -> np.ndarray:
 
 #: share of samples turned by a quarter, half or three-quarter turn (hands pointing sideways or down)
 TURN_SHARE = 0.15
-#: share of indoor photos shrunk into a larger frame (a hand far from the camera)
+#: share of indoor photos shrunk into a larger frame (a hand far from the camera) ...
 FAR_SHARE = 0.2
+#: ... and the range of their zoom (log-uniform; ``--far-least`` sets the smallest)
+FAR_ZOOM = (0.3, 0.75)
 #: share of pasted hands whose skin is darkened (Lab lightness x 0.3-1): the photos' people are light-skinned
 DARKEN_SHARE = 0.5
 
@@ -239,8 +241,9 @@ def _paste(rng, bg: np.ndarray, hand: tuple[np.ndarray, np.ndarray], height: flo
 class Sampler:
     """Draws ``(image uint8 HxWx3, boxes (k, 4) in input pixels)`` training samples."""
 
-    def __init__(self, indoor_root: Path, digits_root: Path, records: list[dict], mix=(0.55, 0.17, 0.08, 0.20)):
-        self.recs = records
+    def __init__(self, indoor_root: Path, digits_root: Path, records: list[dict], mix=(0.55, 0.17, 0.08, 0.20),
+                 far_zoom: tuple[float, float] = FAR_ZOOM):
+        self.recs, self.far_zoom = records, far_zoom
         self.imgs, self.empty, self.boxes = [], [], []
         for r in records:
             img = cv2.cvtColor(cv2.imread(str(indoor_root / r["file"])), cv2.COLOR_BGR2RGB)
@@ -268,7 +271,7 @@ class Sampler:
         if u < self.mix[0]:  # a real indoor photo
             i = int(rng.integers(len(self.imgs)))
             far = rng.random() < FAR_SHARE
-            M = _affine(rng, CACHE_W, CACHE_H, (0.3, 0.75) if far else (0.75, 1.35), TURN_SHARE)
+            M = _affine(rng, CACHE_W, CACHE_H, self.far_zoom if far else (0.75, 1.35), TURN_SHARE)
             # composed over a hand-free room: a reflected border would repeat the hand unlabelled
             img = cv2.warpAffine(self.imgs[i], M, (W, H), borderMode=cv2.BORDER_CONSTANT)
             inside = cv2.warpAffine(np.ones((CACHE_H, CACHE_W), np.float32), M, (W, H))

@@ -9,11 +9,14 @@ Reads ``../shared/data/hands/hands-indoor`` (photos with hand boxes) and
 ``../shared/data/hands/sign-language-digits`` (plain photos, every second one
 cut out and pasted into rooms, see :mod:`detector_data`). The sessions in
 ``--val-sessions`` are held out: never drawn for training, not even as
-backgrounds. Writes ``data/models/hand_detector.onnx`` (legacy exporter,
-opset 13), ``data/models/hand_detector_reference.npz`` (a bundled photo at the
-network's input and the outputs torch gave for it, which the tests compare
-``cv2.dnn``'s against) and prints the validation table on the held-out sessions.
-Seeded: the same seed, steps and thread count give the same weights.
+backgrounds. Writes ``data/models/NAME.onnx`` (``--name``, default
+``hand_detector``; legacy exporter, opset 13), ``data/models/NAME_reference.npz``
+(a bundled photo at the network's input and the outputs torch gave for it, which
+the tests compare ``cv2.dnn``'s against) and prints the validation table on the
+held-out sessions. Seeded: the same seed, steps and thread count give the same
+weights in the same environment (in the project's 23rd session, in another
+environment than the 16th session's, the same command gave other weights:
+docs/MEASURED.md).
 """
 
 from __future__ import annotations
@@ -36,7 +39,8 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from detector_data import H, W, Sampler, darker_boxes, far, inpaint_boxes, read_indoor, targets, turned  # noqa: E402
+from detector_data import (FAR_ZOOM, H, W, Sampler, darker_boxes, far, inpaint_boxes, read_indoor,  # noqa: E402
+                           targets, turned)
 from pipeline.vision.detector import NO_HAND_BELOW, decode, letterbox, preprocess  # noqa: E402
 
 REFERENCE_PHOTO = ROOT / "data" / "hands" / "asl_5_open_palm.jpg"
@@ -165,10 +169,10 @@ def validate(model: nn.Module, root: Path, recs: list[dict]) -> None:
     model.train()
 
 
-def export(model: nn.Module, out: Path) -> None:
-    """Write the ONNX file and the reference input/output; check ``cv2.dnn`` against torch."""
+def export(model: nn.Module, out: Path, name: str = "hand_detector") -> None:
+    """Write ``NAME.onnx`` and the reference input/output ``NAME_reference.npz``; check ``cv2.dnn`` against torch."""
     model.eval()
-    onnx_path = out / "hand_detector.onnx"
+    onnx_path = out / f"{name}.onnx"
     dummy = torch.zeros(1, 3, H, W)
     torch.onnx.export(model, (dummy,), str(onnx_path), dynamo=False, opset_version=13,
                       input_names=["image"], output_names=["heatmap", "regress"], do_constant_folding=True)
@@ -181,7 +185,7 @@ def export(model: nn.Module, out: Path) -> None:
     net.setInput(blob)
     cv_heat, cv_reg = net.forward(["heatmap", "regress"])
     err = max(np.abs(cv_heat - heat).max(), np.abs(cv_reg - reg).max())
-    np.savez_compressed(out / "hand_detector_reference.npz", image=small, heatmap=heat, regress=reg)
+    np.savez_compressed(out / f"{name}_reference.npz", image=small, heatmap=heat, regress=reg)
     print(f"\nwrote {onnx_path} ({onnx_path.stat().st_size / 1024:.0f} KB); cv2.dnn vs torch max |diff| {err:.2e}")
 
 
@@ -253,15 +257,21 @@ def finish(pool, a: argparse.Namespace, t0: float, model: nn.Module, stem: str) 
 
 
 def main() -> int:
-    a = arguments(__doc__.split("\n")[0], 5000, 32, "0.55,0.17,0.08,0.20",
-                  "shares of indoor photos, room composites, plain-wall composites, hand-free scenes").parse_args()
+    ap = arguments(__doc__.split("\n")[0], 5000, 32, "0.55,0.17,0.08,0.20",
+                   "shares of indoor photos, room composites, plain-wall composites, hand-free scenes")
+    ap.add_argument("--far-least", type=float, default=FAR_ZOOM[0],
+                    help="the smallest zoom of the indoor photos shrunk into a larger room (a far hand)")
+    ap.add_argument("--name", default="hand_detector",
+                    help="the files written in --out: NAME.onnx, NAME_reference.npz (and /tmp/NAME.pt)")
+    a = ap.parse_args()
     ready = prepare(a, "train_detector")
     if ready is None:
         return 2
     indoor, digits, train, val = ready
     val_sessions = set(a.val_sessions.split(","))
     t0 = time.time()
-    sampler = Sampler(indoor, digits, train, tuple(float(v) for v in a.mix.split(",")))
+    mix = tuple(float(v) for v in a.mix.split(","))
+    sampler = Sampler(indoor, digits, train, mix, far_zoom=(a.far_least, FAR_ZOOM[1]))
     print(f"train photos {len(train)} ({len({r['session'] for r in train})} sessions), held out {len(val)} "
           f"(sessions {sorted(val_sessions)}), pasted hands {len(sampler.hands)}; data ready in {time.time() - t0:.0f} s")
     model = HandNet()
@@ -290,9 +300,9 @@ def main() -> int:
             m = np.mean(run[-250:], axis=0)
             print(f"step {step + 1:5d}/{a.steps}  loss {m[0]:.3f} (heat {m[1]:.3f} size {m[2]:.3f} offset {m[3]:.3f})"
                   f"  {time.time() - t0:.0f} s", flush=True)
-    finish(pool, a, t0, model, "hand_detector")
+    finish(pool, a, t0, model, a.name)
     validate(model, indoor, val)
-    export(model, a.out)
+    export(model, a.out, a.name)
     return 0
 
 
