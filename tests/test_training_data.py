@@ -120,14 +120,14 @@ def test_a_jittered_crop_is_the_crop_of_its_side_moved_and_scaled_as_a_detector_
 
 def test_the_detectors_far_photos_come_out_at_the_far_zoom(tmp_path):
     """``Sampler(far_zoom=...)`` (``train_detector.py --far-least``): the indoor photos shrunk into a room
-    (a far hand) come out at that zoom, the others at 0.75 and more, whatever the far range."""
-    from detector_data import CACHE_H, FAR_ZOOM, H, Sampler
+    (a far hand) come out at that zoom, and the others are the same draws whatever the far range."""
+    from detector_data import FAR_ZOOM, H, Sampler
 
     photo = _room((120, 40, 520, 440))  # a 400 x 400 box on a 640 x 480 photo
     cv2.imwrite(str(tmp_path / "p.png"), cv2.cvtColor(photo, cv2.COLOR_RGB2BGR))
     (tmp_path / "labels.csv").write_text("file,finger_count\n")  # no plain photos to paste
     rec = {"file": "p.png", "size": (640, 480), "boxes": np.array([[120, 40, 520, 440]], np.float32)}
-    full = 400 * CACHE_H / 480 * H / CACHE_H  # the box's height in the network's input, at zoom 1
+    full = 400 * H / 480  # the box's height in the network's input, at zoom 1
 
     def zooms(far_zoom):
         s = Sampler(tmp_path, tmp_path, [rec], mix=(1, 0, 0, 0), far_zoom=far_zoom)

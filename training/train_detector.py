@@ -24,6 +24,7 @@ from __future__ import annotations
 import argparse
 import collections
 import multiprocessing
+import re
 import sys
 import time
 from collections import defaultdict
@@ -264,6 +265,10 @@ def main() -> int:
     ap.add_argument("--name", default="hand_detector",
                     help="the files written in --out: NAME.onnx, NAME_reference.npz (and /tmp/NAME.pt)")
     a = ap.parse_args()
+    if not 0 < a.far_least <= FAR_ZOOM[1]:
+        ap.error(f"--far-least must lie in (0, {FAR_ZOOM[1]}], not {a.far_least}")
+    if not re.fullmatch(r"[A-Za-z0-9_.-]+", a.name) or a.name.startswith("."):
+        ap.error(f"--name must be a plain file name (letters, digits, '_', '-', '.'), not {a.name!r}")
     ready = prepare(a, "train_detector")
     if ready is None:
         return 2
