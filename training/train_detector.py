@@ -13,7 +13,8 @@ backgrounds. Writes ``data/models/NAME.onnx`` (``--name``, default
 ``hand_detector``; legacy exporter, opset 13), ``data/models/NAME_reference.npz``
 (a bundled photo at the network's input and the outputs torch gave for it, which
 the tests compare ``cv2.dnn``'s against) and prints the validation table on the
-held-out sessions. Seeded: the same seed, steps and thread count give the same
+held-out sessions (``training/detector_table.py LOG ...`` reads it back from saved logs and sets
+several side by side, with mean, sd and range). Seeded: the same seed, steps and thread count give the same
 weights in the same environment (in the project's 23rd session, in another
 environment than the 16th session's, the same command gave other weights:
 docs/MEASURED.md).
@@ -42,6 +43,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from detector_data import (FAR_ZOOM, H, W, Sampler, darker_boxes, far, inpaint_boxes, read_indoor,  # noqa: E402
                            targets, turned)
+from detector_table import table_lines  # noqa: E402
 from pipeline.vision.detector import NO_HAND_BELOW, decode, letterbox, preprocess  # noqa: E402
 
 REFERENCE_PHOTO = ROOT / "data" / "hands" / "asl_5_open_palm.jpg"
@@ -147,26 +149,8 @@ def validate(model: nn.Module, root: Path, recs: list[dict]) -> None:
             inside = any(b[0] <= d.centre[0] <= b[2] and b[1] <= d.centre[1] <= b[3] for b in r["boxes"])
             iou = max(box_iou(d.box, b) for b in r["boxes"])
             rows.append((r["session"], r["counts"][0] if len(r["counts"]) == 1 else -1, inside, iou, d.score))
-    inside = np.array([x[2] for x in rows])
-    iou = np.array([x[3] for x in rows])
-    score = np.array([x[4] for x in rows])
-    empty_scores = np.array(empty_scores)
-    print(f"\nheld-out sessions: {len(rows)} photos")
-    print(f"  centre inside a true box  {100 * inside.mean():6.1f} %")
-    print(f"  box IoU mean {iou.mean():.3f}, >= 0.5 on {100 * (iou >= 0.5).mean():.1f} %")
-    groups = defaultdict(list)
-    for s, c, ins, io, _ in rows:
-        groups[f"session {s}"].append((ins, io))
-        groups[f"count {c}" if c >= 0 else "two hands"].append((ins, io))
-    print("  | group | photos | centre in box | mean IoU |\n  |---|---|---|---|")
-    for g in sorted(groups):
-        v = np.array(groups[g], float)
-        print(f"  | {g} | {len(v)} | {100 * v[:, 0].mean():.1f} % | {v[:, 1].mean():.3f} |")
-    for kind, (_, what) in VARIANTS.items():
-        print(f"  the photo {what}: centre in box and peak >= {NO_HAND_BELOW}: {100 * np.mean(variants[kind]):.1f} %")
-    print("  'no hand' threshold on the peak: | t | false 'no hand' on hand photos | 'no hand' on painted-out rooms |")
-    for t in (0.1, 0.15, 0.2, 0.25, 0.3, 0.4, 0.5):
-        print(f"    | {t:.2f} | {100 * (score < t).mean():.1f} % | {100 * (empty_scores < t).mean():.1f} % |")
+    what = {kind: words for kind, (_, words) in VARIANTS.items()}
+    print("\n".join(table_lines(rows, empty_scores, variants, what, NO_HAND_BELOW)))
     model.train()
 
 

@@ -1,0 +1,65 @@
+"""The detector's held-out table (``training/detector_table.py``): written, read back from a log, spread over logs."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "training"))
+
+from detector_table import read_table, spread, table_lines  # noqa: E402
+
+WHAT = {"turned": "a quarter turn clockwise", "far": "at 1/2.5 of its size in its own room"}
+
+
+def _log(inside_first: bool, far_hits: int) -> str:
+    """A training log around a table of four held-out photos (two sessions, counts 0, 1 and a two-hand photo)."""
+    rows = [("55", 0, inside_first, 0.9, 0.95), ("55", 1, True, 0.6, 0.35),
+            ("996", 1, True, 0.3, 0.8), ("996", -1, True, 0.7, 0.45)]
+    variants = {"turned": [True, False, False, False], "far": [True] * far_hits + [False] * (4 - far_hits)}
+    table = table_lines(rows, [0.05, 0.22, 0.45, 0.9], variants, WHAT, 0.4)
+    return "step  5000/5000  loss 1.1\ntrained 5000 steps x 32 in 20.3 min\n" + "\n".join(table) + "\nwrote x.onnx\n"
+
+
+def test_the_table_read_back_from_a_log_gives_the_numbers_it_was_written_from():
+    t = read_table(_log(inside_first=False, far_hits=3))
+    assert t["centre inside a true box, %"] == 75.0  # 3 of 4
+    assert t["mean box IoU"] == pytest.approx((0.9 + 0.6 + 0.3 + 0.7) / 4, abs=5e-4)
+    assert t["box IoU >= 0.5, %"] == 75.0
+    assert t["count 0: centre in box, %"] == 0.0 and t["count 1: mean IoU"] == pytest.approx(0.45)
+    assert t["session 55: centre in box, %"] == 50.0 and t["session 996: centre in box, %"] == 100.0
+    assert t["two hands: mean IoU"] == pytest.approx(0.7)
+    assert t["a quarter turn clockwise"] == 25.0 and t["at 1/2.5 of its size in its own room"] == 75.0
+    # peaks 0.95, 0.35, 0.8, 0.45: under 0.4 one of four; the rooms' 0.05, 0.22, 0.45, 0.9: two under 0.4
+    assert t["false 'no hand' at 0.40, %"] == 25.0 and t["'no hand' on rooms at 0.40, %"] == 50.0
+    assert t["false 'no hand' at 0.50, %"] == 50.0 and t["'no hand' on rooms at 0.10, %"] == 25.0
+
+
+def test_the_spread_of_two_logs_gives_each_rows_mean_sd_and_range():
+    a, b = read_table(_log(True, 4)), read_table(_log(False, 2))
+    del b["two hands: mean IoU"]  # a row one log lacks is blank there, summarised over the other
+    lines = spread([a, b], ["seed0.log", "seed1.log"])
+    assert lines[0] == "| row | seed0.log | seed1.log | mean | sd | range |"
+    row = {ln.split(" | ")[0][2:]: ln.strip("| ").split(" | ")[1:] for ln in lines[2:]}
+    assert row["centre inside a true box, %"] == ["100", "75", "87.5", "17.7", "75-100"]  # sd of 100, 75
+    assert row["at 1/2.5 of its size in its own room"] == ["100", "50", "75", "35.4", "50-100"]
+    assert row["two hands: mean IoU"] == ["0.7", "", "0.7", "", "0.7-0.7"]
+
+
+def test_a_log_without_the_table_is_a_one_line_error_and_a_hostile_name_stays_in_its_cell(tmp_path):
+    script = ROOT / "training" / "detector_table.py"
+    cut = tmp_path / "cut.log"
+    cut.write_text("train photos 983\nstep 1/5000 loss 6.2\n")  # killed before the table
+    r = subprocess.run([sys.executable, str(script), str(cut)], capture_output=True, text=True)
+    assert r.returncode == 2 and r.stdout == "" and "Traceback" not in r.stderr
+    assert r.stderr.strip().count("\n") == 0 and "no held-out table" in r.stderr
+    r = subprocess.run([sys.executable, str(script), str(tmp_path / "missing.log")], capture_output=True, text=True)
+    assert r.returncode == 2 and "No such file" in r.stderr and "Traceback" not in r.stderr
+    odd = tmp_path / "a|b\tc.log"
+    odd.write_text(_log(True, 1))
+    r = subprocess.run([sys.executable, str(script), str(odd)], capture_output=True, text=True)
+    assert r.returncode == 0
+    head = r.stdout.splitlines()[0]
+    assert head == "| row | a\\|b c.log | mean | sd | range |"  # the bar escaped, the tab a space
