@@ -234,11 +234,12 @@ def prefetched(pool, job, steps: int, seed: int, size: int, depth: int = 8):
 
 
 def finish(pool, a: argparse.Namespace, t0: float, model: nn.Module, stem: str) -> None:
-    """Close the batch pool, say how long training took, make ``a.out`` and keep the weights in /tmp/STEM.pt."""
+    """Close the batch pool, say how long training took, make ``a.out`` and keep the weights in
+    /tmp/STEM_seedS.pt (the seed in the name: two trainings side by side with other seeds keep theirs)."""
     pool.close()
     print(f"trained {a.steps} steps x {a.batch} in {(time.time() - t0) / 60:.1f} min")
     a.out.mkdir(parents=True, exist_ok=True)
-    torch.save(model.state_dict(), f"/tmp/{stem}.pt")
+    torch.save(model.state_dict(), f"/tmp/{stem}_seed{a.seed}.pt")
 
 
 def main() -> int:
@@ -247,7 +248,7 @@ def main() -> int:
     ap.add_argument("--far-least", type=float, default=FAR_ZOOM[0],
                     help="the smallest zoom of the indoor photos shrunk into a larger room (a far hand)")
     ap.add_argument("--name", default="hand_detector",
-                    help="the files written in --out: NAME.onnx, NAME_reference.npz (and /tmp/NAME.pt)")
+                    help="the files written in --out: NAME.onnx, NAME_reference.npz (and /tmp/NAME_seedS.pt)")
     a = ap.parse_args()
     if not 0 < a.far_least <= FAR_ZOOM[1]:
         ap.error(f"--far-least must lie in (0, {FAR_ZOOM[1]}], not {a.far_least}")
@@ -267,7 +268,7 @@ def main() -> int:
     print(f"parameters {sum(p.numel() for p in model.parameters()):,}")
     opt = torch.optim.AdamW(model.parameters(), lr=a.lr, weight_decay=1e-4)
     sched = torch.optim.lr_scheduler.OneCycleLR(opt, max_lr=a.lr, total_steps=a.steps, pct_start=0.05)
-    dump_samples(sampler, a.seed, Path("/tmp/hand_detector_samples.png"))
+    dump_samples(sampler, a.seed, Path(f"/tmp/{a.name}_samples_seed{a.seed}.png"))
     global _SAMPLER
     _SAMPLER = sampler
     pool = multiprocessing.get_context("fork").Pool(1)  # draws the next batches while this process trains
