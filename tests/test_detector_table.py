@@ -55,6 +55,12 @@ def test_a_log_without_the_table_is_a_one_line_error_and_a_hostile_name_stays_in
     r = subprocess.run([sys.executable, str(script), str(cut)], capture_output=True, text=True)
     assert r.returncode == 2 and r.stdout == "" and "Traceback" not in r.stderr
     assert r.stderr.strip().count("\n") == 0 and "no held-out table" in r.stderr
+    short = tmp_path / "short.log"
+    short.write_text(_log(True, 1).split("  box IoU mean")[0])  # killed while printing the table
+    r = subprocess.run([sys.executable, str(script), str(cut), str(short)], capture_output=True, text=True)
+    assert r.returncode == 2 and r.stdout == "" and "cut.log: no held-out table" in r.stderr  # the first bad log
+    r = subprocess.run([sys.executable, str(script), str(short)], capture_output=True, text=True)
+    assert r.returncode == 2 and "cut short" in r.stderr and "Traceback" not in r.stderr
     r = subprocess.run([sys.executable, str(script), str(tmp_path / "missing.log")], capture_output=True, text=True)
     assert r.returncode == 2 and "No such file" in r.stderr and "Traceback" not in r.stderr
     odd = tmp_path / "a|b\tc.log"

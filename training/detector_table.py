@@ -117,13 +117,13 @@ def spread(tables: list[dict[str, float]], names: list[str]) -> list[str]:
         v = [t.get(k) for t in tables]
         have = [x for x in v if x is not None]
         sd = f"{statistics.stdev(have):.3g}" if len(have) > 1 else ""
-        lines.append(f"| {k} | " + " | ".join("" if x is None else f"{x:g}" for x in v)
+        lines.append(f"| {_cell(k)} | " + " | ".join("" if x is None else f"{x:g}" for x in v)
                      + f" | {statistics.mean(have):.4g} | {sd} | {min(have):g}-{max(have):g} |")
     return lines
 
 
 def _cell(name: str) -> str:
-    """A file name as one markdown cell: no bar, no control character can end the cell or the row."""
+    """A file or row name as one markdown cell: no bar, no control character can end the cell or the row."""
     return "".join(" " if ord(c) < 32 or ord(c) == 127 else c for c in name).replace("|", "\\|")
 
 
