@@ -63,6 +63,8 @@ def test_a_log_without_the_table_is_a_one_line_error_and_a_hostile_name_stays_in
     assert r.returncode == 2 and "cut short" in r.stderr and "Traceback" not in r.stderr
     r = subprocess.run([sys.executable, str(script), str(tmp_path / "missing.log")], capture_output=True, text=True)
     assert r.returncode == 2 and "No such file" in r.stderr and "Traceback" not in r.stderr
+    r = subprocess.run([sys.executable, str(script), str(tmp_path / "x\ny.log")], capture_output=True, text=True)
+    assert r.returncode == 2 and r.stderr.strip().count("\n") == 0 and "x y.log" in r.stderr  # still one line
     odd = tmp_path / "a|b\tc.log"
     odd.write_text(_log(True, 1))
     r = subprocess.run([sys.executable, str(script), str(odd)], capture_output=True, text=True)

@@ -137,7 +137,7 @@ def main(argv: list[str] | None = None) -> int:
         try:
             tables.append(read_table(Path(a).read_text(errors="replace")))
         except (OSError, ValueError) as e:
-            print(f"detector_table: error: {a}: {getattr(e, 'strerror', None) or e}", file=sys.stderr)
+            print(f"detector_table: error: {_cell(a)}: {getattr(e, 'strerror', None) or e}", file=sys.stderr)
             return 2
     print("\n".join(spread(tables, [Path(a).name for a in args])))
     return 0
