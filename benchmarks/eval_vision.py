@@ -58,7 +58,7 @@ class WithoutCounter:
             chosen = Learned(masker=None if self.method == "learned-colour" else "default", counter=None)
         return chosen.find(rgb, binary, work_side)
 from tutorial_counter import count_fingers  # noqa: E402
-from tables import write_csv  # noqa: E402
+from tables import rate, write_csv  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "training"))
 from detector_data import inpaint_boxes  # noqa: E402
@@ -210,9 +210,10 @@ def main() -> int:
     print(f"dataset {a.dataset}  images {len(rows)}  (finger count scored on {n})"
           + (f"  segmenter {a.segmenter}, paths {dict(paths)}" if a.method == "fluidhand" else ""))
     if n:
-        exact = sum(v for (g, p), v in conf.items() if g == p) / n
+        k_exact = sum(v for (g, p), v in conf.items() if g == p)
+        exact = k_exact / n
         within = sum(v for (g, p), v in conf.items() if (g == p) or (g >= 0 and p >= 0 and abs(g - p) <= 1)) / n
-        print(f"finger count exact      {100 * exact:6.1f} %")
+        print(f"finger count exact      {100 * exact:6.1f} %  (95 % interval {rate(k_exact, n).split(' % ')[1]})")
         print(f"finger count within +-1 {100 * within:6.1f} %")
     if shape_ok and a.method != "tutorial":
         print(f"preshape (where labels map) {100 * np.mean(shape_ok):6.1f} %  ({len(shape_ok)} images)")
@@ -220,34 +221,37 @@ def main() -> int:
         print(f"mask IoU mean {np.mean(ious):.3f}, at least 0.8 on {100 * np.mean(np.array(ious) >= 0.8):.1f} % "
               f"({len(ious)} masks; a hand not found counts 0)")
     if in_box:
-        print(f"palm centre inside a true box {100 * np.mean([x[0] for x in in_box]):6.1f} %  ({len(in_box)} photos "
-              f"with boxes; 'no hand' counts as outside)")
+        k_in = sum(x[0] for x in in_box)
+        print(f"palm centre inside a true box {100 * k_in / len(in_box):6.1f} %  ({len(in_box)} photos "
+              f"with boxes; 'no hand' counts as outside; 95 % interval {rate(k_in, len(in_box)).split(' % ')[1]})")
         print(f"false 'no hand' on photos with boxes {100 * np.mean(missed):.1f} %")
         if box_ious:
             print(f"found hand's box IoU mean {np.mean(box_ious):.3f}, >= 0.5 on "
                   f"{100 * np.mean(np.array(box_ious) >= 0.5):.1f} % (of the hands found)")
         if det_ious:
             print(f"detector's box IoU mean {np.mean(det_ious):.3f}, >= 0.5 on {100 * np.mean(np.array(det_ious) >= 0.5):.1f} %")
+        print("  rates with their 95 % Wilson intervals: [low, high]")
         print("  | count | photos | palm in box | finger count exact |\n  |---|---|---|---|")
         for c in sorted({x[1] for x in in_box if x[1] is not None}) + [None]:
             v = [x[0] for x in in_box if x[1] == c]
             ok = [conf.get((c, c), 0), sum(conf.get((c, p), 0) for p in range(-1, 6))] if c is not None else [0, 0]
-            acc = f"{100 * ok[0] / ok[1]:.1f} %" if ok[1] else "-"
             if v:
-                print(f"  | {'two hands / unlabelled' if c is None else c} | {len(v)} | {100 * np.mean(v):.1f} % | {acc} |")
+                print(f"  | {'two hands / unlabelled' if c is None else c} | {len(v)} | {rate(sum(v), len(v))} | "
+                      f"{rate(*ok)} |")
         sess = sorted({x[2] for x in in_box})
         if len(sess) > 1:
             print("  | session | photos | palm in box | finger count exact |\n  |---|---|---|---|")
             for s_ in sess:
                 v = [x[0] for x in in_box if x[2] == s_]
                 f = per_session.get(s_, [])
-                print(f"  | {s_} | {len(v)} | {100 * np.mean(v):.1f} % | "
-                      f"{f'{100 * np.mean(f):.1f} % ({len(f)})' if f else '-'} |")
+                print(f"  | {s_} | {len(v)} | {rate(sum(v), len(v))} | "
+                      f"{f'{rate(sum(f), len(f))} ({len(f)})' if f else '-'} |")
     print(f"no hand found           {sum(v for (g, p), v in conf.items() if p < 0)}")
     empty = sum(v for (g, p), v in conf.items() if g < 0)
     if empty:
         print(f"  of {empty} scenes without a hand, said 'no hand' on "
-              f"{conf.get((-1, -1), 0)} ({100 * conf.get((-1, -1), 0) / empty:.1f} %)")
+              f"{conf.get((-1, -1), 0)} ({100 * conf.get((-1, -1), 0) / empty:.1f} %; "
+              f"95 % interval {rate(conf.get((-1, -1), 0), empty).split(' % ')[1]})")
     hands = sum(v for (g, p), v in conf.items() if g >= 0)
     if hands:
         print(f"  of {hands} hand photos (scored for the count), said 'no hand' on "

@@ -13,3 +13,35 @@ def write_csv(path: Path, rows: list[dict]) -> None:
         w = csv.DictWriter(f, fieldnames=fields, restval="")
         w.writeheader()
         w.writerows(rows)
+
+
+def wilson(k: int, n: int, confidence: float = 0.95) -> tuple[float, float]:
+    """Wilson score interval of a rate ``k / n`` (:func:`scipy.stats.binomtest`), as fractions.
+
+    ``(nan, nan)`` for ``n == 0``. A measured rate is a count of a few hundred photos at most: 26
+    of 27 is 96.3 %, and the interval says which goals such a count can and cannot settle.
+
+    >>> lo, hi = wilson(26, 27)
+    >>> round(100 * lo, 1), round(100 * hi, 1)
+    (81.7, 99.3)
+    >>> [round(v, 3) for v in wilson(0, 10)], wilson(0, 0)
+    ([0.0, 0.278], (nan, nan))
+    """
+    if n <= 0:
+        return float("nan"), float("nan")
+    from scipy.stats import binomtest
+
+    ci = binomtest(int(k), int(n)).proportion_ci(confidence_level=confidence, method="wilson")
+    return float(ci.low), float(ci.high)
+
+
+def rate(k: int, n: int) -> str:
+    """``k / n`` as a percentage with its 95 % Wilson interval, e.g. ``'96.3 % [81.7, 99.3]'``.
+
+    >>> rate(26, 27), rate(3, 3), rate(0, 0)
+    ('96.3 % [81.7, 99.3]', '100.0 % [43.9, 100.0]', '-')
+    """
+    if n <= 0:
+        return "-"
+    lo, hi = wilson(k, n)
+    return f"{100 * k / n:.1f} % [{100 * lo:.1f}, {100 * hi:.1f}]"

@@ -281,9 +281,10 @@ def test_eval_vision_takes_rows_without_a_count_and_reports_boxes_and_empty_room
     assert r.returncode == 0, r.stderr
     assert "finger count scored on 1" in r.stdout and "palm centre inside a true box  100.0 %" in r.stdout
     assert "box IoU" in r.stdout
+    assert "| 1 | 100.0 % [20.7, 100.0] |" in r.stdout  # one photo of a count: its rate and 95 % interval
     r = subprocess.run(run + ["--paint-out"], capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, r.stderr
-    assert "of 2 scenes without a hand, said 'no hand' on 2 (100.0 %)" in r.stdout
+    assert "of 2 scenes without a hand, said 'no hand' on 2 (100.0 %; 95 % interval [34.2, 100.0])" in r.stdout
 
 
 def test_a_portrait_photo_is_letterboxed_and_its_box_mapped_back():
