@@ -142,3 +142,19 @@ def test_the_detectors_far_photos_come_out_at_the_far_zoom(tmp_path):
     assert 0.29 < default.min() < 0.36 and 0.19 < far.min() < 0.24
     # the photos not shrunk are the same draws with either range
     assert np.sort(default[default > 0.8])[:5].tolist() == pytest.approx(np.sort(far[far > 0.8])[:5].tolist())
+
+
+def test_mined_weights_draw_the_hard_photos_and_rooms_more_often_and_none_leaves_the_draws_as_they_were():
+    from types import SimpleNamespace
+
+    from detector_data import Sampler, hard_weights
+
+    photo_w, room_w = hard_weights(np.array([0.9, 0.3, 0.6, 0.49]), np.array([0.1, 0.25, 0.24, 0.8]), 3.0)
+    np.testing.assert_array_equal(photo_w, [1, 4, 1, 4])  # peaks in the box under 0.5: unsure hands
+    np.testing.assert_array_equal(room_w, [1, 4, 1, 4])  # peaks from 0.25: rooms nearly taken for a hand
+    fake = SimpleNamespace(imgs=[None] * 4)
+    draws = np.bincount([Sampler._pick(fake, rng, photo_w) for rng in [np.random.default_rng(0)] for _ in range(4000)],
+                        minlength=4) / 4000
+    np.testing.assert_allclose(draws, photo_w / photo_w.sum(), atol=0.03)  # 0.1 / 0.4 / 0.1 / 0.4
+    a, b = np.random.default_rng(5), np.random.default_rng(5)
+    assert [Sampler._pick(fake, a, None) for _ in range(50)] == [int(b.integers(4)) for _ in range(50)]

@@ -255,9 +255,18 @@ class Sampler:
             self.empty.append(paint_out(small, b))
         self.hands = digit_hands(digits_root)
         self.mix = np.cumsum(mix) / np.sum(mix)
+        #: how often each training photo is drawn (its hands) and its room (as a background), relative;
+        #: None draws them evenly. Set by the training's hard-example mining (:func:`hard_weights`).
+        self.photo_weights: np.ndarray | None = None
+        self.room_weights: np.ndarray | None = None
+
+    def _pick(self, rng, weights: np.ndarray | None) -> int:
+        if weights is None:
+            return int(rng.integers(len(self.imgs)))
+        return int(np.searchsorted(np.cumsum(weights) / weights.sum(), rng.random(), side="right").clip(0, len(self.imgs) - 1))
 
     def _background(self, rng) -> np.ndarray:
-        i = int(rng.integers(len(self.imgs)))
+        i = self._pick(rng, self.room_weights)
         if rng.random() < 0.5:
             crop = _hand_free_crop(rng, self.imgs[i], self.boxes[i])
             if crop is not None:
@@ -269,7 +278,7 @@ class Sampler:
     def sample(self, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
         u = rng.random()
         if u < self.mix[0]:  # a real indoor photo
-            i = int(rng.integers(len(self.imgs)))
+            i = self._pick(rng, self.photo_weights)
             far = rng.random() < FAR_SHARE
             M = _affine(rng, CACHE_W, CACHE_H, self.far_zoom if far else (0.75, 1.35), TURN_SHARE)
             # composed over a hand-free room: a reflected border would repeat the hand unlabelled
@@ -293,6 +302,21 @@ class Sampler:
         else:  # no hand
             img, boxes = self._background(rng), np.zeros((0, 4), np.float32)
         return photometric(img, rng), boxes
+
+
+def hard_weights(photo_peaks: np.ndarray, room_peaks: np.ndarray, boost: float,
+                 photo_below: float = 0.5, room_from: float = 0.25) -> tuple[np.ndarray, np.ndarray]:
+    """Hard-example mining: draw weights ``1 + boost`` for the hard photos and rooms, 1 for the rest.
+
+    A photo is hard when the network's peak inside its hand boxes is under ``photo_below`` (a hand it
+    is unsure of: a dim fist); a room (the photo, hands painted out) when the peak anywhere is at least
+    ``room_from`` (a face or an arm it nearly takes for a hand).
+
+    >>> hard_weights(np.array([0.9, 0.3]), np.array([0.1, 0.6]), 3.0)
+    (array([1., 4.]), array([1., 4.]))
+    """
+    return (1.0 + boost * (np.asarray(photo_peaks) < photo_below),
+            1.0 + boost * (np.asarray(room_peaks) >= room_from))
 
 
 def targets(boxes: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

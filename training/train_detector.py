@@ -41,8 +41,8 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from detector_data import (FAR_ZOOM, H, W, Sampler, darker_boxes, far, inpaint_boxes, read_indoor,  # noqa: E402
-                           targets, turned)
+from detector_data import (FAR_ZOOM, H, W, Sampler, darker_boxes, far, hard_weights, inpaint_boxes,  # noqa: E402
+                           read_indoor, targets, turned)
 from detector_table import table_lines  # noqa: E402
 from pipeline.vision.detector import NO_HAND_BELOW, decode, letterbox, preprocess  # noqa: E402
 
@@ -94,8 +94,12 @@ def _batch_job(args):
     return batch(_SAMPLER, *args)
 
 
-def batch(sampler: Sampler, seed: int, step: int, size: int):
-    """Batch ``step``: its own generator seeded by ``(seed, step)``, so batches do not depend on the worker."""
+def batch(sampler: Sampler, seed: int, step: int, size: int, weights=(None, None)):
+    """Batch ``step``: its own generator seeded by ``(seed, step)``, so batches do not depend on the worker.
+
+    ``weights``: the sampler's ``(photo_weights, room_weights)`` for this batch (hard-example mining).
+    """
+    sampler.photo_weights, sampler.room_weights = weights
     rng = np.random.default_rng([seed, step])
     imgs, heats, regs, masks = [], [], [], []
     for _ in range(size):
@@ -220,17 +224,46 @@ def prepare(a: argparse.Namespace, name: str) -> tuple[Path, Path, list[dict], l
     return indoor, digits, train, val
 
 
-def prefetched(pool, job, steps: int, seed: int, size: int, depth: int = 8):
+def prefetched(pool, job, steps: int, seed: int, size: int, depth: int = 8, extra=None):
     """Batches ``0 .. steps-1`` drawn by ``pool`` at most ``depth`` ahead of the training.
 
     ``Pool.imap`` would draw them all as fast as it can and queue them: at 10 MB a batch, a
     sampler faster than the training filled 15 GB of shared memory and the machine ran out.
+    ``extra``: a callable whose result is passed to ``job`` after ``(seed, step, size)``, read when
+    the batch is asked for (the mined draw weights as they stand then).
     """
     ahead = collections.deque()
     for step in range(steps):
         while len(ahead) < depth and step + len(ahead) < steps:
-            ahead.append(pool.apply_async(job, ((seed, step + len(ahead), size),)))
+            args = (seed, step + len(ahead), size) + (() if extra is None else (extra(),))
+            ahead.append(pool.apply_async(job, (args,)))
         yield ahead.popleft().get()
+
+
+@torch.no_grad()
+def mined_peaks(model: nn.Module, sampler: Sampler, chunk: int = 64) -> tuple[np.ndarray, np.ndarray]:
+    """The network's peak inside each training photo's hand boxes, and anywhere in its painted-out room."""
+    model.eval()
+    gh, gw = H // 8, W // 8
+    photo, room = [], []
+    for lo in range(0, len(sampler.imgs), chunk):
+        idx = range(lo, min(lo + chunk, len(sampler.imgs)))
+        for images, out in ((sampler.imgs, photo), (sampler.empty, room)):
+            x = torch.from_numpy(np.concatenate([preprocess(images[i]) for i in idx]))
+            heat = model(x)[0][:, 0].numpy()
+            if out is room:
+                out.extend(heat.reshape(len(idx), -1).max(axis=1))
+                continue
+            for k, i in enumerate(idx):
+                sy, sx = gh / images[i].shape[0], gw / images[i].shape[1]
+                best = 0.0
+                for x0, y0, x1, y1 in sampler.boxes[i]:
+                    c0, r0 = int(x0 * sx), int(y0 * sy)
+                    c1, r1 = max(c0 + 1, int(np.ceil(x1 * sx))), max(r0 + 1, int(np.ceil(y1 * sy)))
+                    best = max(best, float(heat[k, r0:r1, c0:c1].max(initial=0.0)))
+                out.append(best)
+    model.train()
+    return np.array(photo), np.array(room)
 
 
 def finish(pool, a: argparse.Namespace, t0: float, model: nn.Module, stem: str) -> None:
@@ -249,7 +282,14 @@ def main() -> int:
                     help="the smallest zoom of the indoor photos shrunk into a larger room (a far hand)")
     ap.add_argument("--name", default="hand_detector",
                     help="the files written in --out: NAME.onnx, NAME_reference.npz (and /tmp/NAME_seedS.pt)")
+    ap.add_argument("--mine-every", type=int, default=0,
+                    help="hard-example mining: every K steps (0: none) draw the training photos whose hands the "
+                         "network is unsure of, and the rooms it nearly takes for hands, more often")
+    ap.add_argument("--mine-from", type=int, default=1000, help="the first step that mines")
+    ap.add_argument("--mine-boost", type=float, default=3.0, help="a hard photo or room is drawn 1 + B times as often")
     a = ap.parse_args()
+    if a.mine_every < 0 or a.mine_from < 1 or a.mine_boost < 0:
+        ap.error("--mine-every must be >= 0, --mine-from >= 1 and --mine-boost >= 0")
     if not 0 < a.far_least <= FAR_ZOOM[1]:
         ap.error(f"--far-least must lie in (0, {FAR_ZOOM[1]}], not {a.far_least}")
     if not re.fullmatch(r"[A-Za-z0-9_.-]+", a.name) or a.name.startswith("."):
@@ -272,9 +312,16 @@ def main() -> int:
     global _SAMPLER
     _SAMPLER = sampler
     pool = multiprocessing.get_context("fork").Pool(1)  # draws the next batches while this process trains
-    jobs = prefetched(pool, _batch_job, a.steps, a.seed, a.batch)
+    weights = [None, None]
+    jobs = prefetched(pool, _batch_job, a.steps, a.seed, a.batch,
+                      extra=(lambda: tuple(weights)) if a.mine_every else None)
     t0, run = time.time(), []
     for step, (x, heat, reg, msk) in enumerate(jobs):
+        if a.mine_every and step >= a.mine_from and (step - a.mine_from) % a.mine_every == 0:
+            photo, room = mined_peaks(model, sampler)
+            weights[:] = hard_weights(photo, room, a.mine_boost)
+            print(f"step {step:5d}  mined: {int(np.sum(photo < 0.5))} photos with hand peak < 0.5, "
+                  f"{int(np.sum(room >= 0.25))} rooms with peak >= 0.25 (of {len(photo)})", flush=True)
         p_heat, p_reg = model(x)
         l_heat = focal_loss(p_heat, heat)
         n = msk.sum().clamp(min=1)
