@@ -3,7 +3,7 @@
 Usage::
 
     python benchmarks/eval_vision.py DATASET_DIR [--limit K] [--out DIR] [--work-side N] [--method tutorial]
-        [--segmenter auto|learned|learned-colour|classical] [--no-count-network] [--sessions S1,S2] [--paint-out]
+        [--segmenter auto|learned|learned-colour|classical] [--no-count-network] [--sessions S1,S2] [--paint-out [--with-arms]]
 
 ``DATASET_DIR/labels.csv`` has columns ``file`` and ``finger_count`` (``none``:
 no hand in view; empty: not labelled, the photo then counts only for its
@@ -20,7 +20,10 @@ and the median time per image; writes ``DIR/vision_eval.csv``.
 
 ``--sessions`` keeps only those sessions (the held-out ones of the detector's
 training: ``55,996``); ``--paint-out`` paints every labelled box out of its
-photo (:func:`cv2.inpaint`, the hands-free rooms that measure "no hand");
+photo (:func:`cv2.inpaint`, the hands-free rooms that measure "no hand"), and with
+``--with-arms`` each box down to the photo's bottom edge too (:func:`arm_boxes`: the
+forearm below a raised hand goes with it, so what is left is a room, not an arm whose
+hand is smudged);
 ``--no-count-network`` leaves the learned path's count to the geometry (the count
 network does not run: the version before it, for comparison).
 """
@@ -109,6 +112,17 @@ def box_iou(a, b) -> float:
     return inter / max(1e-9, (a[2] - a[0]) * (a[3] - a[1]) + (b[2] - b[0]) * (b[3] - b[1]) - inter)
 
 
+def arm_boxes(boxes: np.ndarray, height: int) -> np.ndarray:
+    """``boxes`` (x0, y0, x1, y1) each reaching down to the bottom of a photo ``height`` pixels tall.
+
+    >>> arm_boxes(np.array([[10, 20, 50, 90]], np.float32), 480).tolist()
+    [[10.0, 20.0, 50.0, 480.0]]
+    """
+    out = np.array(boxes, np.float32).reshape(-1, 4).copy()
+    out[:, 3] = np.maximum(out[:, 3], height)
+    return out
+
+
 def truth_of(r: dict, painted: bool) -> int | None:
     """-1: no hand in view; 0-5: the count of a one-hand photo; None: not scored for the count."""
     fc = (r.get("finger_count") or "").strip()
@@ -133,7 +147,12 @@ def main() -> int:
                     help="the learned path without the finger-count network: the geometry's count")
     ap.add_argument("--sessions", default=None, help="comma-separated sessions to keep")
     ap.add_argument("--paint-out", action="store_true", help="paint the labelled boxes out: empty rooms")
+    ap.add_argument("--with-arms", action="store_true",
+                    help="with --paint-out: paint each box out down to the photo's bottom edge (the forearm too)")
     a = ap.parse_args()
+    if a.with_arms and not a.paint_out:
+        print("eval_vision: error: --with-arms needs --paint-out", file=sys.stderr)
+        return 2
     labels = a.dataset / "labels.csv"
     if not labels.is_file():
         print(f"eval_vision: error: {labels} not found", file=sys.stderr)
@@ -158,7 +177,11 @@ def main() -> int:
         path = a.dataset / r["file"]
         truth = truth_of(r, a.paint_out)
         boxes = [] if a.paint_out else r["boxes"]
-        src = inpaint_boxes(load_image(path), np.array(r["boxes"], np.float32)) if a.paint_out else path
+        src = path
+        if a.paint_out:
+            img = load_image(path)
+            painted = np.array(r["boxes"], np.float32)
+            src = inpaint_boxes(img, arm_boxes(painted, img.shape[0]) if a.with_arms else painted)
         t = time.perf_counter()
         try:
             if a.method == "tutorial":
