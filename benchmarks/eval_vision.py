@@ -3,7 +3,8 @@
 Usage::
 
     python benchmarks/eval_vision.py DATASET_DIR [--limit K] [--out DIR] [--work-side N] [--method tutorial]
-        [--segmenter auto|learned|learned-colour|classical] [--no-count-network] [--sessions S1,S2] [--paint-out [--with-arms]]
+        [--segmenter auto|learned|learned-colour|classical] [--no-count-network] [--sessions S1,S2]
+        [--paint-out [--with-arms]]
 
 ``DATASET_DIR/labels.csv`` has columns ``file`` and ``finger_count`` (``none``:
 no hand in view; empty: not labelled, the photo then counts only for its

@@ -6,7 +6,8 @@ from pathlib import Path
 
 import pytest
 
-spec = importlib.util.spec_from_file_location("tables", Path(__file__).resolve().parents[1] / "benchmarks" / "tables.py")
+TABLES = Path(__file__).resolve().parents[1] / "benchmarks" / "tables.py"
+spec = importlib.util.spec_from_file_location("tables", TABLES)
 tables = importlib.util.module_from_spec(spec)
 spec.loader.exec_module(tables)
 

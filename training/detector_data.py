@@ -263,7 +263,8 @@ class Sampler:
     def _pick(self, rng, weights: np.ndarray | None) -> int:
         if weights is None:
             return int(rng.integers(len(self.imgs)))
-        return int(np.searchsorted(np.cumsum(weights) / weights.sum(), rng.random(), side="right").clip(0, len(self.imgs) - 1))
+        i = np.searchsorted(np.cumsum(weights) / weights.sum(), rng.random(), side="right")
+        return int(min(i, len(self.imgs) - 1))
 
     def _background(self, rng) -> np.ndarray:
         i = self._pick(rng, self.room_weights)
