@@ -22,7 +22,7 @@ and the median time per image; writes ``DIR/vision_eval.csv``.
 ``--sessions`` keeps only those sessions (the held-out ones of the detector's
 training: ``55,996``); ``--paint-out`` paints every labelled box out of its
 photo (:func:`cv2.inpaint`, the hands-free rooms that measure "no hand"), and with
-``--with-arms`` each box down to the photo's bottom edge too (:func:`arm_boxes`: the
+``--with-arms`` each box down to the photo's bottom edge too (``detector_data.arm_boxes``: the
 forearm below a raised hand goes with it, so what is left is a room, not an arm whose
 hand is smudged);
 ``--no-count-network`` leaves the learned path's count to the geometry (the count
@@ -65,7 +65,7 @@ from tutorial_counter import count_fingers  # noqa: E402
 from tables import rate, write_csv  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "training"))
-from detector_data import inpaint_boxes  # noqa: E402
+from detector_data import arm_boxes, inpaint_boxes  # noqa: E402
 
 # dataset gesture names -> our preshape labels (only those that are the same hand shape)
 GESTURE_TO_PRESHAPE = {"O_ring": "O_ring", "point": "point", "V": "V", "four": "four", "open_palm": "open_palm",
@@ -111,17 +111,6 @@ def box_iou(a, b) -> float:
     iy = max(0.0, min(a[3], b[3]) - max(a[1], b[1]))
     inter = ix * iy
     return inter / max(1e-9, (a[2] - a[0]) * (a[3] - a[1]) + (b[2] - b[0]) * (b[3] - b[1]) - inter)
-
-
-def arm_boxes(boxes: np.ndarray, height: int) -> np.ndarray:
-    """``boxes`` (x0, y0, x1, y1) each reaching down to the bottom of a photo ``height`` pixels tall.
-
-    >>> arm_boxes(np.array([[10, 20, 50, 90]], np.float32), 480).tolist()
-    [[10.0, 20.0, 50.0, 480.0]]
-    """
-    out = np.array(boxes, np.float32).reshape(-1, 4).copy()
-    out[:, 3] = np.maximum(out[:, 3], height)
-    return out
 
 
 def truth_of(r: dict, painted: bool) -> int | None:

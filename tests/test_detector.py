@@ -289,26 +289,6 @@ def test_eval_vision_takes_rows_without_a_count_and_reports_boxes_and_empty_room
     assert r.returncode == 2 and r.stderr.strip() == "eval_vision: error: --with-arms needs --paint-out"
 
 
-def test_rooms_with_arms_are_painted_from_each_box_down_to_the_bottom_edge():
-    import importlib.util
-    import sys
-
-    sys.path[:0] = [str(ROOT / "training"), str(ROOT / "benchmarks")]  # as the script has them
-    from detector_data import inpaint_boxes
-
-    spec = importlib.util.spec_from_file_location("eval_vision", ROOT / "benchmarks" / "eval_vision.py")
-    ev = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(ev)
-    img = np.full((240, 320, 3), 200, np.uint8)
-    img[150:, 100:140] = (60, 30, 20)  # a dark forearm from the bottom edge up to the hand
-    img[100:150, 90:150] = (60, 30, 20)  # the hand, its box labelled
-    box = np.array([[90, 100, 150, 150]], np.float32)
-    np.testing.assert_array_equal(ev.arm_boxes(box, 240), [[90, 100, 150, 240]])
-    hand_only, with_arm = inpaint_boxes(img, box), inpaint_boxes(img, ev.arm_boxes(box, 240))
-    assert hand_only[200:, 110:130].mean() < 80  # the arm is left standing without its hand ...
-    assert abs(float(with_arm[200:, 110:130].mean()) - 200) < 10  # ... and painted out with it
-
-
 def test_a_portrait_photo_is_letterboxed_and_its_box_mapped_back():
     from pipeline.vision.detector import letterbox
 

@@ -71,3 +71,13 @@ def test_a_log_without_the_table_is_a_one_line_error_and_a_hostile_name_stays_in
     assert r.returncode == 0
     head = r.stdout.splitlines()[0]
     assert head == "| row | a\\|b c.log | mean | sd | range |"  # the bar escaped, the tab a space
+
+
+def test_the_rooms_without_their_arms_are_a_fourth_column_read_back_where_a_log_has_it():
+    rows = [("55", 0, True, 0.9, 0.95), ("55", 1, True, 0.6, 0.35)]
+    lines = table_lines(rows, [0.05, 0.45], {}, {}, 0.4, armless_scores=[0.05, 0.3])
+    assert lines[-2] == "    | 0.40 | 50.0 % | 50.0 % | 100.0 % |"  # the arm (0.45) goes with its hand (0.3)
+    t = read_table("\n".join(lines))
+    assert t["'no hand' on rooms at 0.40, %"] == 50.0 and t["'no hand' on rooms without arms at 0.40, %"] == 100.0
+    assert t["'no hand' on rooms without arms at 0.25, %"] == 50.0
+    assert not any("without arms" in k for k in read_table("\n".join(table_lines(rows, [0.05, 0.45], {}, {}, 0.4))))

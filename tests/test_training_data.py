@@ -158,3 +158,16 @@ def test_mined_weights_draw_the_hard_photos_and_rooms_more_often_and_none_leaves
     np.testing.assert_allclose(draws, photo_w / photo_w.sum(), atol=0.03)  # 0.1 / 0.4 / 0.1 / 0.4
     a, b = np.random.default_rng(5), np.random.default_rng(5)
     assert [Sampler._pick(fake, a, None) for _ in range(50)] == [int(b.integers(4)) for _ in range(50)]
+
+
+def test_rooms_with_arms_are_painted_from_each_box_down_to_the_bottom_edge():
+    from detector_data import arm_boxes, inpaint_boxes
+
+    img = np.full((240, 320, 3), 200, np.uint8)
+    img[150:, 100:140] = (60, 30, 20)  # a dark forearm from the bottom edge up to the hand
+    img[100:150, 90:150] = (60, 30, 20)  # the hand, its box labelled
+    box = np.array([[90, 100, 150, 150]], np.float32)
+    np.testing.assert_array_equal(arm_boxes(box, 240), [[90, 100, 150, 240]])
+    hand_only, with_arm = inpaint_boxes(img, box), inpaint_boxes(img, arm_boxes(box, 240))
+    assert hand_only[200:, 110:130].mean() < 80  # the arm is left standing without its hand ...
+    assert abs(float(with_arm[200:, 110:130].mean()) - 200) < 10  # ... and painted out with it

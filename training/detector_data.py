@@ -81,6 +81,20 @@ def inpaint_boxes(img: np.ndarray, boxes: np.ndarray, grow: float = 0.15) -> np.
     return np.where(big, filled, img)
 
 
+def arm_boxes(boxes: np.ndarray, height: int) -> np.ndarray:
+    """``boxes`` (x0, y0, x1, y1) each reaching down to the bottom of a photo ``height`` pixels tall.
+
+    Painted out with :func:`inpaint_boxes`, a raised forearm goes with its hand: what is left is a
+    room, not an arm whose hand is smudged.
+
+    >>> arm_boxes(np.array([[10, 20, 50, 90]], np.float32), 480).tolist()
+    [[10.0, 20.0, 50.0, 480.0]]
+    """
+    out = np.array(boxes, np.float32).reshape(-1, 4).copy()
+    out[:, 3] = np.maximum(out[:, 3], height)
+    return out
+
+
 def digit_hands(root: Path, every: int = 2) -> list[tuple[np.ndarray, np.ndarray]]:
     """``(rgb, alpha)`` cut-outs of every ``every``-th plain photo (mask by the classical stage, wrist kept)."""
     return [(rgb, alpha) for rgb, alpha, _ in counted_digit_hands(root, every)]

@@ -29,7 +29,7 @@ THRESHOLDS = (0.1, 0.15, 0.2, 0.25, 0.3, 0.4, 0.5)
 
 
 def table_lines(rows: list[tuple[str, int, bool, float, float]], empty_scores, variants: dict[str, list[bool]],
-                what: dict[str, str], no_hand_below: float) -> list[str]:
+                what: dict[str, str], no_hand_below: float, armless_scores=None) -> list[str]:
     """The held-out table's lines.
 
     Parameters
@@ -44,6 +44,9 @@ def table_lines(rows: list[tuple[str, int, bool, float, float]], empty_scores, v
         The words for each key of ``variants`` ("a quarter turn clockwise").
     no_hand_below : float
         The detector's 'no hand' threshold (:data:`pipeline.vision.detector.NO_HAND_BELOW`).
+    armless_scores : array_like, optional
+        The peak on each photo with its hands and their forearms painted out
+        (:func:`detector_data.arm_boxes`): a fourth column of the threshold table.
 
     Examples
     --------
@@ -72,10 +75,12 @@ def table_lines(rows: list[tuple[str, int, bool, float, float]], empty_scores, v
     for kind, words in what.items():
         out.append(f"  the photo {words}: centre in box and peak >= {no_hand_below}: "
                    f"{100 * np.mean(variants[kind]):.1f} %")
+    armless = None if armless_scores is None else np.asarray(armless_scores, float)
     out.append("  'no hand' threshold on the peak: | t | false 'no hand' on hand photos "
-               "| 'no hand' on painted-out rooms |")
+               "| 'no hand' on painted-out rooms |" + ("" if armless is None else " ... arms painted out too |"))
     for t in THRESHOLDS:
-        out.append(f"    | {t:.2f} | {100 * (score < t).mean():.1f} % | {100 * (empty < t).mean():.1f} % |")
+        out.append(f"    | {t:.2f} | {100 * (score < t).mean():.1f} % | {100 * (empty < t).mean():.1f} % |"
+                   + ("" if armless is None else f" {100 * (armless < t).mean():.1f} % |"))
     return out
 
 
@@ -99,9 +104,11 @@ def read_table(text: str) -> dict[str, float]:
         out[f"{g.group(1)}: centre in box, %"], out[f"{g.group(1)}: mean IoU"] = float(g.group(2)), float(g.group(3))
     for g in re.finditer(r"the photo (.+?): centre in box and peak >= [\d.]+: ([\d.]+) %", text):
         out[g.group(1)] = float(g.group(2))
-    for g in re.finditer(r"\| (\d\.\d\d) \| ([\d.]+) % \| ([\d.]+) % \|", text):
+    for g in re.finditer(r"\| (\d\.\d\d) \| ([\d.]+) % \| ([\d.]+) % \|(?: ([\d.]+) % \|)?", text):
         out[f"false 'no hand' at {g.group(1)}, %"] = float(g.group(2))
         out[f"'no hand' on rooms at {g.group(1)}, %"] = float(g.group(3))
+        if g.group(4) is not None:
+            out[f"'no hand' on rooms without arms at {g.group(1)}, %"] = float(g.group(4))
     return out
 
 

@@ -41,12 +41,14 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from detector_data import (FAR_ZOOM, H, W, Sampler, darker_boxes, far, hard_weights, inpaint_boxes,  # noqa: E402
-                           read_indoor, targets, turned)
+from detector_data import (FAR_ZOOM, H, W, Sampler, arm_boxes, darker_boxes, far, hard_weights,  # noqa: E402
+                           inpaint_boxes, read_indoor, targets, turned)
 from detector_table import table_lines  # noqa: E402
 from pipeline.vision.detector import NO_HAND_BELOW, decode, letterbox, preprocess  # noqa: E402
 
 REFERENCE_PHOTO = ROOT / "data" / "hands" / "asl_5_open_palm.jpg"
+#: The fewest training steps the scripts take (:func:`prepare`).
+LEAST_STEPS = 40
 
 
 def dws(cin: int, cout: int, stride: int = 1, dilation: int = 1) -> nn.Sequential:
@@ -130,11 +132,12 @@ VARIANTS = {
 def validate(model: nn.Module, root: Path, recs: list[dict]) -> None:
     """Print the held-out table: centre in a true box, box IoU, per count and session; 'no hand' rates."""
     model.eval()
-    rows, empty_scores, variants = [], [], defaultdict(list)
+    rows, empty_scores, armless_scores, variants = [], [], [], defaultdict(list)
     for r in recs:
         img = cv2.cvtColor(cv2.imread(str(root / r["file"])), cv2.COLOR_BGR2RGB)
         hh, ww = img.shape[:2]
-        for kind, im in (("hand", img), ("empty", inpaint_boxes(img, r["boxes"])), ("turned", None), ("far", None),
+        for kind, im in (("hand", img), ("empty", inpaint_boxes(img, r["boxes"])),
+                         ("armless", inpaint_boxes(img, arm_boxes(r["boxes"], hh))), ("turned", None), ("far", None),
                          ("darker", None)):
             boxes = r["boxes"]
             if kind in VARIANTS:
@@ -143,8 +146,8 @@ def validate(model: nn.Module, root: Path, recs: list[dict]) -> None:
                 boxes = boxes + np.array([ox, oy, ox, oy], np.float32)
             heat, reg = model(torch.from_numpy(preprocess(im)))
             d = decode(heat[0, 0].numpy(), reg[0].numpy(), im.shape[1], im.shape[0])
-            if kind == "empty":
-                empty_scores.append(d.score)
+            if kind in ("empty", "armless"):
+                (empty_scores if kind == "empty" else armless_scores).append(d.score)
                 continue
             if kind != "hand":
                 variants[kind].append(any(b[0] <= d.centre[0] <= b[2] and b[1] <= d.centre[1] <= b[3] for b in boxes)
@@ -154,7 +157,7 @@ def validate(model: nn.Module, root: Path, recs: list[dict]) -> None:
             iou = max(box_iou(d.box, b) for b in r["boxes"])
             rows.append((r["session"], r["counts"][0] if len(r["counts"]) == 1 else -1, inside, iou, d.score))
     what = {kind: words for kind, (_, words) in VARIANTS.items()}
-    print("\n".join(table_lines(rows, empty_scores, variants, what, NO_HAND_BELOW)))
+    print("\n".join(table_lines(rows, empty_scores, variants, what, NO_HAND_BELOW, armless_scores)))
     model.train()
 
 
@@ -209,7 +212,14 @@ def arguments(description: str, steps: int, batch: int, mix: str, mix_help: str)
 
 
 def prepare(a: argparse.Namespace, name: str) -> tuple[Path, Path, list[dict], list[dict]] | None:
-    """Check the data, seed torch, one torch thread; ``(indoor, digits, train, held-out records)``, None if no data."""
+    """Check the data, seed torch, one torch thread; ``(indoor, digits, train, held-out records)``, None if no data.
+
+    Also None (said in one line) for fewer than :data:`LEAST_STEPS` steps: the one-cycle schedule's
+    warm-up, 5 % of them, must span a step (20 steps divided by zero inside torch).
+    """
+    if a.steps < LEAST_STEPS:
+        print(f"{name}: error: --steps must be at least {LEAST_STEPS}, not {a.steps}", file=sys.stderr)
+        return None
     indoor, digits = a.data / "hands-indoor", a.data / "sign-language-digits"
     if not (indoor / "labels.csv").is_file() or not (digits / "labels.csv").is_file():
         print(f"{name}: error: {indoor} or {digits} has no labels.csv", file=sys.stderr)
