@@ -41,8 +41,8 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from detector_data import (FAR_ZOOM, H, W, Sampler, arm_boxes, darker_boxes, far, hard_weights,  # noqa: E402
-                           inpaint_boxes, read_indoor, targets, turned)
+from detector_data import (FAR_ZOOM, STRIDE, H, W, Sampler, arm_boxes, darker_boxes, far,  # noqa: E402
+                           hard_weights, inpaint_boxes, read_indoor, targets, turned)
 from detector_table import table_lines  # noqa: E402
 from pipeline.vision.detector import NO_HAND_BELOW, decode, letterbox, preprocess  # noqa: E402
 
@@ -132,7 +132,7 @@ VARIANTS = {
 def validate(model: nn.Module, root: Path, recs: list[dict]) -> None:
     """Print the held-out table: centre in a true box, box IoU, per count and session; 'no hand' rates."""
     model.eval()
-    rows, empty_scores, armless_scores, variants = [], [], [], defaultdict(list)
+    rows, rooms, variants = [], {"empty": [], "armless": []}, defaultdict(list)
     for r in recs:
         img = cv2.cvtColor(cv2.imread(str(root / r["file"])), cv2.COLOR_BGR2RGB)
         hh, ww = img.shape[:2]
@@ -146,8 +146,8 @@ def validate(model: nn.Module, root: Path, recs: list[dict]) -> None:
                 boxes = boxes + np.array([ox, oy, ox, oy], np.float32)
             heat, reg = model(torch.from_numpy(preprocess(im)))
             d = decode(heat[0, 0].numpy(), reg[0].numpy(), im.shape[1], im.shape[0])
-            if kind in ("empty", "armless"):
-                (empty_scores if kind == "empty" else armless_scores).append(d.score)
+            if kind in rooms:
+                rooms[kind].append(d.score)
                 continue
             if kind != "hand":
                 variants[kind].append(any(b[0] <= d.centre[0] <= b[2] and b[1] <= d.centre[1] <= b[3] for b in boxes)
@@ -157,7 +157,7 @@ def validate(model: nn.Module, root: Path, recs: list[dict]) -> None:
             iou = max(box_iou(d.box, b) for b in r["boxes"])
             rows.append((r["session"], r["counts"][0] if len(r["counts"]) == 1 else -1, inside, iou, d.score))
     what = {kind: words for kind, (_, words) in VARIANTS.items()}
-    print("\n".join(table_lines(rows, empty_scores, variants, what, NO_HAND_BELOW, armless_scores)))
+    print("\n".join(table_lines(rows, rooms["empty"], variants, what, NO_HAND_BELOW, rooms["armless"])))
     model.train()
 
 
@@ -254,7 +254,7 @@ def prefetched(pool, job, steps: int, seed: int, size: int, depth: int = 8, extr
 def mined_peaks(model: nn.Module, sampler: Sampler, chunk: int = 64) -> tuple[np.ndarray, np.ndarray]:
     """The network's peak inside each training photo's hand boxes, and anywhere in its painted-out room."""
     model.eval()
-    gh, gw = H // 8, W // 8
+    gh, gw = H // STRIDE, W // STRIDE
     photo, room = [], []
     for lo in range(0, len(sampler.imgs), chunk):
         idx = range(lo, min(lo + chunk, len(sampler.imgs)))
