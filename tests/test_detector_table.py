@@ -4,12 +4,18 @@ import subprocess
 import sys
 from pathlib import Path
 
+import cv2
+import numpy as np
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "training"))
 
-from detector_table import read_table, spread, table_lines  # noqa: E402
+from detector_data import arm_boxes, inpaint_boxes  # noqa: E402
+from detector_table import box_iou, read_table, spread, table_lines  # noqa: E402
+from hands import INDOOR, indoor_folder  # noqa: E402
+
+from pipeline.vision.detector import MODEL_PATH, Detector  # noqa: E402
 
 WHAT = {"turned": "a quarter turn clockwise", "far": "at 1/2.5 of its size in its own room"}
 
@@ -81,3 +87,56 @@ def test_the_rooms_without_their_arms_are_a_fourth_column_read_back_where_a_log_
     assert t["'no hand' on rooms at 0.40, %"] == 50.0 and t["'no hand' on rooms without arms at 0.40, %"] == 100.0
     assert t["'no hand' on rooms without arms at 0.25, %"] == 50.0
     assert not any("without arms" in k for k in read_table("\n".join(table_lines(rows, [0.05, 0.45], {}, {}, 0.4))))
+
+
+def test_a_network_file_gets_the_table_the_runtime_detector_gives_on_the_same_photos(tmp_path):
+    (tmp_path / "hands-indoor").mkdir()
+    indoor_folder(tmp_path / "hands-indoor")
+    script = ROOT / "training" / "detector_table.py"
+    r = subprocess.run([sys.executable, str(script), str(MODEL_PATH), "--data", str(tmp_path), "--val-sessions", "s"],
+                       capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.startswith("held-out sessions: 2 photos")  # one network: its table as the training prints it
+    t = read_table(r.stdout)
+    det, inside, ious, rooms, armless = Detector(MODEL_PATH), [], [], [], []
+    for name, (_, box) in INDOOR.items():
+        rgb = cv2.cvtColor(cv2.imread(str(tmp_path / "hands-indoor" / "images" / name)), cv2.COLOR_BGR2RGB)
+        d = det.detect(rgb)
+        inside.append(box[0] <= d.centre[0] <= box[2] and box[1] <= d.centre[1] <= box[3])
+        ious.append(box_iou(d.box, box))
+        boxes = np.array([box], np.float32)
+        rooms.append(det.detect(inpaint_boxes(rgb, boxes)).score)
+        armless.append(det.detect(inpaint_boxes(rgb, arm_boxes(boxes, rgb.shape[0]))).score)
+    assert t["centre inside a true box, %"] == pytest.approx(100 * np.mean(inside), abs=0.05)
+    assert t["mean box IoU"] == pytest.approx(np.mean(ious), abs=5e-4) and 0.5 < t["mean box IoU"] < 1
+    assert t["count 3: mean IoU"] == pytest.approx(ious[0], abs=5e-4)  # the brick wall's three fingers
+    for th in (0.2, 0.3, 0.4, 0.5):
+        assert t[f"'no hand' on rooms at {th:.2f}, %"] == pytest.approx(100 * np.mean(np.array(rooms) < th), abs=0.05)
+        assert t[f"'no hand' on rooms without arms at {th:.2f}, %"] == pytest.approx(
+            100 * np.mean(np.array(armless) < th), abs=0.05)
+    assert {"a quarter turn clockwise", "at 1/2.5 of its size in its own room"} <= set(t)
+    # two sources: side by side, the network's column the same numbers
+    log = tmp_path / "run.log"
+    log.write_text("trained\n" + r.stdout)
+    r2 = subprocess.run([sys.executable, str(script), str(log), str(MODEL_PATH), "--data", str(tmp_path),
+                         "--val-sessions", "s"], capture_output=True, text=True)
+    assert r2.returncode == 0 and r2.stdout.startswith("| row | run.log | hand_detector.onnx | mean | sd | range |")
+    iou_row = next(x for x in r2.stdout.splitlines() if x.startswith("| mean box IoU |"))
+    assert iou_row.split(" | ")[1] == iou_row.split(" | ")[2] == f"{t['mean box IoU']:g}"
+
+
+def test_a_network_file_that_cannot_be_run_is_a_one_line_error(tmp_path):
+    script = ROOT / "training" / "detector_table.py"
+    junk = tmp_path / "junk.onnx"
+    junk.write_bytes(b"not a network")
+    (tmp_path / "hands-indoor").mkdir()
+    indoor_folder(tmp_path / "hands-indoor")
+    for args, words in (([str(junk)], "cannot read it as an ONNX network"),
+                        ([str(tmp_path / "gone.onnx")], "no such file"),
+                        ([str(MODEL_PATH.with_name("hand_mask.onnx"))], "not the hand detector's network"),
+                        ([str(MODEL_PATH), "--data", str(tmp_path / "nowhere")], "has no labels.csv"),
+                        ([str(MODEL_PATH), "--val-sessions", "x"], "no photo of the sessions x")):
+        data = [] if "--data" in args else ["--data", str(tmp_path)]
+        r = subprocess.run([sys.executable, str(script), *args, *data], capture_output=True, text=True)
+        assert r.returncode == 2 and r.stdout == "" and "Traceback" not in r.stderr, r.stderr
+        assert r.stderr.strip().count("\n") == 0 and words in r.stderr

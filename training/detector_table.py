@@ -2,30 +2,117 @@
 
 Usage (no torch needed)::
 
-    python training/detector_table.py LOG [LOG ...]
+    python training/detector_table.py LOG_OR_ONNX [LOG_OR_ONNX ...] [--data DIR] [--val-sessions 55,996]
 
-Each ``LOG`` is what one ``train_detector.py`` run printed (``... > LOG 2>&1``). The script prints one
-markdown row per line of the held-out table (centre in a true box, box IoU, per count and session, the
-changed photos, the 'no hand' thresholds), a column per log, then their mean, standard deviation and
-range: how far the table moves from one training to the next (seeds, environments). The detector's
-model card quotes it for four seeds.
+Each ``LOG`` is what one ``train_detector.py`` run printed (``... > LOG 2>&1``). Each ``.onnx`` file is a
+trained network (``data/models/hand_detector.onnx``): it is run through ``cv2.dnn`` on the held-out
+sessions of ``DIR/hands-indoor`` (default ``../shared/data/hands``), and its table is the one the training
+script printed for it (the same photos, changes and code), so the committed weights' card can be
+checked without torch or a training. One argument prints its table as the training does; several give
+one markdown row per line of the held-out table (centre in a true box, box IoU, per count and session,
+the changed photos, the 'no hand' thresholds), a column per log or network, then their mean, standard
+deviation and range: how far the table moves from one training to the next (seeds, environments). The
+detector's model card quotes it for four seeds.
 
-:func:`table_lines` writes the table, :func:`read_table` reads it back, :func:`spread` sets logs side by
-side. A log without the table gets a one-line error and exit status 2.
+:func:`held_out_lines` computes the table for a network, :func:`table_lines` writes it,
+:func:`read_table` reads it back, :func:`spread` sets logs side by side. A log without the table, a file
+``cv2.dnn`` cannot read or a folder without the photos gets a one-line error and exit status 2.
 """
 
 from __future__ import annotations
 
+import argparse
 import re
 import statistics
 import sys
 from collections import defaultdict
+from collections.abc import Callable
 from pathlib import Path
 
+import cv2
 import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from detector_data import arm_boxes, darker_boxes, far, inpaint_boxes, read_indoor, turned  # noqa: E402
+from pipeline.vision.detector import (INPUT_H, INPUT_W, NO_HAND_BELOW, STRIDE, decode, letterbox,  # noqa: E402
+                                      preprocess)
 
 #: The 'no hand' thresholds the table lists.
 THRESHOLDS = (0.1, 0.15, 0.2, 0.25, 0.3, 0.4, 0.5)
+#: The held-out photos changed as other cameras and people would change them: key -> (change, words).
+VARIANTS = {
+    "turned": (turned, "a quarter turn clockwise"),
+    "far": (far, "at 1/2.5 of its size in its own room"),
+    "darker": (darker_boxes, "with its hand boxes darkened (Lab lightness x 0.5)"),
+}
+
+Forward = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]
+
+
+def held_out_lines(forward: Forward, root: Path, recs: list[dict], no_hand_below: float = NO_HAND_BELOW) -> list[str]:
+    """The held-out table (:func:`table_lines`) of a network on the photos of ``recs``.
+
+    Parameters
+    ----------
+    forward : callable
+        ``forward(blob) -> (heat (1, 1, gh, gw), reg (1, 4, gh, gw))`` as numpy arrays, for a blob made
+        by :func:`pipeline.vision.detector.preprocess` (torch's model during training, ``cv2.dnn`` after).
+    root : Path
+        The ``hands-indoor`` folder.
+    recs : list of dict
+        :func:`detector_data.read_indoor`'s records of the held-out photos.
+    no_hand_below : float
+        The peak under which a changed photo's find does not count.
+
+    Each photo is scored as taken (centre in a true box, box IoU, peak), with its hand boxes painted
+    out (the peak: a room), with its boxes and forearms painted out, and changed by each of
+    :data:`VARIANTS` (centre in a true box with a peak of ``no_hand_below``).
+    """
+    rows, rooms, variants = [], {"empty": [], "armless": []}, defaultdict(list)
+    for r in recs:
+        img = cv2.imread(str(root / r["file"]))
+        if img is None:
+            raise ValueError(f"cannot read {root / r['file']}")
+        img = cv2.cvtColor(img, cv2.COLOR_BGR2RGB)
+        hh = img.shape[0]
+        for kind, im in (("hand", img), ("empty", inpaint_boxes(img, r["boxes"])),
+                         ("armless", inpaint_boxes(img, arm_boxes(r["boxes"], hh))), ("turned", None), ("far", None),
+                         ("darker", None)):
+            boxes = r["boxes"]
+            if kind in VARIANTS:
+                im, boxes = VARIANTS[kind][0](img, r["boxes"])
+                im, (ox, oy) = letterbox(im)  # a portrait photo is padded to 4:3, as Detector.detect does
+                boxes = boxes + np.array([ox, oy, ox, oy], np.float32)
+            heat, reg = forward(preprocess(im))
+            d = decode(heat[0, 0], reg[0], im.shape[1], im.shape[0])
+            if kind in rooms:
+                rooms[kind].append(d.score)
+                continue
+            if kind != "hand":
+                variants[kind].append(any(b[0] <= d.centre[0] <= b[2] and b[1] <= d.centre[1] <= b[3] for b in boxes)
+                                      and d.score >= no_hand_below)
+                continue
+            inside = any(b[0] <= d.centre[0] <= b[2] and b[1] <= d.centre[1] <= b[3] for b in r["boxes"])
+            iou = max(box_iou(d.box, b) for b in r["boxes"])
+            rows.append((r["session"], r["counts"][0] if len(r["counts"]) == 1 else -1, inside, iou, d.score))
+    what = {kind: words for kind, (_, words) in VARIANTS.items()}
+    return table_lines(rows, rooms["empty"], variants, what, no_hand_below, rooms["armless"])
+
+
+def box_iou(a, b) -> float:
+    """Intersection over union of two ``(x0, y0, x1, y1)`` boxes.
+
+    Examples
+    --------
+    >>> round(box_iou((0, 0, 2, 2), (1, 0, 3, 2)), 3)
+    0.333
+    """
+    ix = max(0.0, min(a[2], b[2]) - max(a[0], b[0]))
+    iy = max(0.0, min(a[3], b[3]) - max(a[1], b[1]))
+    inter = ix * iy
+    return inter / max(1e-9, (a[2] - a[0]) * (a[3] - a[1]) + (b[2] - b[0]) * (b[3] - b[1]) - inter)
 
 
 def table_lines(rows: list[tuple[str, int, bool, float, float]], empty_scores, variants: dict[str, list[bool]],
@@ -134,21 +221,66 @@ def _cell(name: str) -> str:
     return "".join(" " if ord(c) < 32 or ord(c) == 127 else c for c in name).replace("|", "\\|")
 
 
-def main(argv: list[str] | None = None) -> int:
-    args = sys.argv[1:] if argv is None else argv
-    if not args or any(a.startswith("-") for a in args):
-        print("usage: python training/detector_table.py LOG [LOG ...]", file=sys.stderr)
-        return 2
-    tables = []
-    for a in args:
-        try:
-            tables.append(read_table(Path(a).read_text(errors="replace")))
-        except (OSError, ValueError) as e:
-            print(f"detector_table: error: {_cell(a)}: {getattr(e, 'strerror', None) or e}", file=sys.stderr)
-            return 2
-    print("\n".join(spread(tables, [Path(a).name for a in args])))
-    return 0
+def onnx_lines(path: Path, data: Path, sessions: set[str]) -> list[str]:
+    """The held-out table of the network in ``path`` (an ONNX file) run through ``cv2.dnn``.
 
+    Raises ``ValueError`` when ``cv2.dnn`` cannot read ``path`` or ``data`` holds no held-out photos.
+    """
+    try:
+        net = cv2.dnn.readNetFromONNX(str(path))
+    except cv2.error as e:
+        raise ValueError(f"cv2.dnn cannot read it as an ONNX network ({_cell(e.err or str(e))[:200]})") from None
+    cv2.setNumThreads(1)
+
+    def forward(blob):
+        net.setInput(blob)
+        return tuple(net.forward(["heatmap", "regress"]))
+
+    gh, gw = INPUT_H // STRIDE, INPUT_W // STRIDE
+    try:
+        heat, reg = forward(np.zeros((1, 3, INPUT_H, INPUT_W), np.float32))
+    except cv2.error as e:
+        raise ValueError(f"not the hand detector's network ({_cell(e.err or str(e))[:200]})") from None
+    if heat.shape != (1, 1, gh, gw) or reg.shape != (1, 4, gh, gw):
+        raise ValueError(f"not the hand detector's network (outputs {heat.shape}, {reg.shape}, "
+                         f"not (1, 1, {gh}, {gw}), (1, 4, {gh}, {gw}))")
+    labels = data / "hands-indoor" / "labels.csv"
+    if not labels.is_file():
+        raise ValueError(f"{data / 'hands-indoor'} has no labels.csv")
+    recs = [r for r in read_indoor(labels.parent) if r["session"] in sessions]
+    if not recs:
+        raise ValueError(f"no photo of the sessions {','.join(sorted(sessions))} in {labels}")
+    return held_out_lines(forward, labels.parent, recs)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="detector_table.py", description=__doc__.split("\n")[0])
+    ap.add_argument("sources", nargs="+", metavar="LOG_OR_ONNX",
+                    help="a training log, or an .onnx network to run on the held-out sessions")
+    ap.add_argument("--data", type=Path, default=ROOT.parent / "shared" / "data" / "hands",
+                    help="the folder holding hands-indoor (for .onnx networks)")
+    ap.add_argument("--val-sessions", default="55,996", help="the held-out sessions (for .onnx networks)")
+    a = ap.parse_args(argv)
+    sessions = set(a.val_sessions.split(","))
+    tables, texts = [], []
+    for src in a.sources:
+        try:
+            if src.lower().endswith(".onnx"):
+                if not Path(src).is_file():
+                    raise ValueError("no such file")
+                text = "\n".join(onnx_lines(Path(src), a.data, sessions))
+            else:
+                text = Path(src).read_text(errors="replace")
+            tables.append(read_table(text))
+            texts.append(text)
+        except (OSError, ValueError) as e:
+            print(f"detector_table: error: {_cell(src)}: {getattr(e, 'strerror', None) or e}", file=sys.stderr)
+            return 2
+    if len(texts) == 1 and a.sources[0].lower().endswith(".onnx"):
+        print(texts[0].strip("\n"))
+    else:
+        print("\n".join(spread(tables, [Path(src).name for src in a.sources])))
+    return 0
 
 if __name__ == "__main__":
     sys.exit(main())

@@ -14,7 +14,8 @@ backgrounds. Writes ``data/models/NAME.onnx`` (``--name``, default
 (a bundled photo at the network's input and the outputs torch gave for it, which
 the tests compare ``cv2.dnn``'s against) and prints the validation table on the
 held-out sessions (``training/detector_table.py LOG ...`` reads it back from saved logs and sets
-several side by side, with mean, sd and range). Seeded: the same seed, steps and thread count give the same
+several side by side, with mean, sd and range; ``detector_table.py NAME.onnx`` prints it again from the
+written file, no torch needed). Seeded: the same seed, steps and thread count give the same
 weights in the same environment (in the project's 23rd session, in another
 environment than the 16th session's, the same command gave other weights:
 docs/MEASURED.md).
@@ -28,7 +29,6 @@ import multiprocessing
 import re
 import sys
 import time
-from collections import defaultdict
 from pathlib import Path
 
 import cv2
@@ -41,10 +41,9 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from detector_data import (FAR_ZOOM, STRIDE, H, W, Sampler, arm_boxes, darker_boxes, far,  # noqa: E402
-                           hard_weights, inpaint_boxes, read_indoor, targets, turned)
-from detector_table import table_lines  # noqa: E402
-from pipeline.vision.detector import NO_HAND_BELOW, decode, letterbox, preprocess  # noqa: E402
+from detector_data import FAR_ZOOM, STRIDE, H, W, Sampler, hard_weights, read_indoor, targets  # noqa: E402
+from detector_table import held_out_lines  # noqa: E402
+from pipeline.vision.detector import preprocess  # noqa: E402
 
 REFERENCE_PHOTO = ROOT / "data" / "hands" / "asl_5_open_palm.jpg"
 #: The fewest training steps the scripts take (:func:`prepare`).
@@ -113,51 +112,15 @@ def batch(sampler: Sampler, seed: int, step: int, size: int, weights=(None, None
     return x, torch.from_numpy(np.stack(heats)), torch.from_numpy(np.stack(regs)), torch.from_numpy(np.stack(masks))
 
 
-def box_iou(a, b) -> float:
-    ix = max(0.0, min(a[2], b[2]) - max(a[0], b[0]))
-    iy = max(0.0, min(a[3], b[3]) - max(a[1], b[1]))
-    inter = ix * iy
-    return inter / max(1e-9, (a[2] - a[0]) * (a[3] - a[1]) + (b[2] - b[0]) * (b[3] - b[1]) - inter)
-
-
-#: the held-out photos changed as other cameras and people would change them (validation only)
-VARIANTS = {
-    "turned": (turned, "a quarter turn clockwise"),
-    "far": (far, "at 1/2.5 of its size in its own room"),
-    "darker": (darker_boxes, "with its hand boxes darkened (Lab lightness x 0.5)"),
-}
-
-
 @torch.no_grad()
 def validate(model: nn.Module, root: Path, recs: list[dict]) -> None:
-    """Print the held-out table: centre in a true box, box IoU, per count and session; 'no hand' rates."""
+    """Print the held-out table (:func:`detector_table.held_out_lines`) of the model in training."""
     model.eval()
-    rows, rooms, variants = [], {"empty": [], "armless": []}, defaultdict(list)
-    for r in recs:
-        img = cv2.cvtColor(cv2.imread(str(root / r["file"])), cv2.COLOR_BGR2RGB)
-        hh, ww = img.shape[:2]
-        for kind, im in (("hand", img), ("empty", inpaint_boxes(img, r["boxes"])),
-                         ("armless", inpaint_boxes(img, arm_boxes(r["boxes"], hh))), ("turned", None), ("far", None),
-                         ("darker", None)):
-            boxes = r["boxes"]
-            if kind in VARIANTS:
-                im, boxes = VARIANTS[kind][0](img, r["boxes"])
-                im, (ox, oy) = letterbox(im)  # a portrait photo is padded to 4:3, as Detector.detect does
-                boxes = boxes + np.array([ox, oy, ox, oy], np.float32)
-            heat, reg = model(torch.from_numpy(preprocess(im)))
-            d = decode(heat[0, 0].numpy(), reg[0].numpy(), im.shape[1], im.shape[0])
-            if kind in rooms:
-                rooms[kind].append(d.score)
-                continue
-            if kind != "hand":
-                variants[kind].append(any(b[0] <= d.centre[0] <= b[2] and b[1] <= d.centre[1] <= b[3] for b in boxes)
-                                      and d.score >= NO_HAND_BELOW)
-                continue
-            inside = any(b[0] <= d.centre[0] <= b[2] and b[1] <= d.centre[1] <= b[3] for b in r["boxes"])
-            iou = max(box_iou(d.box, b) for b in r["boxes"])
-            rows.append((r["session"], r["counts"][0] if len(r["counts"]) == 1 else -1, inside, iou, d.score))
-    what = {kind: words for kind, (_, words) in VARIANTS.items()}
-    print("\n".join(table_lines(rows, rooms["empty"], variants, what, NO_HAND_BELOW, rooms["armless"])))
+
+    def forward(blob):
+        return tuple(t.numpy() for t in model(torch.from_numpy(blob)))
+
+    print("\n".join(held_out_lines(forward, root, recs)))
     model.train()
 
 
