@@ -17,7 +17,10 @@ a frame 2.5 and 4 times its size made of its own background, the hand painted
 out; fingers cut by the photo's top edge fade out there), and enlarged to 640 px. Prints
 one row per variant (exact, within +-1, "no hand" said, over- and
 under-counts, median ms) and writes ``DIR/variants.csv``. With ``--sessions`` (``hands-indoor``)
-only the one-hand photos of those capture sessions are taken.
+only the one-hand photos of those capture sessions are taken. Where the labels give the hand's box
+(``xmin, ymin, xmax, ymax``), the box is moved with the photo (:data:`BOX_MOVES`) and each row also
+gives how often the palm centre lies inside it ("no hand" counts as outside), with its 95 % Wilson
+interval, and ``--misses FILE`` lists the photos whose palm does not (variant, file, count, palm).
 """
 
 from __future__ import annotations
@@ -36,7 +39,7 @@ import numpy as np  # noqa: E402
 
 from pipeline.errors import FluidhandError  # noqa: E402
 from pipeline.vision import load_image, perceive  # noqa: E402
-from tables import write_csv  # noqa: E402
+from tables import rate, write_csv  # noqa: E402
 from tutorial_counter import count_fingers  # noqa: E402
 
 
@@ -89,6 +92,39 @@ def _noise(img: np.ndarray, sigma: float, seed: int) -> np.ndarray:
     return np.clip(img + rng.normal(0, sigma, img.shape), 0, 255).astype(np.uint8)
 
 
+Box = tuple[float, float, float, float]
+#: How each variant that moves the hand moves its box ``(x0, y0, x1, y1)`` in a ``w`` x ``h`` photo;
+#: the others leave it where it was.
+BOX_MOVES = {
+    "turned 90": lambda b, w, h: (b[1], w - b[2], b[3], w - b[0]),  # np.rot90: (x, y) -> (y, w - x)
+    "turned 180": lambda b, w, h: (w - b[2], h - b[3], w - b[0], h - b[1]),
+    "mirrored": lambda b, w, h: (w - b[2], b[1], w - b[0], b[3]),
+    "far 1/2.5": lambda b, w, h: _far_box(b, w, h, 2.5),
+    "far 1/4": lambda b, w, h: _far_box(b, w, h, 4.0),
+    "enlarged 640": lambda b, w, h: (b[0] * 640 / w, b[1] * 640 / h, b[2] * 640 / w, b[3] * 640 / h),
+}
+
+
+def _far_box(b: Box, w: int, h: int, f: float) -> Box:
+    """The box of :func:`_far`'s photo: moved to where the photo sits in its larger frame."""
+    dx, dy = int(w * (f - 1) / 2), int(h * (f - 1))
+    return (b[0] + dx, b[1] + dy, b[2] + dx, b[3] + dy)
+
+
+def moved_box(name: str, box: Box, w: int, h: int) -> Box:
+    """``box`` of a ``w`` x ``h`` photo, in the pixels of the photo changed by variant ``name``.
+
+    Examples
+    --------
+    >>> moved_box("turned 90", (10, 20, 30, 60), 640, 480)  # the top left corner goes to the bottom left
+    (20, 610, 60, 630)
+    >>> moved_box("noise 12", (10, 20, 30, 60), 640, 480)
+    (10, 20, 30, 60)
+    """
+    move = BOX_MOVES.get(name)
+    return tuple(box) if move is None else move(box, w, h)
+
+
 VARIANTS = {
     "plain": lambda im, s: im,
     "turned 90": lambda im, s: np.ascontiguousarray(np.rot90(im)),
@@ -120,6 +156,8 @@ def main() -> int:
                     help="comma-separated capture sessions to keep (hands-indoor; one-hand photos only)")
     ap.add_argument("--variants", default=None,
                     help="comma-separated names of the variants to run (default: all; 'plain' is always run)")
+    ap.add_argument("--misses", type=Path, default=None,
+                    help="write the photos whose palm centre lies outside the hand's box to this CSV")
     a = ap.parse_args()
     chosen = VARIANTS
     if a.variants:
@@ -145,22 +183,37 @@ def main() -> int:
         print(f"eval_variants: error: no labelled photos to change in {labels}", file=sys.stderr)
         return 2
     rows = rows[:: max(1, len(rows) // a.limit)][: a.limit]
-    photos = [(load_image(a.dataset / r["file"]), int(r["finger_count"])) for r in rows]
-    count = (lambda im: perceive(im).finger_count) if a.method == "fluidhand" else count_fingers
-    table = []
+    photos = [(load_image(a.dataset / r["file"]), int(r["finger_count"]), _box(r)) for r in rows]
+    boxed = all(box is not None for _, _, box in photos)
+    if a.method == "fluidhand":
+        def look(im):
+            hand = perceive(im)
+            return hand.finger_count, hand.palm_center
+    else:
+        def look(im):
+            return count_fingers(im), None
+    table, misses = [], []
     print(f"{a.dataset}  {len(photos)} photos, {a.method}")
-    print(f"{'variant':18s} {'exact':>7s} {'+-1':>7s} {'no hand':>8s} {'over':>5s} {'under':>6s} {'ms':>7s}")
+    print(f"{'variant':18s} {'exact':>7s} {'+-1':>7s} {'no hand':>8s} {'over':>5s} {'under':>6s} {'ms':>7s}"
+          + ("  palm in box [95 % interval]" if boxed and a.method == "fluidhand" else ""))
     for name, change in chosen.items():
-        exact = near = none = over = under = 0
+        exact = near = none = over = under = inside = 0
         times = []
-        for i, (img, truth) in enumerate(photos):
-            img = change(img, i)
+        for i, (img, truth, box) in enumerate(photos):
+            changed = change(img, i)
             t = time.perf_counter()
             try:
-                got = count(img)
+                got, palm = look(changed)
             except FluidhandError:
-                got = None
+                got = palm = None
             times.append(time.perf_counter() - t)
+            b = moved_box(name, box, img.shape[1], img.shape[0]) if boxed else None
+            if b is not None and palm is not None and b[0] <= palm[0] <= b[2] and b[1] <= palm[1] <= b[3]:
+                inside += 1
+            elif b is not None:
+                misses.append({"variant": name, "file": rows[i]["file"], "finger_count": truth,
+                               "predicted": "" if got is None else got,
+                               "palm": "" if palm is None else f"{palm[0]:.0f} {palm[1]:.0f}"})
             if got is None:
                 none += 1
                 continue
@@ -172,13 +225,28 @@ def main() -> int:
         row = {"variant": name, "images": n, "exact_pct": round(100 * exact / n, 1),
                "within1_pct": round(100 * near / n, 1), "no_hand": none, "over": over, "under": under,
                "median_ms": round(1e3 * statistics.median(times), 2)}
+        palm_words = ""
+        if boxed and a.method == "fluidhand":
+            row["palm_in_box_pct"] = round(100 * inside / n, 1)
+            palm_words = "  " + rate(inside, n)
         table.append(row)
         print(f"{name:18s} {row['exact_pct']:6.1f}% {row['within1_pct']:6.1f}% {none:8d} {over:5d} {under:6d} "
-              f"{row['median_ms']:7.2f}")
+              f"{row['median_ms']:7.2f}{palm_words}")
     a.out.mkdir(parents=True, exist_ok=True)
     write_csv(a.out / "variants.csv", table)
     print(f"wrote {a.out / 'variants.csv'}")
+    if a.misses is not None and boxed and a.method == "fluidhand":
+        write_csv(a.misses, misses, fields=["variant", "file", "finger_count", "predicted", "palm"])
+        print(f"wrote {a.misses} ({len(misses)} palms outside their box)")
     return 0
+
+
+def _box(row: dict) -> Box | None:
+    """The labelled hand box of a ``labels.csv`` row, or None where it gives none."""
+    try:
+        return tuple(float(row[k]) for k in ("xmin", "ymin", "xmax", "ymax"))
+    except (KeyError, TypeError, ValueError):
+        return None
 
 
 if __name__ == "__main__":

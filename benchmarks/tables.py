@@ -3,16 +3,40 @@
 from __future__ import annotations
 
 import csv
+import sys
 from pathlib import Path
 
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-def write_csv(path: Path, rows: list[dict]) -> None:
-    """Write ``rows`` as a CSV file with a header: every key any row has, in the order first seen (blank where absent)."""
-    fields = list(dict.fromkeys(k for r in rows for k in r))
+from pipeline.summary import csv_cell  # noqa: E402
+
+
+def write_csv(path: Path, rows: list[dict], fields: list[str] | None = None) -> None:
+    """Write ``rows`` as a CSV file with a header: ``fields``, or every key any row has, in the order first
+    seen (blank where absent); with ``fields`` and no row, the header alone. A text cell a spreadsheet
+    would run as a formula (a file name starting with ``=``, say) gets a leading ``'``; numbers stay numbers.
+
+    >>> import tempfile
+    >>> p = Path(tempfile.mkdtemp()) / "t.csv"
+    >>> write_csv(p, [{"file": "=HYPERLINK(1)", "dx": "-0.5", "n": -2}])
+    >>> p.read_text().splitlines()
+    ['file,dx,n', "'=HYPERLINK(1),-0.5,-2"]
+    """
+    fields = list(dict.fromkeys(k for r in rows for k in r)) if fields is None else fields
     with Path(path).open("w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=fields, restval="")
         w.writeheader()
-        w.writerows(rows)
+        w.writerows({k: _cell(v) for k, v in r.items()} for r in rows)
+
+
+def _cell(v):
+    """``v``, or a text that is no number with a ``'`` before it where it starts like a formula."""
+    if isinstance(v, str):
+        try:
+            float(v)
+        except ValueError:
+            return csv_cell(v)
+    return v
 
 
 def wilson(k: int, n: int, confidence: float = 0.95) -> tuple[float, float]:

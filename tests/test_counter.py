@@ -10,7 +10,7 @@ from hands import committed_reference, indoor_folder
 from pipeline.vision import features, load_image, perceive, rings
 from pipeline.vision.counter import (COUNT_LIKELY, COUNT_SURE, FOUND_UNLIKELY, MODEL_PATH, SIDE, TILTS, Counter,
                                      CountReading, default_counter, tilted)
-from pipeline.vision.detector import default_detector
+from pipeline.vision.detector import default_detector, refined
 from pipeline.vision.masker import crop, crop_affine, to_blob
 from pipeline.vision.recount import (ANY_EXTENDED, ANY_PROMINENCE, LOOSE_EXTENDED, LOOSE_PROMINENCE, extended_tips,
                                      tips_for_count)
@@ -35,7 +35,12 @@ def test_the_network_reads_the_bundled_indoor_hands_counts(name, count):
     assert reading.count == count and reading.confidence > 0.5  # most of the probability on the right count
     hand = perceive(img)
     assert (hand.network_count, hand.finger_count, len(hand.fingers)) == (count, count, count)
-    assert hand.network_confidence == pytest.approx(reading.confidence, abs=1e-6)
+    # the reading of the box the vision stage settled on: the detector's, or its closer look's
+    first = default_detector().detect(img)
+    close = refined(default_detector(), img, first)
+    box = close.box if np.allclose(hand.detection_box, close.box, atol=0.05) else first.box
+    assert np.allclose(hand.detection_box, box, atol=0.05)  # recorded to 0.1 px
+    assert hand.network_confidence == pytest.approx(default_counter().read(img, box).confidence, abs=1e-6)
     assert hand.to_json()["network_count"] == count
 
 

@@ -588,3 +588,52 @@ def test_the_heat_maps_peaks_start_with_the_detection_and_go_down():
     wide = np.zeros((480, 800, 3), np.uint8)  # letterboxed: the centres come back in this image's pixels
     wide[:, 80:720] = photo
     assert det.peaks(wide, 1)[0].centre == pytest.approx((d.centre[0] + 80, d.centre[1]), abs=6)
+
+
+@pytest.mark.parametrize("tile_find,closer_box,moved", [
+    ((0.65, (55.0, 25.0, 95.0, 85.0)), True, True),     # the tile's hand, inside the first box: its box taken
+    ((0.65, (55.0, 25.0, 95.0, 85.0)), False, False),   # no closer look asked for: one run
+    ((0.65, (55.0, 25.0, 95.0, 85.0)), lambda first, close: False, False),  # the test turns it down
+    ((0.30, (55.0, 25.0, 95.0, 85.0)), True, False),    # a tile's peak under REFINE_AT_LEAST
+    ((0.65, (0.0, 0.0, 30.0, 40.0)), True, False),      # a hand beside the first box: another one
+])
+def test_a_find_seen_closer_takes_the_closer_box_and_keeps_its_score(tile_find, closer_box, moved):
+    from pipeline.vision.detector import REFINE_AT_LEAST, REFINE_GROW
+
+    assert REFINE_GROW == 1.5 and 0.3 < REFINE_AT_LEAST <= 0.65
+    first = (0.7, (100.0, 100.0, 160.0, 180.0))  # sure upright (no turns); 80 px tall in a 640 x 480 photo
+    det = BoxedDetector([first, tile_find])
+    found = det.surest(np.zeros((480, 640, 3), np.uint8), closer_box=closer_box)
+    assert found.score == 0.7  # whether there is a hand was decided on the whole photo
+    assert det.calls == (1 if closer_box is False else 2)
+    # the tile: 1.5 x the box's 80 px height, at the network's 4:3, centred on the find: (50, 80) 160 x 120
+    assert found.box == ((105.0, 105.0, 145.0, 165.0) if moved else first[1])
+
+
+def test_a_turned_find_or_a_photo_sized_tile_is_not_looked_at_closer():
+    turned = BoxedDetector([(0.5, (10.0, 10.0, 20.0, 20.0)), (0.9, (100.0, 100.0, 160.0, 180.0)),
+                            (0.3, (1.0, 1.0, 2.0, 2.0)), (0.3, (1.0, 1.0, 2.0, 2.0))])
+    found = turned.surest(np.zeros((480, 640, 3), np.uint8), closer_box=True)
+    assert found.score == 0.9 and turned.calls == 4  # upright and three turns; no tile
+    big = BoxedDetector([(0.9, (40.0, 20.0, 600.0, 460.0))])  # 1.5 x its box is the whole photo
+    assert big.surest(np.zeros((480, 640, 3), np.uint8), closer_box=True).box == (40.0, 20.0, 600.0, 460.0)
+    assert big.calls == 1
+
+
+@pytest.mark.parametrize("name", sorted(INDOOR))
+@pytest.mark.parametrize("far", [2.5, 3.0])
+def test_a_far_hands_box_seen_closer_fits_its_hand_better(name, far):
+    from pipeline.vision.detector import refined
+
+    img = load_image(DATA / name)
+    h, w = img.shape[:2]
+    dy, dx = int(h * (far - 1)), int(w * (far - 1) / 2)  # the photo at the bottom of a frame `far` times larger
+    frame = cv2.copyMakeBorder(img, dy, 0, dx, dx, cv2.BORDER_REPLICATE)
+    b = INDOOR[name][1]
+    truth = (b[0] + dx, b[1] + dy, b[2] + dx, b[3] + dy)
+    det = default_detector()
+    first = det.detect(frame)
+    assert first.score >= NO_HAND_BELOW
+    close = refined(det, frame, first)
+    assert close.score == first.score
+    assert _iou(close.box, truth) > _iou(first.box, truth) + 0.01 and _iou(close.box, truth) > 0.65

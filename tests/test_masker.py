@@ -243,12 +243,20 @@ def test_eval_variants_takes_the_one_hand_photos_of_chosen_sessions(tmp_path):
     indoor_folder(tmp_path, [f"images/indoor_4_tshirt.jpg,4-hand,4,"
                               f"{','.join(map(str, INDOOR['indoor_4_tshirt.jpg'][1]))},640,480,2,t"])
     script = ROOT / "benchmarks" / "eval_variants.py"
-    r = subprocess.run([sys.executable, str(script), str(tmp_path), "--sessions", "s,t", "--out", str(tmp_path / "o")],
-                       capture_output=True, text=True, timeout=300)
+    misses = tmp_path / "misses.csv"
+    r = subprocess.run([sys.executable, str(script), str(tmp_path), "--sessions", "s,t", "--out", str(tmp_path / "o"),
+                        "--misses", str(misses)], capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr
     assert "2 photos" in r.stdout
     plain = next(line for line in r.stdout.splitlines() if line.startswith("plain"))
     assert plain.split()[1] == "100.0%"  # both bundled indoor photos are counted right as taken
+    assert plain.endswith("100.0 % [34.2, 100.0]")  # and their palms lie in their labelled boxes
+    import csv
+    table = list(csv.DictReader((tmp_path / "o" / "variants.csv").open()))
+    missed = list(csv.DictReader(misses.open()))
+    assert {m["variant"] for m in missed} <= {t["variant"] for t in table}
+    for t in table:  # each variant's palms outside their boxes are listed, one row each
+        assert sum(m["variant"] == t["variant"] for m in missed) == round(2 * (1 - float(t["palm_in_box_pct"]) / 100))
     r = subprocess.run([sys.executable, str(script), str(tmp_path), "--sessions", "nope"],
                        capture_output=True, text=True, timeout=120)
     assert r.returncode == 2 and "no labelled photos" in r.stderr and "Traceback" not in r.stderr
@@ -313,3 +321,19 @@ def test_an_upright_answer_gives_way_to_a_turn_only_when_the_turn_is_surer(up, t
     assert m.sure_of(np.zeros((10, 10, 3), np.uint8), (0, 0, 10, 10)) == (sure >= SURE_MASK)  # the detector's judge
     m.runs = []
     assert m.surest_turn(np.zeros((10, 10, 3), np.uint8), (0, 0, 10, 10))[1:] == (sure, taken)  # and at which turn
+
+
+@pytest.mark.parametrize("name", ["turned 90", "turned 180", "mirrored", "far 1/2.5", "far 1/4", "enlarged 640",
+                                  "noise 12"])
+def test_eval_variants_moves_each_hand_box_where_its_change_moves_the_photo(name):
+    from benchmark_scripts import load_benchmark
+
+    ev = load_benchmark("eval_variants")
+    h, w = 120, 160
+    img = np.zeros((h, w, 3), np.uint8)
+    box = (100, 20, 130, 70)  # off-centre, so that a wrong turn or flip lands elsewhere
+    img[box[1]:box[3], box[0]:box[2]] = 255
+    out = ev.VARIANTS[name](img, 0)
+    ys, xs = np.nonzero(out[..., 0] > 200)
+    got = (xs.min(), ys.min(), xs.max() + 1, ys.max() + 1)
+    assert np.allclose(ev.moved_box(name, box, w, h), got, atol=2 if name == "enlarged 640" else 0.5)

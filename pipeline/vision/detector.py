@@ -66,6 +66,13 @@ CLOSER_AT_LEAST = 0.7
 #: corner that lies inside the photo is a hand the corner cuts (fingers above a bottom corner), not a
 #: far one: it is taken with the upright find's box, the whole hand's, where the two overlap.
 CUT_BY_CORNER = 0.02
+#: A find is looked at again in a tile this many times its box (at the network's aspect), seen at the
+#: network's input size (:func:`refined`): a far hand's box takes in its forearm, and seen closer it
+#: does not. Chosen on the training sessions' photos set at 1/2.5 of the frame (box IoU 0.49 -> 0.72;
+#: 2, 2.5 and 3 times: 0.69, 0.65, 0.63) and as taken (0.751 -> 0.759), docs/MEASURED.md.
+REFINE_GROW = 1.5
+#: ... and the tile's box is taken where its peak is at least this and its centre lies in the first box.
+REFINE_AT_LEAST = 0.4
 
 
 @dataclass(frozen=True)
@@ -162,7 +169,8 @@ class Detector(OnnxNet):
 
     def surest(self, rgb: np.ndarray, below: float = TRY_TURNS_BELOW, at_least: float = TURNED_AT_LEAST,
                judge: Callable[[tuple[float, float, float, float]], bool] | None = None,
-               reader: Callable[[tuple[float, float, float, float]], bool] | None = None) -> Detection:
+               reader: Callable[[tuple[float, float, float, float]], bool] | None = None,
+               closer_box: bool | Callable[[Detection, Detection], bool] = False) -> Detection:
         """:meth:`detect`; under ``below``, also in the photo turned by one, three and two quarter turns.
 
         The network saw few hands pointing sideways or down, and its peak on them is weak;
@@ -185,10 +193,22 @@ class Detector(OnnxNet):
         :data:`CLOSER_AT_LEAST` taken (passed over where its tile cuts it). An upright peak of at
         least ``below`` costs one run, an unsure photo up to nine (with one closer tile), and the
         judge is asked only about finds between the two thresholds.
+        With ``closer_box``, a find of at least :data:`NO_HAND_BELOW` that is not a turned one gets the
+        box of a closer look at it (:func:`refined`), its score unchanged; where ``closer_box`` is a
+        test ``(find, closer find) -> bool``, only when the test accepts it.
         """
+        best, turned = self._surest(rgb, below, at_least, judge, reader)
+        if closer_box and best.score >= NO_HAND_BELOW and not any(best is t for t in turned):
+            close = refined(self, rgb, best)
+            if close is not best and (closer_box is True or closer_box(best, close)):
+                best = close
+        return best
+
+    def _surest(self, rgb, below, at_least, judge, reader) -> tuple[Detection, list[Detection]]:
+        """:meth:`surest`'s find without its closer box, and the turned finds it was chosen from."""
         best = upright = self.detect(rgb)
         if best.score >= below:
-            return best
+            return best, []
         h, w = rgb.shape[:2]
         turned = [unturned(self.detect(np.ascontiguousarray(np.rot90(rgb, k))), k, w, h) for k in (1, 3, 2)]
         best = _stronger(best, turned, at_least, judge)
@@ -196,7 +216,7 @@ class Detector(OnnxNet):
             best = _judged(best, turned, READ_AT_LEAST, JUDGED_AT_LEAST, reader)
         tw, th = int(ZOOM_TILE * w), int(ZOOM_TILE * h)
         if best.score >= below or min(tw, th) < 8:  # sure by now, or a thumbnail with no corners to enlarge
-            return best
+            return best, turned
         corners = []
         for y0 in (0, h - th):
             for x0 in (0, w - tw):
@@ -210,7 +230,7 @@ class Detector(OnnxNet):
         best = _stronger(best, corners, ZOOMED_AT_LEAST, judge)
         cw, ch = int(CLOSER_TILE * w), int(CLOSER_TILE * h)
         if best.score >= below or min(cw, ch) < CLOSER_LEAST:
-            return best
+            return best, turned
         closer, tiles = [], []
         centres = [upright.centre] if CLOSER_PEAKS == 1 else [p.centre for p in self.peaks(rgb, CLOSER_PEAKS)]
         for px, py in centres:
@@ -222,7 +242,34 @@ class Detector(OnnxNet):
             if cut_by_corner(d.box, (x0, y0, cw, ch), w, h):  # a hand larger than the tile: not a far one
                 continue
             closer.append(_moved(d, x0, y0))
-        return _stronger(best, closer, CLOSER_AT_LEAST, None)
+        return _stronger(best, closer, CLOSER_AT_LEAST, None), turned
+
+
+def refined(detector: "Detector", rgb: np.ndarray, d: Detection, grow: float | None = None,
+            at_least: float | None = None) -> Detection:
+    """``d`` with the box and centre ``detector`` finds in a tile of ``grow`` times ``d``'s box around it.
+
+    The tile has the network's aspect, its longer side ``grow`` times the box's (in the network's
+    aspect), and is kept inside the photo; the tile's find is taken where its peak is at least
+    ``at_least`` and its centre lies in ``d``'s box, else ``d`` is returned. The score stays ``d``'s:
+    whether there is a hand was decided on the whole photo. A tile as large as the photo is no
+    closer look, and ``d`` is returned without a run.
+    """
+    grow = REFINE_GROW if grow is None else grow
+    at_least = REFINE_AT_LEAST if at_least is None else at_least
+    h, w = rgb.shape[:2]
+    x0, y0, x1, y1 = d.box
+    aspect = INPUT_W / INPUT_H
+    th = max(y1 - y0, (x1 - x0) / aspect) * grow
+    tw, th = int(min(w, th * aspect)), int(min(h, th))
+    if grow <= 0 or (tw >= 0.95 * w and th >= 0.95 * h) or min(tw, th) < 8:
+        return d
+    tx = int(np.clip(d.centre[0] - tw / 2, 0, w - tw))
+    ty = int(np.clip(d.centre[1] - th / 2, 0, h - th))
+    e = _moved(detector.detect(np.ascontiguousarray(rgb[ty:ty + th, tx:tx + tw])), tx, ty)
+    if e.score < at_least or not (x0 <= e.centre[0] <= x1 and y0 <= e.centre[1] <= y1):
+        return d
+    return Detection(d.score, e.box, e.centre)
 
 
 def _moved(d: Detection, dx: float, dy: float) -> Detection:

@@ -102,6 +102,11 @@ PLAIN_SAME = 0.8
 #: skin on a yellow wall, whose mask the network gets wrong, is cut at 0.87-0.89; the cluttered rooms'
 #: cuts that were right where the classical find was wrong: 0.85 once, 0.9 or more 28 times).
 PLAIN_OVERRULE = 0.9
+#: The detector's find seen closer (:func:`.detector.refined`) gives its box where the mask network is
+#: this much surer of a hand in it than in the first box (0: at least as sure, and a drawn hand's closer
+#: box that cut its thumb passed at +0.003; 0.03: the training sessions 96.5 -> 96.1 % exact, the
+#: clutter 75.0 -> 74.5 %). Chosen on the training sessions and the clutter, docs/MEASURED.md.
+CLOSER_SURER = 0.01
 
 
 @dataclass(frozen=True)
@@ -245,7 +250,19 @@ class Learned:
             if self.counter is not None and self.counter.available:
                 def reader(box):
                     return self.reads_hand(photo, box)
-        det = self.detector.surest(rgb, judge=judge, reader=reader)
+        # a find seen closer (a far hand's box without its forearm), where the mask network is surer of
+        # a hand in the closer box
+        closer, views = True, {}  # the mask network's views of the boxes it was shown, by box
+        if self.masker is not None and self.masker.available:
+            def seen(box):
+                if box not in views:
+                    views[box] = self.masker.surest_turn(photo, box)
+                return views[box]
+
+            def closer(first, close):
+                return seen(close.box)[1] >= seen(first.box)[1] + CLOSER_SURER
+        det = self.detector.surest(rgb, judge=judge, reader=reader, closer_box=closer)
+        view = views.get(det.box)
         plain_miss = plain_find = None
         if border_spread(rgb) < PLAIN_BORDER:
             try:
@@ -255,7 +272,7 @@ class Learned:
                     if det.score < NO_HAND_BELOW:
                         return plain_find
                     if palm_inside(f, det.box, PLAIN_AGREE_GROW):
-                        return self._plain_or_cut(rgb, det, photo, plain_find)
+                        return self._plain_or_cut(rgb, det, photo, plain_find, view)
             except NoHandFound as e:
                 plain_miss = e
         if det.score < NO_HAND_BELOW:
@@ -265,7 +282,7 @@ class Learned:
                               f"(below {NO_HAND_BELOW})")
         if plain_find is not None:  # a plain border, and the detector sure of a hand elsewhere: its box first
             try:
-                return self.cut(rgb, det, photo)
+                return self.cut(rgb, det, photo, view)
             except NoHandFound:  # nothing hand-like there after all: the plain photo's find stands
                 return plain_find
         x0, y0, x1, y1 = det.box
@@ -274,11 +291,11 @@ class Learned:
             if palm_inside(whole, det.box, PLAIN_AGREE_GROW):
                 return whole
             try:  # the classical find lies outside the box (a neck beside a hand near the camera)
-                return self.cut(rgb, det, photo)
+                return self.cut(rgb, det, photo, view)
             except NoHandFound:
                 return whole
         try:
-            return self.cut(rgb, det, photo)
+            return self.cut(rgb, det, photo, view)
         except NoHandHere:
             raise
         except NoHandFound:
@@ -340,7 +357,8 @@ class Learned:
                 work, False, roi=roi, grabcut=GRABCUT_ITERATIONS, prior=prior, score=prob, above=above))
         return Found(seg, (cx0, cy0, cx1, cy1), scale, self.name, det, count)
 
-    def _plain_or_cut(self, rgb: np.ndarray, det: Detection, photo: Photo, plain: Found) -> Found:
+    def _plain_or_cut(self, rgb: np.ndarray, det: Detection, photo: Photo, plain: Found,
+                      view: tuple[np.ndarray, float, int] | None = None) -> Found:
         """A plain photo's classical find where the detector agrees: kept unless the learned cut differs.
 
         The learned cut is taken instead when the mask network is sure of a hand in the box
@@ -350,7 +368,7 @@ class Learned:
         """
         if self.masker is None or not self.masker.available:
             return plain
-        view = self.masker.surest_turn(photo, det.box)
+        view = self.masker.surest_turn(photo, det.box) if view is None else view
         if view[1] < PLAIN_OVERRULE:
             return plain
         seen = onto(view[0], det.box, plain.box, plain.scale, plain.seg.mask.shape) >= 0.5
