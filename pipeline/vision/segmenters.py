@@ -250,8 +250,9 @@ class Learned:
             if self.counter is not None and self.counter.available:
                 def reader(box):
                     return self.reads_hand(photo, box)
-        # a find seen closer (a far hand's box without its forearm), where the mask network is surer of
-        # a hand in the closer box
+        # a find seen closer (a far hand's box without its forearm), where the mask network is sure of a
+        # hand in the first box and surer in the closer one: the closer look moves the box, never the
+        # decision whether there is a hand
         closer, views = True, {}  # the mask network's views of the boxes it was shown, by box
         if self.masker is not None and self.masker.available:
             def seen(box):
@@ -260,7 +261,12 @@ class Learned:
                 return views[box]
 
             def closer(first, close):
-                return seen(close.box)[1] >= seen(first.box)[1] + CLOSER_SURER
+                sure = seen(first.box)[1]
+                try:  # the first box must hold a hand by the mask network's own bar: seen closer, a box
+                    vouch.doubted(sure, first, (H, W), None)  # the network doubts is no hand found
+                except NoHandHere:
+                    return False
+                return seen(close.box)[1] >= sure + CLOSER_SURER
         det = self.detector.surest(rgb, judge=judge, reader=reader, closer_box=closer)
         view = views.get(det.box)
         plain_miss = plain_find = None
