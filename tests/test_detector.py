@@ -637,3 +637,52 @@ def test_a_far_hands_box_seen_closer_fits_its_hand_better(name, far):
     close = refined(det, frame, first)
     assert close.score == first.score
     assert _iou(close.box, truth) > _iou(first.box, truth) + 0.01 and _iou(close.box, truth) > 0.65
+
+
+class _BoxSure(Masker):
+    """The bundled mask network's mask, with a confidence set per box (and the boxes it was asked about)."""
+
+    def __init__(self, sure_by_box):
+        super().__init__()
+        self.sure_by_box, self.asked = sure_by_box, []
+
+    def surest_turn(self, rgb, box, *args, **kwargs):
+        prob, _, turn = super().surest_turn(rgb, box, *args, **kwargs)
+        self.asked.append(tuple(box))
+        return prob, self.sure_by_box[tuple(box)], turn
+
+
+class _CloserDetector(Detector):
+    """A detector whose find is ``first`` and whose closer look at it gives ``close``."""
+
+    def __init__(self, first, close):
+        super().__init__()
+        self.first, self.close = first, close
+
+    def surest(self, rgb, judge=None, reader=None, closer_box=False, **kwargs):
+        test = closer_box if callable(closer_box) else (lambda a, b: bool(closer_box))
+        return self.close if test(self.first, self.close) else self.first
+
+
+@pytest.mark.parametrize("first_sure, close_sure, taken", [
+    (0.95, 0.99, "close"),    # sure of the first box, surer of the closer one: the closer box
+    (0.95, 0.955, "first"),   # surer by less than CLOSER_SURER: the first box stays
+    (0.50, 0.99, "first"),    # the first box doubted: never the closer one, however sure of it
+])
+def test_the_closer_box_is_taken_only_where_the_mask_network_vouches_for_both(first_sure, close_sure, taken):
+    assert segmenters.CLOSER_SURER == 0.01 and 0.5 < SURE_MASK <= 0.95
+    name = "indoor_3_brick_wall.jpg"
+    img = load_image(DATA / name)
+    small = cv2.resize(img, None, fx=0.25, fy=0.25, interpolation=cv2.INTER_AREA)  # a far hand
+    img = np.full_like(img, np.median(img.reshape(-1, 3), axis=0).astype(np.uint8))
+    img[240:240 + small.shape[0], 320:320 + small.shape[1]] = small
+    truth = tuple(float(v) for v in np.array(INDOOR[name][1], float) * 0.25 + (320, 240, 320, 240))
+    wide = (truth[0] - 10, truth[1] - 8, truth[2] + 10, truth[3] + 30)  # a box that takes in the forearm
+    first = Detection(0.8, wide, ((wide[0] + wide[2]) / 2, (wide[1] + wide[3]) / 2))
+    close = Detection(0.8, truth, ((truth[0] + truth[2]) / 2, (truth[1] + truth[3]) / 2))
+    masker = _BoxSure({wide: first_sure, truth: close_sure})
+    seg = Learned(detector=_CloserDetector(first, close), masker=masker, counter=None)
+    hand = perceive(img, segmenter=seg)  # (the plain frame's classical find, where the first box is doubted)
+    want = truth if taken == "close" else wide
+    assert np.allclose(hand.detection_box, want, atol=0.05)
+    assert (truth in masker.asked) == (first_sure >= SURE_MASK)  # a doubted box is not looked at closer
