@@ -183,7 +183,10 @@ def main() -> int:
         print(f"eval_variants: error: no labelled photos to change in {labels}", file=sys.stderr)
         return 2
     rows = rows[:: max(1, len(rows) // a.limit)][: a.limit]
-    photos = [(load_image(a.dataset / r["file"]), int(r["finger_count"]), _box(r)) for r in rows]
+    photos = []
+    for r in rows:
+        img = load_image(a.dataset / r["file"])
+        photos.append((img, int(r["finger_count"]), _box(r, img.shape[1], img.shape[0])))
     boxed = all(box is not None for _, _, box in photos)
     if a.method == "fluidhand":
         def look(im):
@@ -236,17 +239,25 @@ def main() -> int:
     write_csv(a.out / "variants.csv", table)
     print(f"wrote {a.out / 'variants.csv'}")
     if a.misses is not None and boxed and a.method == "fluidhand":
+        a.misses.parent.mkdir(parents=True, exist_ok=True)
         write_csv(a.misses, misses, fields=["variant", "file", "finger_count", "predicted", "palm"])
         print(f"wrote {a.misses} ({len(misses)} palms outside their box)")
     return 0
 
 
-def _box(row: dict) -> Box | None:
-    """The labelled hand box of a ``labels.csv`` row, or None where it gives none."""
+def _box(row: dict, w: int, h: int) -> Box | None:
+    """The labelled hand box of a ``labels.csv`` row in the pixels of its ``w`` x ``h`` photo as loaded
+    (scaled where the row's ``width`` and ``height`` differ, a photo shrunk on loading), or None where it
+    gives none."""
     try:
-        return tuple(float(row[k]) for k in ("xmin", "ymin", "xmax", "ymax"))
+        x0, y0, x1, y1 = (float(row[k]) for k in ("xmin", "ymin", "xmax", "ymax"))
     except (KeyError, TypeError, ValueError):
         return None
+    try:
+        sx, sy = w / float(row["width"]), h / float(row["height"])
+    except (KeyError, TypeError, ValueError, ZeroDivisionError):
+        sx = sy = 1.0
+    return (x0 * sx, y0 * sy, x1 * sx, y1 * sy)
 
 
 if __name__ == "__main__":
