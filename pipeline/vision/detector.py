@@ -245,7 +245,7 @@ class Detector(OnnxNet):
         return _stronger(best, closer, CLOSER_AT_LEAST, None), turned
 
 
-def refined(detector: "Detector", rgb: np.ndarray, d: Detection, grow: float | None = None,
+def refined(detector: Detector, rgb: np.ndarray, d: Detection, grow: float | None = None,
             at_least: float | None = None) -> Detection:
     """``d`` with the box and centre ``detector`` finds in a tile of ``grow`` times ``d``'s box around it.
 

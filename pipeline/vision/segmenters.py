@@ -262,8 +262,8 @@ class Learned:
 
             def closer(first, close):
                 sure = seen(first.box)[1]
-                try:  # the first box must hold a hand by the mask network's own bar: seen closer, a box
-                    vouch.doubted(sure, first, (H, W), None)  # the network doubts is no hand found
+                try:  # a box the mask network doubts says "no hand"; a closer box must not overturn that
+                    vouch.doubted(sure, first, (H, W), None)
                 except NoHandHere:
                     return False
                 return seen(close.box)[1] >= sure + CLOSER_SURER
