@@ -26,7 +26,7 @@ browser:
 
 ## test: the whole test suite (unit, physics validation, CLI, batch, reliability, browser, doctests)
 test: $(STAMP) browser
-	$(PY) -m pytest -n auto --dist worksteal tests pipeline
+	$(PY) -m pytest -n auto --dist worksteal tests pipeline training/detector_table.py
 
 ## demos: the paper's experiments (Figs. 4, 5-7, 8)
 demos: $(STAMP)

@@ -79,6 +79,38 @@ def test_a_log_without_the_table_is_a_one_line_error_and_a_hostile_name_stays_in
     assert head == "| row | a\\|b c.log | mean | sd | range |"  # the bar escaped, the tab a space
 
 
+def test_a_network_is_judged_by_the_95_percent_interval_of_the_other_trainings(tmp_path):
+    script = ROOT / "training" / "detector_table.py"
+    seeds = []
+    for i, hits in enumerate((4, 3, 4, 4)):  # far photos: 100, 75, 100, 100 %
+        seeds.append(tmp_path / f"seed{i}.log")
+        seeds[-1].write_text(_log(True, hits))
+    low, fair = tmp_path / "low.log", tmp_path / "fair.log"
+    low.write_text(_log(True, 0))  # 0 %: far under 94 +- 3.18 * 12.5 * 1.12
+    fair.write_text(_log(False, 3))
+    r = subprocess.run([sys.executable, str(script), *map(str, seeds), "--against", str(low)],
+                       capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    lines = r.stdout.splitlines()
+    assert lines[0] == ("| row | low.log | seed0.log | seed1.log | seed2.log | seed3.log | mean | sd | range "
+                        "| 95 % for one more | inside |")
+    row = {ln.split(" | ")[0][2:]: ln.strip("| ").split(" | ")[1:] for ln in lines[2:]}
+    far = row["at 1/2.5 of its size in its own room"]
+    assert far[:5] == ["0", "100", "75", "100", "100"] and far[5] == "93.75"  # the seeds' mean, not low's
+    lo, hi = (float(x) for x in far[8].split("-"))
+    assert lo == pytest.approx(93.75 - 3.182 * 12.5 * 1.25 ** 0.5, abs=0.5) and far[9] == "NO"
+    # rows where every seed agrees have no spread: only the very same value lies inside
+    assert row["centre inside a true box, %"][9] == "yes"
+    r = subprocess.run([sys.executable, str(script), *map(str, seeds), "--against", str(fair)],
+                       capture_output=True, text=True)
+    row = {ln.split(" | ")[0][2:]: ln.strip("| ").split(" | ")[1:] for ln in r.stdout.splitlines()[2:]}
+    assert row["at 1/2.5 of its size in its own room"][9] == "yes"  # 75 %, as one of the seeds gave
+    assert row["centre inside a true box, %"][9] == "NO"  # 75 % where all four gave 100 %
+    r = subprocess.run([sys.executable, str(script), str(seeds[0]), "--against", str(low)],
+                       capture_output=True, text=True)
+    assert r.returncode == 2 and r.stdout == "" and r.stderr.count("\n") == 1 and "two" in r.stderr
+
+
 def test_the_rooms_without_their_arms_are_a_fourth_column_read_back_where_a_log_has_it():
     rows = [("55", 0, True, 0.9, 0.95), ("55", 1, True, 0.6, 0.35)]
     lines = table_lines(rows, [0.05, 0.45], {}, {}, 0.4, armless_scores=[0.05, 0.3])

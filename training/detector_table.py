@@ -3,6 +3,7 @@
 Usage (no torch needed)::
 
     python training/detector_table.py LOG_OR_ONNX [LOG_OR_ONNX ...] [--data DIR] [--val-sessions 55,996]
+                                      [--against LOG_OR_ONNX]
 
 Each ``LOG`` is what one ``train_detector.py`` run printed (``... > LOG 2>&1``). Each ``.onnx`` file is a
 trained network (``data/models/hand_detector.onnx``): it is run through ``cv2.dnn`` on the held-out
@@ -12,7 +13,9 @@ checked without torch or a training. One argument prints its table as the traini
 one markdown row per line of the held-out table (centre in a true box, box IoU, per count and session,
 the changed photos, the 'no hand' thresholds), a column per log or network, then their mean, standard
 deviation and range: how far the table moves from one training to the next (seeds, environments). The
-detector's model card quotes it for four seeds.
+detector's model card quotes it for four seeds. ``--against`` judges one more log or network (the
+committed weights) by the others: its column comes first, the statistics are the others', and each row
+gets the 95 % interval for one more training of theirs and whether the judged one lies inside.
 
 :func:`held_out_lines` computes the table for a network, :func:`table_lines` writes it,
 :func:`read_table` reads it back, :func:`spread` sets logs side by side. A log without the table, a file
@@ -199,21 +202,76 @@ def read_table(text: str) -> dict[str, float]:
     return out
 
 
-def spread(tables: list[dict[str, float]], names: list[str]) -> list[str]:
+def spread(tables: list[dict[str, float]], names: list[str], against: int | None = None) -> list[str]:
     """A markdown table: a row per line of the held-out table, a column per log, mean, sd and range.
 
     A row some log lacks is left blank there and summarised over the others; the sd needs two values.
+
+    Parameters
+    ----------
+    tables : list of dict
+        :func:`read_table`'s tables, one per log or network.
+    names : list of str
+        Their column headings.
+    against : int, optional
+        The index of a table to judge by the others (the committed weights against fresh trainings):
+        mean, sd and range are then the others', and two more columns give each row's 95 % interval
+        for one more training of the others' kind (:func:`prediction_interval`) and whether
+        ``tables[against]`` lies inside it ("yes", "NO", or blank where it cannot be said).
+
+    Examples
+    --------
+    >>> seeds = [{"far, %": 81.6}, {"far, %": 73.1}, {"far, %": 81.6}, {"far, %": 81.6}]
+    >>> spread([{"far, %": 68.2}] + seeds, ["committed", "s0", "s1", "s2", "s3"], against=0)[2]
+    '| far, % | 68.2 | 81.6 | 73.1 | 81.6 | 81.6 | 79.47 | 4.25 | 73.1-81.6 | 64.4-94.6 | yes |'
     """
-    lines = ["| row | " + " | ".join(_cell(n) for n in names) + " | mean | sd | range |",
-             "|---" * (len(names) + 4) + "|"]
+    judged = against is not None
+    head = " | mean | sd | range |" + (" 95 % for one more | inside |" if judged else "")
+    lines = ["| row | " + " | ".join(_cell(n) for n in names) + head,
+             "|---" * (len(names) + 4 + 2 * judged) + "|"]
     keys = list(dict.fromkeys(k for t in tables for k in t))
     for k in keys:
         v = [t.get(k) for t in tables]
-        have = [x for x in v if x is not None]
+        have = [x for i, x in enumerate(v) if x is not None and i != against] or [x for x in v if x is not None]
         sd = f"{statistics.stdev(have):.3g}" if len(have) > 1 else ""
-        lines.append(f"| {_cell(k)} | " + " | ".join("" if x is None else f"{x:g}" for x in v)
-                     + f" | {statistics.mean(have):.4g} | {sd} | {min(have):g}-{max(have):g} |")
+        row = (f"| {_cell(k)} | " + " | ".join("" if x is None else f"{x:g}" for x in v)
+               + f" | {statistics.mean(have):.4g} | {sd} | {min(have):g}-{max(have):g} |")
+        if judged:
+            others = [x for i, x in enumerate(v) if x is not None and i != against]
+            pi = prediction_interval(others) if len(others) > 1 else None
+            mine = v[against]
+            row += (" |" if pi is None else f" {pi[0]:.3g}-{pi[1]:.3g} |")
+            row += (" |" if pi is None or mine is None else
+                    f" {'yes' if pi[0] <= mine <= pi[1] else 'NO'} |")
+        lines.append(row)
     return lines
+
+
+def prediction_interval(values, level: float = 0.95) -> tuple[float, float]:
+    """Where one more draw of ``values``'s kind falls with probability ``level`` (Student's t).
+
+    ``mean +- t(n - 1) * sd * sqrt(1 + 1 / n)``: the spread of the draws themselves and the uncertainty
+    of their mean, from ``n >= 2`` values assumed normal. With four trainings the interval is wide
+    (t = 3.18), which is what four trainings can say.
+
+    Examples
+    --------
+    >>> lo, hi = prediction_interval([81.6, 73.1, 81.6, 81.6])
+    >>> round(lo, 1), round(hi, 1)
+    (64.4, 94.6)
+    >>> prediction_interval([1.0])
+    Traceback (most recent call last):
+    ...
+    ValueError: a prediction interval needs two values or more, got 1
+    """
+    from scipy import stats
+
+    v = [float(x) for x in values]
+    if len(v) < 2:
+        raise ValueError(f"a prediction interval needs two values or more, got {len(v)}")
+    n, m, s = len(v), statistics.mean(v), statistics.stdev(v)
+    half = float(stats.t.ppf(0.5 + level / 2, n - 1)) * s * (1 + 1 / n) ** 0.5
+    return m - half, m + half
 
 
 def _cell(name: str) -> str:
@@ -260,10 +318,17 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--data", type=Path, default=ROOT.parent / "shared" / "data" / "hands",
                     help="the folder holding hands-indoor (for .onnx networks)")
     ap.add_argument("--val-sessions", default="55,996", help="the held-out sessions (for .onnx networks)")
+    ap.add_argument("--against", metavar="LOG_OR_ONNX",
+                    help="one more log or network (the committed weights), judged by the others: each row's "
+                         "95 %% interval for one more training of theirs, and whether it lies inside")
     a = ap.parse_args(argv)
     sessions = set(a.val_sessions.split(","))
+    if a.against is not None and len(a.sources) < 2:
+        print("detector_table: error: --against needs two logs or networks or more to judge it by", file=sys.stderr)
+        return 2
+    sources = ([a.against] if a.against is not None else []) + a.sources
     tables, texts = [], []
-    for src in a.sources:
+    for src in sources:
         try:
             if src.lower().endswith(".onnx"):
                 if not Path(src).is_file():
@@ -276,11 +341,13 @@ def main(argv: list[str] | None = None) -> int:
         except (OSError, ValueError) as e:
             print(f"detector_table: error: {_cell(src)}: {getattr(e, 'strerror', None) or e}", file=sys.stderr)
             return 2
-    if len(texts) == 1 and a.sources[0].lower().endswith(".onnx"):
+    if len(texts) == 1 and sources[0].lower().endswith(".onnx"):
         print(texts[0].strip("\n"))
     else:
-        print("\n".join(spread(tables, [Path(src).name for src in a.sources])))
+        print("\n".join(spread(tables, [Path(src).name for src in sources],
+                               against=0 if a.against is not None else None)))
     return 0
+
 
 if __name__ == "__main__":
     sys.exit(main())
