@@ -17,6 +17,7 @@ from pipeline.vision.masker import SURE_MASK, Masker
 from pipeline.vision.segmenters import Classical, Found, Learned, choose
 
 segmenters = importlib.import_module("pipeline.vision.segmenters")
+detector_module = importlib.import_module("pipeline.vision.detector")
 vouch = importlib.import_module("pipeline.vision.vouch")
 ROOT = Path(__file__).resolve().parents[1]
 DATA = ROOT / "data" / "hands"
@@ -43,6 +44,23 @@ def test_cv2_dnn_gives_the_outputs_torch_gave_at_training_time():
     assert heat.shape == ref["heatmap"].shape and reg.shape == ref["regress"].shape
     np.testing.assert_allclose(heat, ref["heatmap"], atol=1e-4)
     np.testing.assert_allclose(reg, ref["regress"], atol=1e-3)
+
+
+@pytest.mark.parametrize("name", sorted(INDOOR))
+def test_the_mirrored_look_sees_a_mirrored_photo_as_the_mirror_of_the_photo(name):
+    photo = load_image(DATA / name)
+    w = photo.shape[1]
+    seen, mirror = Detector().detect(photo), Detector().detect(np.ascontiguousarray(photo[:, ::-1]))
+    assert mirror.score == pytest.approx(seen.score, abs=1e-3)  # each view is the other's mirror
+    assert mirror.centre[0] == pytest.approx(w - seen.centre[0], abs=2.0)
+    assert mirror.centre[1] == pytest.approx(seen.centre[1], abs=2.0)
+    assert (mirror.box[2] - mirror.box[0]) == pytest.approx(seen.box[2] - seen.box[0], abs=2.0)
+    # one view alone is not so: the network's peak differs between the photo and its mirror
+    one, one_m = (Detector(mirrored=False).detect(x) for x in (photo, np.ascontiguousarray(photo[:, ::-1])))
+    assert abs(one.score - one_m.score) > 0.01
+    # and the averaged peak is the two views' mean, the peak staying in a cell one of them chose
+    assert seen.score == pytest.approx((one.score + one_m.score) / 2, abs=0.01)
+    assert min(abs(seen.centre[0] - one.centre[0]), abs(seen.centre[0] - (w - one_m.centre[0]))) < 0.1 * w
 
 
 def test_preprocess_is_an_rgb_blob_in_0_1_at_the_input_size():
@@ -474,10 +492,14 @@ def test_the_reader_wants_both_networks_sure(sure, confidence, vouched):
 def test_a_sideways_hand_the_detector_half_believes_is_found_where_both_networks_vouch_for_it(monkeypatch):
     """A pointing hand of a training session turned a quarter: the detector's turned-back peak (about
     0.6) is under the judged 0.65, but the mask network is sure of a hand in its box and the count
-    network sure of one finger: the hand is found and counted; without the reader, no hand."""
+    network sure of one finger: the hand is found and counted; without the reader, no hand. (The
+    detector's single look: with the mirrored look, the vision stage's own, the peak is surer.)"""
     photo = np.ascontiguousarray(np.rot90(load_image(DATA / "indoor_1_point.jpg")))  # 480 x 640 now
     x0, y0, x1, y1 = 384, 101, 481, 378  # its labelled box (SOURCE.md), turned as the photo was
     box = (y0, 640 - x1, y1, 640 - x0)
+    mirrored = perceive(photo)
+    assert mirrored.detection >= detector_module.JUDGED_AT_LEAST and mirrored.finger_count == 1
+    monkeypatch.setattr(default_detector(), "mirrored", False)
     hand = perceive(photo)
     assert vouch.READ_MASK <= 0.9 and vouch.READ_COUNT >= 0.95
     assert 0.55 <= hand.detection < 0.65 and hand.finger_count == 1

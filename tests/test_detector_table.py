@@ -130,7 +130,8 @@ def test_a_network_file_gets_the_table_the_runtime_detector_gives_on_the_same_ph
     assert r.returncode == 0, r.stderr
     assert r.stdout.startswith("held-out sessions: 2 photos")  # one network: its table as the training prints it
     t = read_table(r.stdout)
-    det, inside, ious, rooms, armless = Detector(MODEL_PATH), [], [], [], []
+    # the script prints the network's single look; the vision stage's detector also looks at the mirror
+    det, inside, ious, rooms, armless = Detector(MODEL_PATH, mirrored=False), [], [], [], []
     for name, (_, box) in INDOOR.items():
         rgb = cv2.cvtColor(cv2.imread(str(tmp_path / "hands-indoor" / "images" / name)), cv2.COLOR_BGR2RGB)
         d = det.detect(rgb)

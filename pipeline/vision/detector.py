@@ -25,6 +25,11 @@ MODEL_PATH = Path(__file__).resolve().parents[2] / "data" / "models" / "hand_det
 INPUT_W, INPUT_H, STRIDE = 192, 144, 8
 #: Below this peak the photo is taken to show no hand (chosen on held-out sessions, see the model card).
 NO_HAND_BELOW = 0.4
+#: Each look is taken twice, at the photo as it is and mirrored, and the two heat maps averaged
+#: (:func:`mirror_averaged`): the network was trained on mirrored photos too, so the mirror is as good a
+#: view, and a hand it is sure of in both stands out of a room's patches that one view alone took for
+#: one. One more network run a look (docs/MEASURED.md, 29th session).
+MIRRORED = True
 #: An upright peak under this is looked for again in the photo turned by quarter turns (:meth:`Detector.surest`) ...
 TRY_TURNS_BELOW = 0.6
 #: ... and a turned peak replaces it only when at least this sure (chosen on the training sessions:
@@ -109,6 +114,38 @@ def decode(heat: np.ndarray, reg: np.ndarray, width: int, height: int,
     return Detection(float(heat[iy, ix]), box, (cx, cy))
 
 
+def mirror_averaged(heat: np.ndarray, reg: np.ndarray, heat_m: np.ndarray,
+                    reg_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """A photo's outputs ``(heat, reg)`` averaged with its mirror's, the mirror's turned back first.
+
+    The grid is coarse (a cell is 8 pixels of the network's input), and a peak may lie one cell apart in
+    the two views; so each view's value in a cell is averaged with the other view's largest within one
+    cell of it, and the larger of the two averages kept: a peak stays in the cell where a view put it,
+    its value the mean of the two views' peaks. The boxes' log sizes and offsets are averaged, the
+    mirror's horizontal sub-cell offset ``ox`` being ``1 - ox`` seen unmirrored.
+
+    Examples
+    --------
+    A peak in the first of four columns, a quarter cell right of the cell's left edge, seen by the mirror
+    less surely in its last column, a quarter cell left of the cell's right edge:
+
+    >>> heat = np.zeros((1, 1, 2, 4), np.float32); heat[0, 0, 1, 0] = 0.8
+    >>> heat_m = np.zeros_like(heat); heat_m[0, 0, 1, 3] = 0.4
+    >>> reg = np.zeros((1, 4, 2, 4), np.float32); reg[0, 2] = 0.25
+    >>> reg_m = np.zeros_like(reg); reg_m[0, 2] = 0.75
+    >>> h, r = mirror_averaged(heat, reg, heat_m, reg_m)
+    >>> np.round(h[0, 0].astype(float), 2).tolist(), float(r[0, 2, 1, 0])
+    ([[0.4, 0.4, 0.0, 0.0], [0.6, 0.4, 0.0, 0.0]], 0.25)
+    """
+    kernel = np.ones((3, 3), np.uint8)
+    h = np.ascontiguousarray(heat[0, 0])
+    hb = np.ascontiguousarray(heat_m[0, 0, :, ::-1])
+    hm = np.maximum(h + cv2.dilate(hb, kernel), cv2.dilate(h, kernel) + hb) / np.float32(2)
+    rm = np.array(reg_m[..., ::-1], np.float32)
+    rm[:, 2] = 1.0 - rm[:, 2]
+    return hm[None, None], (reg + rm) / np.float32(2)
+
+
 class OnnxNet:
     """An ONNX network through :mod:`cv2.dnn`, read from ``path`` on first use (the detector, the mask network).
 
@@ -140,19 +177,38 @@ class OnnxNet:
 
 
 class Detector(OnnxNet):
-    """The ONNX hand detector (default file :data:`MODEL_PATH`) through :mod:`cv2.dnn`, loaded on first use."""
+    """The ONNX hand detector (default file :data:`MODEL_PATH`) through :mod:`cv2.dnn`, loaded on first use.
+
+    Parameters
+    ----------
+    path : path, optional
+        The ONNX file (default :data:`MODEL_PATH`).
+    mirrored : bool, optional
+        Whether each look averages the photo's heat map with its mirror's (default :data:`MIRRORED`).
+    """
 
     DEFAULT_PATH = MODEL_PATH
+
+    def __init__(self, path: str | Path | None = None, mirrored: bool = MIRRORED):
+        super().__init__(path)
+        self.mirrored = bool(mirrored)
 
     def forward(self, blob: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Raw outputs ``(heat (1, 1, gh, gw), reg (1, 4, gh, gw))`` for a preprocessed blob."""
         heat, reg = self.run(blob, ["heatmap", "regress"])
         return heat, reg
 
+    def maps(self, blob: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`forward`'s outputs, averaged with the mirrored blob's where :attr:`mirrored` is set."""
+        heat, reg = self.forward(blob)
+        if not self.mirrored:
+            return heat, reg
+        return mirror_averaged(heat, reg, *self.forward(np.ascontiguousarray(blob[..., ::-1])))
+
     def detect(self, rgb: np.ndarray) -> Detection:
         """The strongest hand in an RGB uint8 image (of any shape: see :func:`letterbox`)."""
         padded, offset = letterbox(rgb)
-        heat, reg = self.forward(preprocess(padded))
+        heat, reg = self.maps(preprocess(padded))
         d = decode(heat[0, 0], reg[0], padded.shape[1], padded.shape[0])
         return _unpadded(d, offset, rgb.shape[1], rgb.shape[0])
 
@@ -160,7 +216,7 @@ class Detector(OnnxNet):
         """Up to ``most`` local maxima of the heat map, strongest first, each at least :data:`CLOSER_FLOOR`,
         in the pixels of ``rgb`` as :meth:`detect` gives its one (the first of them)."""
         padded, offset = letterbox(rgb)
-        heat, reg = self.forward(preprocess(padded))
+        heat, reg = self.maps(preprocess(padded))
         hm = heat[0, 0]
         top = (hm >= cv2.dilate(hm, np.ones((3, 3), np.uint8))) & (hm >= CLOSER_FLOOR)
         cells = sorted(zip(*np.nonzero(top)), key=lambda c: -hm[c])[:most]
