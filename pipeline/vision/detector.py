@@ -12,12 +12,14 @@ was trained and what it scores.
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
 
 import cv2
 import numpy as np
+
+from .views import (CUT_BY_CORNER, Detection, cut_by_corner, mirror_averaged, moved, overlap, unpadded,  # noqa: F401
+                    unturned)
 
 #: The exported network.
 MODEL_PATH = Path(__file__).resolve().parents[2] / "data" / "models" / "hand_detector.onnx"
@@ -67,10 +69,6 @@ CLOSER_FLOOR = 0.1
 #: ... and a find there is taken from this peak, no judge asked (judged from 0.65, a room's faces and
 #: arms seen this close passed as often as far hands: "no hand" on 300 training rooms 90.0 -> 89.3 %).
 CLOSER_AT_LEAST = 0.7
-#: A corner's find whose box reaches, to within this fraction of the corner's side, an edge of the
-#: corner that lies inside the photo is a hand the corner cuts (fingers above a bottom corner), not a
-#: far one: it is taken with the upright find's box, the whole hand's, where the two overlap.
-CUT_BY_CORNER = 0.02
 #: A find is looked at again in a tile this many times its box (at the network's aspect), seen at the
 #: network's input size (:func:`refined`): a far hand's box takes in its forearm, and seen closer it
 #: does not. Chosen on the training sessions' photos set at 1/2.5 of the frame (box IoU 0.49 -> 0.72;
@@ -78,15 +76,6 @@ CUT_BY_CORNER = 0.02
 REFINE_GROW = 1.5
 #: ... and the tile's box is taken where its peak is at least this and its centre lies in the first box.
 REFINE_AT_LEAST = 0.4
-
-
-@dataclass(frozen=True)
-class Detection:
-    """The strongest hand the detector sees, in input-image pixels."""
-
-    score: float  # peak of the centre heat map, 0..1
-    box: tuple[float, float, float, float]  # x0, y0, x1, y1
-    centre: tuple[float, float]
 
 
 def preprocess(rgb: np.ndarray) -> np.ndarray:
@@ -112,38 +101,6 @@ def decode(heat: np.ndarray, reg: np.ndarray, width: int, height: int,
     box = (max(0.0, cx - bw / 2), max(0.0, cy - bh / 2), min(float(width), cx + bw / 2),
            min(float(height), cy + bh / 2))
     return Detection(float(heat[iy, ix]), box, (cx, cy))
-
-
-def mirror_averaged(heat: np.ndarray, reg: np.ndarray, heat_m: np.ndarray,
-                    reg_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """A photo's outputs ``(heat, reg)`` averaged with its mirror's, the mirror's turned back first.
-
-    The grid is coarse (a cell is 8 pixels of the network's input), and a peak may lie one cell apart in
-    the two views; so each view's value in a cell is averaged with the other view's largest within one
-    cell of it, and the larger of the two averages kept: a peak stays in the cell where a view put it,
-    its value the mean of the two views' peaks. The boxes' log sizes and offsets are averaged, the
-    mirror's horizontal sub-cell offset ``ox`` being ``1 - ox`` seen unmirrored.
-
-    Examples
-    --------
-    A peak in the first of four columns, a quarter cell right of the cell's left edge, seen by the mirror
-    less surely in its last column, a quarter cell left of the cell's right edge:
-
-    >>> heat = np.zeros((1, 1, 2, 4), np.float32); heat[0, 0, 1, 0] = 0.8
-    >>> heat_m = np.zeros_like(heat); heat_m[0, 0, 1, 3] = 0.4
-    >>> reg = np.zeros((1, 4, 2, 4), np.float32); reg[0, 2] = 0.25
-    >>> reg_m = np.zeros_like(reg); reg_m[0, 2] = 0.75
-    >>> h, r = mirror_averaged(heat, reg, heat_m, reg_m)
-    >>> np.round(h[0, 0].astype(float), 2).tolist(), float(r[0, 2, 1, 0])
-    ([[0.4, 0.4, 0.0, 0.0], [0.6, 0.4, 0.0, 0.0]], 0.25)
-    """
-    kernel = np.ones((3, 3), np.uint8)
-    h = np.ascontiguousarray(heat[0, 0])
-    hb = np.ascontiguousarray(heat_m[0, 0, :, ::-1])
-    hm = np.maximum(h + cv2.dilate(hb, kernel), cv2.dilate(h, kernel) + hb) / np.float32(2)
-    rm = np.array(reg_m[..., ::-1], np.float32)
-    rm[:, 2] = 1.0 - rm[:, 2]
-    return hm[None, None], (reg + rm) / np.float32(2)
 
 
 class OnnxNet:
@@ -210,7 +167,7 @@ class Detector(OnnxNet):
         padded, offset = letterbox(rgb)
         heat, reg = self.maps(preprocess(padded))
         d = decode(heat[0, 0], reg[0], padded.shape[1], padded.shape[0])
-        return _unpadded(d, offset, rgb.shape[1], rgb.shape[0])
+        return unpadded(d, offset, rgb.shape[1], rgb.shape[0])
 
     def peaks(self, rgb: np.ndarray, most: int = CLOSER_PEAKS) -> list[Detection]:
         """Up to ``most`` local maxima of the heat map, strongest first, each at least :data:`CLOSER_FLOOR`,
@@ -220,7 +177,7 @@ class Detector(OnnxNet):
         hm = heat[0, 0]
         top = (hm >= cv2.dilate(hm, np.ones((3, 3), np.uint8))) & (hm >= CLOSER_FLOOR)
         cells = sorted(zip(*np.nonzero(top)), key=lambda c: -hm[c])[:most]
-        return [_unpadded(decode(hm, reg[0], padded.shape[1], padded.shape[0], at=(int(iy), int(ix))),
+        return [unpadded(decode(hm, reg[0], padded.shape[1], padded.shape[0], at=(int(iy), int(ix))),
                           offset, rgb.shape[1], rgb.shape[0]) for iy, ix in cells]
 
     def surest(self, rgb: np.ndarray, below: float = TRY_TURNS_BELOW, at_least: float = TURNED_AT_LEAST,
@@ -277,9 +234,9 @@ class Detector(OnnxNet):
         for y0 in (0, h - th):
             for x0 in (0, w - tw):
                 d = self.detect(np.ascontiguousarray(rgb[y0:y0 + th, x0:x0 + tw]))
-                found = _moved(d, x0, y0)
+                found = moved(d, x0, y0)
                 if cut_by_corner(d.box, (x0, y0, tw, th), w, h):
-                    if not _overlap(found.box, upright.box):
+                    if not overlap(found.box, upright.box):
                         continue
                     found = Detection(d.score, upright.box, upright.centre)  # the whole hand's box
                 corners.append(found)
@@ -297,7 +254,7 @@ class Detector(OnnxNet):
             d = self.detect(np.ascontiguousarray(rgb[y0:y0 + ch, x0:x0 + cw]))
             if cut_by_corner(d.box, (x0, y0, cw, ch), w, h):  # a hand larger than the tile: not a far one
                 continue
-            closer.append(_moved(d, x0, y0))
+            closer.append(moved(d, x0, y0))
         return _stronger(best, closer, CLOSER_AT_LEAST, None), turned
 
 
@@ -322,52 +279,10 @@ def refined(detector: Detector, rgb: np.ndarray, d: Detection, grow: float | Non
         return d
     tx = int(np.clip(d.centre[0] - tw / 2, 0, w - tw))
     ty = int(np.clip(d.centre[1] - th / 2, 0, h - th))
-    e = _moved(detector.detect(np.ascontiguousarray(rgb[ty:ty + th, tx:tx + tw])), tx, ty)
+    e = moved(detector.detect(np.ascontiguousarray(rgb[ty:ty + th, tx:tx + tw])), tx, ty)
     if e.score < at_least or not (x0 <= e.centre[0] <= x1 and y0 <= e.centre[1] <= y1):
         return d
     return Detection(d.score, e.box, e.centre)
-
-
-def _moved(d: Detection, dx: float, dy: float) -> Detection:
-    """``d`` with its box and centre moved by ``(dx, dy)`` (a tile's find, in the whole photo's pixels)."""
-    x0, y0, x1, y1 = d.box
-    return Detection(d.score, (x0 + dx, y0 + dy, x1 + dx, y1 + dy), (d.centre[0] + dx, d.centre[1] + dy))
-
-
-def _unpadded(d: Detection, offset: tuple[int, int], width: int, height: int) -> Detection:
-    """``d``, found in a :func:`letterbox` of a ``width`` x ``height`` image padded by ``offset``, in
-    that image's pixels, its box clipped to it."""
-    if tuple(offset) == (0, 0):
-        return d
-    m = _moved(d, -offset[0], -offset[1])
-    x0, y0, x1, y1 = m.box
-    box = (min(max(0.0, x0), width), min(max(0.0, y0), height), min(max(0.0, x1), width),
-           min(max(0.0, y1), height))
-    return Detection(m.score, box, m.centre)
-
-
-def _overlap(a: tuple[float, float, float, float], b: tuple[float, float, float, float]) -> bool:
-    return min(a[2], b[2]) > max(a[0], b[0]) and min(a[3], b[3]) > max(a[1], b[1])
-
-
-def cut_by_corner(box: tuple[float, float, float, float], tile: tuple[int, int, int, int], width: int,
-                  height: int, near: float = CUT_BY_CORNER) -> bool:
-    """Whether ``box`` (in the pixels of the corner ``tile`` = x0, y0, w, h of a ``width`` x ``height``
-    photo) reaches an edge of the corner that lies inside the photo: the hand goes on beyond the corner.
-
-    Examples
-    --------
-    >>> tile = (0, 192, 384, 288)   # the bottom-left corner of a 640 x 480 photo
-    >>> cut_by_corner((80.0, 0.0, 200.0, 150.0), tile, 640, 480)   # its top is the corner's top: cut
-    True
-    >>> cut_by_corner((80.0, 40.0, 200.0, 288.0), tile, 640, 480)  # down to the photo's bottom: whole
-    False
-    """
-    x0, y0, tw, th = tile
-    bx0, by0, bx1, by1 = box
-    mx, my = near * tw, near * th
-    return bool((x0 > 0 and bx0 <= mx) or (y0 > 0 and by0 <= my)
-                or (x0 + tw < width and bx1 >= tw - mx) or (y0 + th < height and by1 >= th - my))
 
 
 def _stronger(best: Detection, finds: list[Detection], at_least: float,
@@ -388,30 +303,6 @@ def _judged(best: Detection, finds: list[Detection], lo: float, hi: float,
         if lo <= d.score < hi and d.score > best.score and judge(d.box):
             return d
     return best
-
-
-def unturned(d: Detection, k: int, width: int, height: int) -> Detection:
-    """A detection in an image turned by ``np.rot90(image, k)``, in the pixels of the ``width`` x ``height`` original.
-
-    Examples
-    --------
-    >>> d = Detection(0.9, (10.0, 20.0, 30.0, 60.0), (20.0, 40.0))   # found in np.rot90(image, 1)
-    >>> unturned(d, 1, width=100, height=50).box   # the image is 100 wide, so its turn is 100 tall
-    (40.0, 10.0, 80.0, 30.0)
-    """
-    pts = np.array([[d.box[0], d.box[1]], [d.box[2], d.box[3]], d.centre], float)
-    x, y = pts[:, 0], pts[:, 1]
-    k %= 4
-    if k == 1:  # np.rot90 turns counter-clockwise: turned (x, y) was (width - y, x)
-        back = np.column_stack([width - y, x])
-    elif k == 2:
-        back = np.column_stack([width - x, height - y])
-    elif k == 3:
-        back = np.column_stack([y, height - x])
-    else:
-        back = pts
-    (ax, ay), (bx, by), (cx, cy) = back.tolist()
-    return Detection(d.score, (min(ax, bx), min(ay, by), max(ax, bx), max(ay, by)), (cx, cy))
 
 
 def letterbox(rgb: np.ndarray) -> tuple[np.ndarray, tuple[int, int]]:
