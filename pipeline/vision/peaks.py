@@ -22,34 +22,41 @@ import numpy as np
 
 
 def local_maxima(x: np.ndarray) -> np.ndarray:
-    """Indices of the local maxima of ``x``; a flat top gives its middle sample (rounded down)."""
-    peaks = []
-    i, last = 1, x.size - 1
-    while i < last:
-        if x[i - 1] < x[i]:
-            ahead = i + 1
-            while ahead < last and x[ahead] == x[i]:
-                ahead += 1
-            if x[ahead] < x[i]:
-                peaks.append((i + ahead - 1) // 2)
-                i = ahead
-        i += 1
-    return np.asarray(peaks, dtype=np.intp)
+    """Indices of the local maxima of ``x``; a flat top gives its middle sample (rounded down).
+
+    A run of equal samples is a maximum when the samples on both sides of it are lower; a run that
+    reaches either end of ``x`` is none.
+
+    Examples
+    --------
+    >>> local_maxima(np.array([0, 2, 1, 3, 3, 3, 3, 0, 5.0])).tolist()
+    [1, 4]
+    """
+    x = np.asarray(x, dtype=float).reshape(-1)
+    if x.size < 3:
+        return np.empty(0, np.intp)
+    starts = np.concatenate([[0], np.flatnonzero(x[1:] != x[:-1]) + 1])  # each run of equal samples
+    ends = np.concatenate([starts[1:] - 1, [x.size - 1]])
+    level = x[starts]
+    top = (level[1:-1] > level[:-2]) & (level[1:-1] > level[2:])
+    return ((starts[1:-1][top] + ends[1:-1][top]) // 2).astype(np.intp)
 
 
 def prominences(x: np.ndarray, peaks: np.ndarray) -> np.ndarray:
-    """How far each peak stands above the higher of the lowest points on either side before a higher sample."""
-    out = np.empty(peaks.size)
+    """How far each peak stands above the higher of the lowest points on either side before a higher sample.
+
+    Examples
+    --------
+    >>> prominences(np.array([0, 2, 1, 3, 3, 0, 1, 0.0]), np.array([1, 3, 6])).tolist()
+    [1.0, 3.0, 1.0]
+    """
+    out = np.empty(len(peaks))
     for n, p in enumerate(peaks):
         top = x[p]
-        i, left = p, top
-        while i >= 0 and x[i] <= top:
-            left = min(left, x[i])
-            i -= 1
-        i, right = p, top
-        while i < x.size and x[i] <= top:
-            right = min(right, x[i])
-            i += 1
+        higher = np.flatnonzero(x[:p] > top)
+        left = x[(higher[-1] + 1 if higher.size else 0):p + 1].min()
+        higher = np.flatnonzero(x[p + 1:] > top)
+        right = x[p:(p + 1 + higher[0] if higher.size else x.size)].min()
         out[n] = top - max(left, right)
     return out
 
