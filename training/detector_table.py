@@ -232,12 +232,12 @@ def spread(tables: list[dict[str, float]], names: list[str], against: int | None
     keys = list(dict.fromkeys(k for t in tables for k in t))
     for k in keys:
         v = [t.get(k) for t in tables]
-        have = [x for i, x in enumerate(v) if x is not None and i != against] or [x for x in v if x is not None]
+        others = [x for i, x in enumerate(v) if x is not None and i != against]
+        have = others or [x for x in v if x is not None]  # a row only the judged one has: its own value
         sd = f"{statistics.stdev(have):.3g}" if len(have) > 1 else ""
         row = (f"| {_cell(k)} | " + " | ".join("" if x is None else f"{x:g}" for x in v)
                + f" | {statistics.mean(have):.4g} | {sd} | {min(have):g}-{max(have):g} |")
         if judged:
-            others = [x for i, x in enumerate(v) if x is not None and i != against]
             pi = prediction_interval(others) if len(others) > 1 else None
             mine = v[against]
             row += (" |" if pi is None else f" {pi[0]:.3g}-{pi[1]:.3g} |")

@@ -68,7 +68,7 @@ def moved(d: Detection, dx: float, dy: float) -> Detection:
 
 
 def unpadded(d: Detection, offset: tuple[int, int], width: int, height: int) -> Detection:
-    """``d``, found in a :func:`letterbox` of a ``width`` x ``height`` image padded by ``offset``, in
+    """``d``, found in a :func:`~.detector.letterbox` of a ``width`` x ``height`` image padded by ``offset``, in
     that image's pixels, its box clipped to it."""
     if tuple(offset) == (0, 0):
         return d
