@@ -70,9 +70,23 @@ def start_disc(n: int, center: np.ndarray, image_shape: tuple[int, int], dx: flo
 def ring_contact(hand: HandShape, dx: float) -> tuple[np.ndarray | None, np.ndarray | None]:
     """OK/O shapes: ``(contact, ring)`` in world units, else ``(None, None)``.
 
-    The ring is the hole nearest the palm; thumb and index meet on its far side.
+    Where the vision stage read where thumb and index touch (``hand.contact``, the landmark
+    route), that is the contact, and the ring is the hole nearest it or, with no hole seen
+    (a ring facing away from the camera), the loop the two fingers close (``hand.ring``).
+    Otherwise the ring is the hole nearest the palm, and thumb and index meet on its far side.
     """
-    if hand.preshape not in ("ok", "O_ring") or not hand.holes:
+    if hand.preshape not in ("ok", "O_ring"):
+        return None, None
+    if hand.contact is not None:
+        contact = np.asarray(hand.contact, float)
+        if hand.holes:
+            ring = min(hand.holes, key=lambda h: np.hypot(*(h.mean(axis=0) - contact)))
+        elif hand.ring is not None:
+            ring = np.asarray(hand.ring, float)
+        else:
+            return None, None
+        return contact / dx, np.asarray(ring, float) / dx
+    if not hand.holes:
         return None, None
     ring = min(hand.holes, key=lambda h: np.hypot(*(h.mean(axis=0) - hand.palm_center)))
     far = ring[np.argmax(np.hypot(*(ring - hand.palm_center).T))]

@@ -17,15 +17,19 @@ working pixels), :func:`mask_at_input` (the mask pasted back at input size),
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import cv2
 import numpy as np
 
+from ..errors import ModelMissing, NoHandFound
 from . import classify, features, rings
 from .counter import CountReading
 from .features import Tip
+from .fused import landmark_shape
+from .landmarks import default_landmarker
+from .masker import default_masker
 from .io import load_image
 from .recount import counted_tips
 from .segment import Segmentation, is_binary
@@ -50,8 +54,11 @@ def perceive(source: str | Path | np.ndarray, work_side: int = WORK_SIDE,
         Longest side of the working resolution (speed/accuracy knob). A hand
         under ``segmenters.DETAIL_SIDE`` pixels there is looked at again, closer.
     segmenter : str or Segmenter
-        ``'auto'`` (learned for photos when the model is there, classical for silhouettes),
-        ``'learned'``, ``'classical'``, or any object with the :class:`.segmenters.Segmenter` interface.
+        ``'auto'``: for photos the landmark route (:mod:`.fused`: MediaPipe's hand model
+        through cv2.dnn, where ``make models`` installed it) and, where it sees no hand, the
+        project's own networks; for silhouettes the classical route. ``'landmarks'``: the
+        landmark route alone. ``'learned'``, ``'classical'``: the project's own routes, or any
+        object with the :class:`.segmenters.Segmenter` interface.
 
     Returns
     -------
@@ -77,6 +84,12 @@ def perceive(source: str | Path | np.ndarray, work_side: int = WORK_SIDE,
     watch = Stopwatch()
     rgb = load_image(source)
     watch.lap("load")
+    if isinstance(segmenter, str) and segmenter in ("auto", "landmarks"):
+        if not is_binary(rgb):  # a silhouette has no joints to see: the classical route reads it
+            hand = landmark_route(rgb, segmenter, watch)
+            if hand is not None:
+                return hand
+        segmenter = "auto"
     found = find_hand(rgb, work_side, segmenter)
     watch.lap("segment")
     feats = finger_features(found.seg, found.count)
@@ -102,6 +115,28 @@ class Stopwatch:
     def timings(self) -> dict[str, float]:
         """The laps and ``'total'``, the time since the start."""
         return {**self.laps, "total": time.perf_counter() - self.start}
+
+
+def landmark_route(rgb: np.ndarray, segmenter: str, watch: "Stopwatch") -> HandShape | None:
+    """The landmark route's hand (:func:`.fused.landmark_shape`), or None where the project's own networks decide.
+
+    With ``segmenter='landmarks'`` a photo the landmark model sees no hand in raises
+    :class:`~pipeline.errors.NoHandFound`, and missing model files raise
+    :class:`~pipeline.errors.ModelMissing`; with ``'auto'`` both leave the photo to the
+    project's own route (:func:`.fused.second_opinion` says whether its find stands).
+    """
+    lm = default_landmarker()
+    if not lm.available:
+        if segmenter == "landmarks":
+            raise ModelMissing(f"the landmark route needs MediaPipe's hand models: {lm.why}")
+        return None
+    hand = landmark_shape(rgb, lm, default_masker())
+    watch.lap("landmarks")
+    if hand is None:
+        if segmenter == "landmarks":
+            raise NoHandFound("no hand found: the landmark model sees none")
+        return None
+    return replace(hand, timings=watch.timings())
 
 
 def find_hand(rgb: np.ndarray, work_side: int, segmenter: str | Segmenter) -> Found:

@@ -78,6 +78,13 @@ class HandShape:
         The count network's reading of the detector's box (0-5) and its probability, ``None``
         when it did not run; where that probability reaches ``counter.COUNT_SURE`` the fingers
         were made to agree with it where the mask allowed (:mod:`.recount`).
+    contact, ring
+        Where thumb and index touch (the OK / O ring's attractor, ``(2,)``) and the loop they
+        close (``(k, 2)``), also when the ring's hole is not seen; ``None`` when they do not
+        touch or the route cannot tell (only the landmark route reads them).
+    landmarks
+        The 21-point hand model's landmarks ``(21, 3)`` (x, y input pixels, z relative depth),
+        ``None`` when the hand was not found by it (``path`` then is not ``'landmarks'``).
     """
 
     mask: np.ndarray
@@ -99,6 +106,9 @@ class HandShape:
     detection_box: tuple[float, float, float, float] | None = None  # its box (x0, y0, x1, y1), input pixels
     network_count: int | None = None  # the count network's reading of that box; None: it did not run
     network_confidence: float | None = None  # ... and its probability
+    contact: np.ndarray | None = None  # (2,) where thumb and index touch
+    ring: np.ndarray | None = None  # (k, 2) the loop they close
+    landmarks: np.ndarray | None = None  # (21, 3) the hand model's points
     timings: dict = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -170,12 +180,19 @@ class HandShape:
             defects = defects.reshape(-1, 4)
             defects[:, 3] = np.rint(defects[:, 3] * s).astype(defects.dtype)
         box = self.detection_box
+        lms = None
+        if self.landmarks is not None:
+            lms = np.asarray(self.landmarks, float).copy()
+            lms[:, :2] = pts(lms[:, :2])
+            lms[:, 2] *= s
         return replace(
             self, mask=(mask > 0.5).astype(self.mask.dtype), contour=pts(self.contour, True),
             hull=pts(self.hull, True), defects=defects, palm_center=pts(self.palm_center)[0],
             palm_radius=self.palm_radius * s,
             fingers=tuple(replace(f, tip=pts(f.tip)[0], polyline=pts(f.polyline)) for f in self.fingers),
             holes=tuple(pts(hl, True) for hl in self.holes), image_size=(w, h),
+            contact=None if self.contact is None else pts(self.contact)[0],
+            ring=None if self.ring is None else pts(self.ring), landmarks=lms,
             detection_box=None if box is None else (box[0] * s + o[0], box[1] * s + o[1], box[2] * s + o[0],
                                                     box[3] * s + o[1]))
 
@@ -200,5 +217,7 @@ class HandShape:
             "detection_box": None if self.detection_box is None else list(self.detection_box),
             "network_count": self.network_count,
             "network_confidence": None if self.network_confidence is None else round(self.network_confidence, 3),
+            "contact": None if self.contact is None else [round(float(v), 1) for v in self.contact],
+            "landmarks": None if self.landmarks is None else [[round(float(v), 2) for v in p] for p in self.landmarks],
             "timings_ms": {k: round(v * 1e3, 2) for k, v in self.timings.items()},
         }

@@ -1,0 +1,110 @@
+"""A hand's geometry from its 21 landmarks: palm, fingers held out, their skeleton, the thumb-index contact.
+
+Everything here is read off the points (:class:`.landmarker.Hand21`), in photo
+pixels; the silhouette is the caller's (:mod:`pipeline.vision.fused`).
+
+- The palm is the mean of the wrist and the four finger bases; its radius a fixed
+  share of :func:`.fingers.palm_size` (:data:`PALM_RADIUS`), the palm disc's size
+  on a flat open hand.
+- The fingers held out are :func:`.fingers.held_out`'s; each one's skeleton runs
+  palm centre -> base -> middle joints -> tip along the landmarks.
+- Thumb and index touch (:func:`contact`) where their tips lie closer than
+  :data:`CONTACT` palm sizes: the OK / O ring's attractor is the point between the
+  two tips, whether or not the ring's hole is seen; the ring is the loop thumb
+  base -> thumb tip -> index tip -> index base.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .fingers import CHAINS, FingerModel, default_model, features
+from .landmarker import Hand21
+
+#: The palm disc's radius in palm sizes (on flat open hands of the bundled photos the largest disc inside the
+#: palm is 0.40-0.45 of the larger of wrist-middle base and index-little base).
+PALM_RADIUS = 0.42
+#: Thumb and index tips closer than this many palm sizes (2-D, photo pixels) touch.
+CONTACT = 0.4
+#: The palm's landmarks: wrist and the four finger bases.
+PALM_POINTS = (0, 5, 9, 13, 17)
+
+
+@dataclass(frozen=True)
+class LandmarkHand:
+    """What the landmarks say of a hand, in photo pixels.
+
+    Attributes
+    ----------
+    points : (21, 3)
+        The landmarks.
+    out : (5,) bool
+        Which fingers (thumb first) are held out; ``probabilities`` the model's belief in each.
+    palm_center, palm_radius
+        The palm disc.
+    orientation : float
+        Degrees from the wrist to the middle finger's base: 0 = up, clockwise positive.
+    contact : (2,) or None
+        Where thumb and index tips touch; ``ring`` the loop they close, ``(k, 2)``, or None.
+    """
+
+    points: np.ndarray
+    out: np.ndarray
+    probabilities: np.ndarray
+    palm_center: np.ndarray
+    palm_radius: float
+    orientation: float
+    contact: np.ndarray | None
+    ring: np.ndarray | None
+
+    @property
+    def count(self) -> int:
+        """Fingers held out."""
+        return int(np.count_nonzero(self.out))
+
+    def skeleton(self, finger: int) -> np.ndarray:
+        """``(5, 2)`` polyline palm centre -> tip of finger ``finger`` (0 thumb ... 4 little)."""
+        return np.vstack([self.palm_center, self.points[list(CHAINS[finger]), :2]])
+
+    @property
+    def margin(self) -> float:
+        """How far the least certain finger's probability is from one half, 0..1 (1: every finger certain)."""
+        return float(np.min(np.abs(2 * self.probabilities - 1)))
+
+
+def contact(points: np.ndarray, within: float = CONTACT) -> np.ndarray | None:
+    """The point between thumb and index tips when they touch (closer than ``within`` palm sizes), else None.
+
+    Examples
+    --------
+    >>> p = np.zeros((21, 3)); p[9] = (0, -100, 0); p[4] = (40, -120, 0); p[8] = (50, -125, 0)
+    >>> contact(p).tolist()
+    [45.0, -122.5]
+    >>> p[8] = (90, -150, 0); contact(p) is None
+    True
+    """
+    p = np.asarray(points, float)
+    size = max(np.linalg.norm(p[9, :2] - p[0, :2]), np.linalg.norm(p[17, :2] - p[5, :2]), 1e-6)
+    if np.linalg.norm(p[4, :2] - p[8, :2]) >= within * size:
+        return None
+    return (p[4, :2] + p[8, :2]) / 2.0
+
+
+def read_hand(hand: Hand21, model: FingerModel | None = None) -> LandmarkHand:
+    """The :class:`LandmarkHand` of one landmark network reading."""
+    p = hand.points
+    prob = (model or default_model()).probabilities(features(p))
+    out = prob >= 0.5
+    centre = p[list(PALM_POINTS), :2].mean(axis=0)
+    size2d = max(np.linalg.norm(p[9, :2] - p[0, :2]), np.linalg.norm(p[17, :2] - p[5, :2]), 1.0)
+    up = p[9, :2] - p[0, :2]
+    orient = float(np.degrees(np.arctan2(up[0], -up[1])))
+    touch = contact(p)
+    ring = None
+    if touch is not None:
+        out = out.copy()
+        out[:2] = False  # a thumb and index closing a ring are not held out
+        ring = p[[2, 3, 4, 8, 7, 6, 5], :2]
+    return LandmarkHand(p, out, prob, centre, PALM_RADIUS * size2d, orient, touch, ring)

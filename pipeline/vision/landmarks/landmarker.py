@@ -1,0 +1,169 @@
+"""The 21-point hand model: palm detector, rotated crop, landmark network, all through :mod:`cv2.dnn`.
+
+:class:`Landmarker` runs MediaPipe's two networks the way MediaPipe's hand graph
+does (its version 0.10.21, one hand): the palm detector on the letterboxed photo
+(:mod:`.palm`), the strongest find's rotated region cut out at 224 x 224
+(bilinear, replicated borders, RGB in [0, 1]) so that a turned hand is seen
+upright, and the landmark network on that crop. Its 21 points (x, y in crop
+pixels, z relative) are turned back into photo pixels (:func:`to_photo`). The
+network also gives a hand-presence probability (a hand is kept from
+:data:`PRESENT`) and the probability that the hand is a right hand.
+
+Landmark order (MediaPipe's): 0 wrist; thumb 1-4 (CMC, MCP, IP, tip); index
+5-8, middle 9-12, ring 13-16, little 17-20 (MCP, PIP, DIP, tip).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from . import models
+from .palm import INPUT_SIDE, Palm, Region, decode, hand_region, letterbox, region_warp, unletterbox, weighted_nms
+
+#: Landmark network input side.
+CROP_SIDE = 224
+#: MediaPipe keeps a hand whose presence probability reaches this.
+PRESENT = 0.5
+#: The networks the default landmarker runs: ``'full'`` or ``'lite'`` (docs/vision.md compares them).
+VARIANT = "full"
+
+
+@dataclass(frozen=True)
+class Hand21:
+    """One hand's 21 landmarks in photo pixels and what the networks said of it.
+
+    Attributes
+    ----------
+    points : (21, 3) float
+        x, y in photo pixels; z relative depth (crop pixels, wrist-relative, smaller is nearer).
+    presence : float
+        The landmark network's probability that its crop holds a hand.
+    right : float
+        Its probability that the hand is a right hand (as seen in a mirror-image selfie).
+    palm_score : float
+        The palm detector's score of the find the crop was cut around.
+    region : Region
+        The rotated square the landmark network saw.
+    """
+
+    points: np.ndarray
+    presence: float
+    right: float
+    palm_score: float
+    region: Region
+
+    @property
+    def xy(self) -> np.ndarray:
+        """``(21, 2)`` photo pixels."""
+        return self.points[:, :2]
+
+
+def to_photo(crop_points: np.ndarray, r: Region, side: int = CROP_SIDE) -> np.ndarray:
+    """Landmarks in crop pixels -> photo pixels (z scaled with the region, unrotated).
+
+    Examples
+    --------
+    >>> r = Region(100.0, 50.0, 20.0, 20.0, np.pi / 2)   # a hand pointing right
+    >>> to_photo(np.array([[112.0, 0.0, 0.0]]), r, 224).round(3).tolist()   # the crop's top: right of the centre
+    [[110.0, 50.0, 0.0]]
+    """
+    p = np.asarray(crop_points, np.float64).reshape(-1, 3)
+    x, y = p[:, 0] / side - 0.5, p[:, 1] / side - 0.5
+    c, s = np.cos(r.rotation), np.sin(r.rotation)
+    return np.column_stack([(c * x - s * y) * r.width + r.cx, (s * x + c * y) * r.height + r.cy,
+                            p[:, 2] / side * r.width])
+
+
+class Landmarker:
+    """MediaPipe's palm detector and landmark network through :func:`cv2.dnn.readNetFromTFLite`.
+
+    Parameters
+    ----------
+    variant : {'full', 'lite'}
+        Which pair of networks to run.
+    folder : Path, optional
+        Where the files are (default :func:`.models.model_dir`).
+
+    Attributes
+    ----------
+    available : bool
+        Whether both files are installed and intact; ``why`` says what is wrong when not.
+    """
+
+    def __init__(self, variant: str = VARIANT, folder: Path | None = None):
+        if variant not in ("full", "lite"):
+            raise ValueError(f"unknown landmark model variant {variant!r}: expected 'full' or 'lite'")
+        self.variant = variant
+        self.files = (f"palm_detection_{variant}.tflite", f"hand_landmark_{variant}.tflite")
+        self.folder = folder
+        self.why = models.available(self.files, folder)
+        self.available = self.why is None
+        self._nets: tuple[cv2.dnn.Net, cv2.dnn.Net] | None = None
+
+    def nets(self) -> tuple[cv2.dnn.Net, cv2.dnn.Net]:
+        """The two networks, read on first use."""
+        if self._nets is None:
+            self._nets = (models.load(self.files[0], self.folder), models.load(self.files[1], self.folder))
+        return self._nets
+
+    def palms(self, rgb: np.ndarray, min_score: float = 0.5) -> list[Palm]:
+        """The palm detector's finds in photo fractions, strongest first (weighted NMS in the square)."""
+        square, pad = letterbox(rgb, INPUT_SIDE)
+        net = self.nets()[0]
+        net.setInput(cv2.dnn.blobFromImage(square))  # NCHW, as the TFLite importer wants
+        raw_boxes, raw_scores = net.forward(net.getUnconnectedOutLayersNames())
+        found = weighted_nms(decode(raw_boxes.reshape(-1, 18), raw_scores.reshape(-1), min_score))
+        return [unletterbox(p, pad) for p in found]
+
+    def crop(self, rgb: np.ndarray, r: Region) -> np.ndarray:
+        """Region ``r`` of the photo upright at ``CROP_SIDE`` square, float32 RGB in [0, 1]."""
+        m = region_warp(r, CROP_SIDE)
+        out = cv2.warpAffine(rgb, m, (CROP_SIDE, CROP_SIDE), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+        return out.astype(np.float32) / 255.0
+
+    def landmarks(self, rgb: np.ndarray, r: Region, palm_score: float = 1.0) -> Hand21:
+        """The landmark network on region ``r``: a :class:`Hand21` (whatever its presence)."""
+        net = self.nets()[1]
+        net.setInput(cv2.dnn.blobFromImage(self.crop(rgb, r)))
+        names = net.getUnconnectedOutLayersNames()
+        outs = dict(zip(names, net.forward(names)))
+        pts = outs["Identity"].reshape(21, 3)
+        return Hand21(to_photo(pts, r), float(outs["Identity_1"].reshape(-1)[0]),
+                      float(outs["Identity_2"].reshape(-1)[0]), palm_score, r)
+
+    def hands(self, rgb: np.ndarray, max_hands: int = 1, present: float = PRESENT) -> list[Hand21]:
+        """Up to ``max_hands`` hands in an RGB uint8 photo, each with presence at least ``present``.
+
+        Examples
+        --------
+        >>> lm = Landmarker()
+        >>> if lm.available:   # the models are installed by `make models`
+        ...     lm.hands(np.zeros((120, 160, 3), np.uint8))
+        ... else:
+        ...     []
+        []
+        """
+        if not self.available:
+            raise FileNotFoundError(self.why)
+        rgb = np.ascontiguousarray(rgb)
+        H, W = rgb.shape[:2]
+        out = []
+        for p in self.palms(rgb)[:max_hands]:
+            hand = self.landmarks(rgb, hand_region(p, (W, H)), p.score)
+            if hand.presence >= present:
+                out.append(hand)
+        return out
+
+
+_DEFAULT: dict[str, Landmarker] = {}
+
+
+def default_landmarker(variant: str = VARIANT) -> Landmarker:
+    """The landmarker over the installed files, made once per variant."""
+    if variant not in _DEFAULT:
+        _DEFAULT[variant] = Landmarker(variant)
+    return _DEFAULT[variant]
