@@ -57,3 +57,7 @@ class SettingsError(FluidhandError, ValueError):
 
 class BudgetError(FluidhandError, ValueError):
     """The particle budget cannot resolve the hand (fingers narrower than the particles, an empty mask)."""
+
+
+class ModelMissing(FluidhandError, FileNotFoundError):
+    """A model file a chosen route needs is not installed or not the file it should be (``make models``)."""
