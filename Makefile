@@ -4,7 +4,9 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test bench demos clean browser bench-pysph
+MODELS := data/models/mediapipe/.installed
+
+.PHONY: demo test bench demos clean browser bench-pysph models mediapipe-venv
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -12,8 +14,25 @@ $(STAMP): pyproject.toml
 	$(PY) -m pip install -q -e ".[test,cluster]"
 	touch $(STAMP)
 
+## models: MediaPipe's four hand networks (Apache-2.0) out of the mediapipe==0.10.21 wheel, checked by
+## sha256, into data/models/mediapipe (never committed; without them vision uses the project's own networks)
+$(MODELS): $(STAMP) pipeline/vision/landmarks/models.py
+	$(PY) -m pipeline.vision.landmarks.install && touch $(MODELS) || \
+	  echo "note: the MediaPipe hand models could not be installed; vision falls back to the project's own networks"
+models: $(MODELS)
+
+## mediapipe-venv: MediaPipe's own runtime with its own pins, the anchor the landmark route is checked
+## against (tests/test_landmarks_mediapipe.py skips without it)
+mediapipe-venv:
+	@test -f .venv-mediapipe/.installed || { \
+	  $(PYTHON) -m venv .venv-mediapipe && \
+	  .venv-mediapipe/bin/python -m pip install -q --upgrade pip && \
+	  .venv-mediapipe/bin/python -m pip install -q "mediapipe==0.10.21" && \
+	  touch .venv-mediapipe/.installed; } || \
+	  echo "note: MediaPipe's runtime could not be installed; tests/test_landmarks_mediapipe.py will skip"
+
 ## demo: imitate the bundled OK-sign photo with the field controller (results in out/asl_9_ok_ring/)
-demo: $(STAMP)
+demo: $(STAMP) $(MODELS)
 	$(PY) -m pipeline imitate data/hands/asl_9_ok_ring.jpg --out out/asl_9_ok_ring
 
 ## browser: Debian's chromium for the gallery test, installed when missing (as root, with apt-get);
@@ -25,7 +44,7 @@ browser:
 	  echo "note: chromium could not be installed; tests/test_gallery_browser.py will skip"
 
 ## test: the whole test suite (unit, physics validation, CLI, batch, reliability, browser, doctests)
-test: $(STAMP) browser
+test: $(STAMP) $(MODELS) browser mediapipe-venv
 	$(PY) -m pytest -n auto --dist worksteal tests pipeline training/detector_table.py
 
 ## demos: the paper's experiments (Figs. 4, 5-7, 8)
