@@ -11,9 +11,15 @@
   atomically (:func:`pipeline.outputs.write_files`). A failure writes
   ``error.json`` instead, with its one-line reason.
 * Runs resume by default: a folder is skipped when its ``run.json`` (or
-  ``error.json``) names the same image and the same decisive settings (preset,
-  seed, control, particles, steps and the resolved settings); otherwise the image
-  is rerun and the final table says so.
+  ``error.json``) names the same image, the same decisive settings (preset,
+  seed, control, particles, steps and the resolved settings) and the same image
+  bytes (SHA-256); otherwise the image is rerun and the final table says so.
+  A record left in a folder that is no longer its image's is moved there
+  (:mod:`pipeline.batch_resume`).
+* fluidhand's own outputs inside the folder are not imitated: a batch's output
+  folder (it holds ``.fluidhand-batch.lock``) is not entered, and the result files
+  of an ``imitate`` or ``follow`` folder (one with ``run.json``) are skipped.
+* A folder (or ``--glob``) with no image is refused before anything is written.
 * A write that fails (full disk) stops the batch with one line; what finished
   stays resumable. Stale temporary files of a killed run are swept first.
 * Each image's seed derives from its relative path and the base seed, so
@@ -33,9 +39,10 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 
 from .batch_exec import BatchError, Outcome, check_scheduler, run_dask, run_local
+from .batch_resume import decisive, previous, ran_with, record, relocate
 from .errors import FluidhandError
-from .outputs import is_complete, sweep_stale, write_files
-from .render import atomic_write_json, json_bytes
+from .outputs import OUTPUT_FILES, sweep_stale
+from .sequence_files import FOLLOW_FILES
 
 EXTENSIONS = {".jpg", ".jpeg", ".png", ".bmp", ".tif", ".tiff", ".webp", ".gif"}
 
@@ -56,6 +63,13 @@ class Scan:
     problems: list
     links_outside: int = 0
     links_skipped: int = 0
+    outputs_skipped: int = 0  # fluidhand result folders met and not imitated
+
+
+#: Left in every batch's output folder; a folder holding it is never searched for images.
+LOCK_NAME = ".fluidhand-batch.lock"
+#: The files fluidhand writes in a result folder (one holding ``run.json``): never imitated.
+MADE_FILES = frozenset(OUTPUT_FILES) | frozenset(FOLLOW_FILES)
 
 
 def _inside(path: str, root: str) -> bool:
@@ -83,6 +97,9 @@ def scan(folder: Path, pattern: str = "*", follow_links: bool = True, exclude=()
             p = os.path.join(root, d)
             if os.path.realpath(p) in skip:
                 continue
+            if os.path.isfile(os.path.join(p, LOCK_NAME)):  # another batch's output folder
+                s.outputs_skipped += 1
+                continue
             if os.path.islink(p):
                 if not follow_links:
                     s.links_skipped += 1
@@ -91,9 +108,12 @@ def scan(folder: Path, pattern: str = "*", follow_links: bool = True, exclude=()
                     outside.add(p)
             keep.append(d)
         dirs[:] = keep
+        made = MADE_FILES if "run.json" in files else frozenset()  # an imitate or follow result folder
+        if made & set(files) - {"run.json"}:
+            s.outputs_skipped += 1
         for name in sorted(files):
             p = Path(root) / name
-            if p.suffix.lower() not in EXTENSIONS or not fnmatch.fnmatch(name, pattern):
+            if p.suffix.lower() not in EXTENSIONS or not fnmatch.fnmatch(name, pattern) or name in made:
                 continue
             if p.is_symlink():
                 if not follow_links:
@@ -174,17 +194,6 @@ def seed_for(rel: str, base: int) -> int:
     return (zlib.crc32(rel.encode("utf-8", "surrogateescape")) ^ (base * 2654435761)) & 0x7FFFFFFF
 
 
-def decisive(preset: str, seed: int, control: str | None, particles: int | None = None,
-             steps: int | None = None) -> dict:
-    """The settings that decide an image's result, as ``run.json`` records them (JSON-normalised)."""
-    from dataclasses import asdict
-
-    from .presets import settings_for
-
-    return json.loads(json_bytes({"preset": preset, "seed": seed, "control": control, "particles": particles,
-                                  "steps": steps, "settings": asdict(settings_for(preset, particles, control))}))
-
-
 def run_job(job: Job, preset: str, particles: int | None = None, steps: int | None = None) -> Outcome:
     """Imitate one image (in a worker): its scores and result files, or the one-line reason it failed."""
     from .imitation import imitate
@@ -192,7 +201,7 @@ def run_job(job: Job, preset: str, particles: int | None = None, steps: int | No
     from .vision import load_image
 
     t = time.perf_counter()
-    ran = {**json.loads(job.decisive), "seed": job.seed}
+    ran = ran_with(job)
     try:
         image = load_image(job.src)
         kw = {"control": job.control} if job.control is not None else {}
@@ -208,49 +217,8 @@ def run_job(job: Job, preset: str, particles: int | None = None, steps: int | No
     return Outcome.failed(error, time.perf_counter() - t, decisive=ran)
 
 
-def record(job: Job, res: Outcome) -> None:
-    """Write a finished job's files (client side); failures leave ``error.json`` beside any older result."""
-    out = Path(job.out)
-    if res.status == "ok":
-        write_files(out, res.files)
-    else:
-        atomic_write_json(out / "error.json", {"file": job.rel, "status": "failed", "error": res.error,
-                                               "wall_s": res.wall_s, "decisive": res.decisive})
-
-
-def _differs(recorded, expected: dict) -> list[str]:
-    if not isinstance(recorded, dict):
-        return ["not recorded"]
-    return [k for k in expected if recorded.get(k) != expected[k]]
-
-
-def previous(job: Job) -> tuple[Outcome | None, str]:
-    """The recorded outcome of a job from an earlier run (or None if it must run) and why it reruns."""
-    out = Path(job.out)
-    want = {**json.loads(job.decisive), "seed": job.seed}
-    why = ""
-    try:
-        err = out / "error.json"
-        if err.is_file():
-            e = json.loads(err.read_text())
-            diff = ["image"] if e.get("file") != job.rel else _differs(e.get("decisive"), want)
-            if not diff:
-                return Outcome("failed", e["error"], wall_s=e.get("wall_s", 0.0)), ""
-            why = ", ".join(diff)
-        elif is_complete(out):
-            run = json.loads((out / "run.json").read_text())
-            diff = ["image"] if run.get("source") != job.rel else _differs(run.get("decisive"), want)
-            if not diff:
-                scores = json.loads((out / "scores.json").read_text())
-                return Outcome("ok", scores=scores, wall_s=run["timings_s"]["total"]), ""
-            why = ", ".join(diff)
-    except (OSError, ValueError, KeyError, TypeError, AttributeError):
-        why = "unreadable record"
-    return None, why
-
-
 def _lock(out: Path):
-    fd = os.open(out / ".fluidhand-batch.lock", os.O_RDWR | os.O_CREAT, 0o666)
+    fd = os.open(out / LOCK_NAME, os.O_RDWR | os.O_CREAT, 0o666)
     try:
         fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
     except OSError:
@@ -303,21 +271,25 @@ def batch(folder: str | Path, out: str | Path | None = None, preset: str = "bala
                      label=f"--particles {particles}" if particles else f"--preset {preset}")
     check_out(out, inside=True)
     want = json.dumps(decisive(preset, 0, control, particles, steps), sort_keys=True)
+    found = scan(folder, pattern, follow_links, exclude=[out])
+    if not found.found:  # an earlier run's summaries stay as they are
+        what = f"matches --glob {pattern!r}" if pattern != "*" else f"({', '.join(sorted(EXTENSIONS))})"
+        raise BatchError(f"{folder}: no image {what} in this folder or below; nothing was written")
     out.mkdir(parents=True, exist_ok=True)
     lock = _lock(out)
     try:
         swept = sweep_stale(out)
-        found = scan(folder, pattern, follow_links, exclude=[out])
         dirs = result_dirs(out, [p.relative_to(folder) for p in found.found])
         jobs = [Job(str(p), p.relative_to(folder).as_posix(), str(dirs[p.relative_to(folder).as_posix()]),
                     seed_for(p.relative_to(folder).as_posix(), seed), control, want) for p in found.found]
+        moved = relocate(out, jobs)
         return _run(jobs, out, (preset, particles, steps), workers, scheduler, resume, progress, threads, found,
-                    swept, folder, worker_wait_s, write_summaries)
+                    (swept, moved), folder, worker_wait_s, write_summaries)
     finally:
         os.close(lock)
 
 
-def _run(jobs, out, job_args, workers, scheduler, resume, progress, threads, found, swept, folder, worker_wait_s,
+def _run(jobs, out, job_args, workers, scheduler, resume, progress, threads, found, tidied, folder, worker_wait_s,
          write_summaries):
     outcomes: dict[str, Outcome] = {}
     todo, reruns = [], {}
@@ -329,7 +301,13 @@ def _run(jobs, out, job_args, workers, scheduler, resume, progress, threads, fou
                 reruns[j.rel] = why
         else:
             outcomes[j.rel] = replace(prev, skipped=True)
+    swept, (moved, removed) = tidied
     notes = [f"swept {len(swept)} stale temporary files of an interrupted run"] if swept else []
+    if moved or removed:
+        notes.append(f"moved {moved} and removed {removed} earlier results whose folder changed (a name clash "
+                     f"appeared or went)")
+    if found.outputs_skipped:
+        notes.append(f"skipped {found.outputs_skipped} fluidhand output folders inside {folder}")
     if found.links_outside:
         notes.append(f"followed {found.links_outside} links outside {folder}")
     if found.links_skipped:

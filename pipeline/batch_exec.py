@@ -51,6 +51,11 @@ class Outcome:
         return cls("failed", (error.splitlines() or [""])[0] or "failed", wall_s=wall_s, decisive=decisive)
 
 
+def _crc(rel: str) -> str:
+    """A short tag of a relative path, any path (one that is not valid UTF-8 too)."""
+    return f"{zlib.crc32(rel.encode('utf-8', 'surrogateescape')):08x}"
+
+
 def check_scheduler(address: str) -> str:
     """Refuse, before any work, a scheduler address other than ``tcp://HOST:PORT``."""
     m = SCHEDULER_RE.match(address or "")
@@ -82,6 +87,11 @@ def _die_with_parent(parent: int) -> None:
 
 
 def worker_init(threads: int, parent: int) -> None:
+    """Set up a local worker: its numba threads, no Ctrl-C of its own, death with the parent, no warnings."""
+    import warnings
+
+    if not sys.warnoptions:  # as the CLI: a library's warnings are not the user's to act on
+        warnings.simplefilter("ignore")
     os.environ["NUMBA_NUM_THREADS"] = str(threads)
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C
     _die_with_parent(parent)
@@ -126,8 +136,8 @@ def run_dask(jobs: list, fn, args: tuple, address: str, done, worker_wait_s: flo
     except Exception as e:  # noqa: BLE001 - any failure to connect is one line
         raise BatchError(f"cannot reach the Dask scheduler at {address}: {type(e).__name__}: {e}") from None
     try:
-        futures = {client.submit(fn, j, *args, key=f"fluidhand-{i}-{zlib.crc32(j.rel.encode())}", retries=3,
-                                 pure=False): j for i, j in enumerate(jobs)}
+        futures = {client.submit(fn, j, *args, key=f"fluidhand-{i}-{_crc(j.rel)}", retries=3, pure=False): j
+                   for i, j in enumerate(jobs)}
         pending = set(futures)
         alone_since = None
         while pending:

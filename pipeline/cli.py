@@ -11,6 +11,7 @@ import argparse
 import gc
 import json
 import sys
+import warnings
 from typing import Sequence
 
 from .errors import FluidhandError
@@ -63,11 +64,23 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def quiet_warnings() -> None:
+    """Keep library warnings (numpy's, Pillow's, numba's) off the console, unless ``-W``/``PYTHONWARNINGS`` ask.
+
+    A command reports what went wrong in its one line or its notes; a library's
+    warning (a photo's corrupt EXIF block, an empty slice) is nothing its user can act on.
+    """
+    if not sys.warnoptions:
+        warnings.simplefilter("ignore")
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        return int(args.func(args) or 0)
+        with warnings.catch_warnings():
+            quiet_warnings()
+            return int(args.func(args) or 0)
     except FluidhandError as e:
         print(f"fluidhand: error: {e}", file=sys.stderr)
         return 2

@@ -38,6 +38,7 @@ def _table(scores: dict) -> str:
 def _perceive(args: argparse.Namespace) -> int:
     from .outputs import draw_hand
     from .render import atomic_write_json, write_png
+    from .summary import shown
     from .vision import load_image, perceive
 
     image = load_image(args.image)
@@ -49,8 +50,8 @@ def _perceive(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(info))
     else:
-        print(f"{Path(args.image).name}: {hand.preshape}, {hand.finger_count} fingers "
-              f"(confidence {hand.confidence:.2f}) -> {out}/hand.json, overlay.png")
+        print(shown(f"{Path(args.image).name}: {hand.preshape}, {hand.finger_count} fingers "
+                    f"(confidence {hand.confidence:.2f}) -> {out}/hand.json, overlay.png"))
     return 0
 
 
@@ -71,6 +72,7 @@ def _imitate(args: argparse.Namespace) -> int:
     from .imitation import imitate
     from .limits import check_memory
     from .outputs import check_out, sweep_stale
+    from .summary import shown
 
     out = check_out(args.out if args.out is not None else Path("out") / Path(args.image).stem)
     if args.particles is not None:
@@ -81,10 +83,10 @@ def _imitate(args: argparse.Namespace) -> int:
                          steps=args.steps, out=out, progress=not args.quiet, **_control_kwargs(args.control))
     for note in result.plan.notes:
         print(f"note: {note}")
-    print(f"{Path(args.image).name}: {result.hand.preshape}, {result.hand.finger_count} fingers; "
-          f"{result.plan.n} particles, {result.scores['steps']} steps")
+    print(shown(f"{Path(args.image).name}: {result.hand.preshape}, {result.hand.finger_count} fingers; "
+                f"{result.plan.n} particles, {result.scores['steps']} steps"))
     print(_table(result.scores))
-    print(f"results in {out}/ (colony.png, imitation.gif, scores.json, colony.npz, run.json, target.png)")
+    print(shown(f"results in {out}/ (colony.png, imitation.gif, scores.json, colony.npz, run.json, target.png)"))
     return 0
 
 
@@ -100,7 +102,7 @@ def _score(args: argparse.Namespace) -> int:
 
 def _batch(args: argparse.Namespace) -> int:
     from .batch import batch
-    from .summary import table
+    from .summary import shown, table
 
     out = args.out if args.out is not None else Path("out") / "batch" / Path(args.folder).resolve().name
     _control_kwargs(args.control)  # refused up front where the pipeline has no control choice
@@ -110,17 +112,18 @@ def _batch(args: argparse.Namespace) -> int:
     print(table(rows))
     for r in rows:
         if r["status"] != "ok":
-            print(f"  failed: {r['file']}: {r['error']}")
+            print(shown(f"  failed: {r['file']}: {r['error']}"))
     notes = getattr(rows, "notes", [])
     for note in notes:
-        print(f"  note: {note}")
-    print(f"results in {out}/ (summary.csv, summary.json, index.html)")
+        print(shown(f"  note: {note}"))
+    print(shown(f"results in {out}/ (summary.csv, summary.json, index.html)"))
     return 0
 
 
 def _follow(args: argparse.Namespace) -> int:
     from .outputs import check_out, sweep_stale
     from .sequence import follow
+    from .summary import shown
 
     out = check_out(args.out if args.out is not None else Path("out") / "follow" / Path(args.source).stem)
     sweep_stale(out.parent, only=out.name)
@@ -132,13 +135,13 @@ def _follow(args: argparse.Namespace) -> int:
                    progress=not args.quiet)
     s = r.summary
     for note in s["notes"]:
-        print(f"note: {note}")
+        print(shown(f"note: {note}"))
     lag = "n/a" if s["median_lag"] is None else f"{s['median_lag']:g}"
-    print(f"{Path(args.source).name}: {s['frames']} frames ({s['held']} held), {s['particles']} particles, "
-          f"{s['control']}; median IoU {s['median_iou']:.3f} (settled {s['median_iou_settled']:.3f}), "
-          f"median lag {lag} frames, count followed on {100 * s['count_follow_settled']:.0f}% of settled frames, "
-          f"{s['frames_per_s'] or 0:.1f} frames/s")
-    print(f"results in {out}/ (follow.gif, follow.mp4, frames.csv, summary.json, run.json, colony.npz)")
+    print(shown(f"{Path(args.source).name}: {s['frames']} frames ({s['held']} held), {s['particles']} "
+                f"particles, {s['control']}; median IoU {s['median_iou']:.3f} (settled {s['median_iou_settled']:.3f}), "
+                f"median lag {lag} frames, count followed on {100 * s['count_follow_settled']:.0f}% of settled "
+                f"frames, {s['frames_per_s'] or 0:.1f} frames/s"))
+    print(shown(f"results in {out}/ (follow.gif, follow.mp4, frames.csv, summary.json, run.json, colony.npz)"))
     return 0
 
 

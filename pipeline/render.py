@@ -7,6 +7,7 @@ folder and renamed into place, so an interrupted run never leaves half a file.
 from __future__ import annotations
 
 import json
+import math
 import os
 import tempfile
 from pathlib import Path
@@ -96,8 +97,30 @@ def write_png(path: str | Path, image: np.ndarray) -> Path:
     return atomic_write_bytes(path, encode_png(image))
 
 
+#: The shortest and the longest delay of a GIF frame, ms. The format stores a delay in 16 bits of
+#: centiseconds (at most 655.35 s); browsers show a delay under 20 ms as 100 ms.
+GIF_DELAY_MS = (20, 655_350)
+
+
+def gif_delay_ms(fps: float) -> int:
+    """The delay (ms) of one frame of a GIF shown at ``fps`` frames per second, within :data:`GIF_DELAY_MS`.
+
+    >>> gif_delay_ms(12), gif_delay_ms(100), gif_delay_ms(0.001)
+    (83, 20, 655350)
+    """
+    lo, hi = GIF_DELAY_MS
+    if not (fps > 0 and math.isfinite(fps)):
+        return hi if fps == 0 else lo
+    return int(min(max(1000.0 / fps, lo), hi))
+
+
 def encode_gif(frames: Sequence[np.ndarray], fps: float = 12.0) -> bytes:
-    """Looping GIF bytes of RGB uint8 frames (Pillow, one 64-colour palette for all frames)."""
+    """Looping GIF bytes of RGB uint8 frames (Pillow, one 64-colour palette for all frames).
+
+    Each frame is shown for :func:`gif_delay_ms` of ``fps``. Runs of identical
+    frames are written once, their delays added (as Pillow would) and capped at
+    the longest delay the format holds.
+    """
     if not frames:
         raise ValueError("a GIF needs at least one frame")
     import io
@@ -107,9 +130,22 @@ def encode_gif(frames: Sequence[np.ndarray], fps: float = 12.0) -> bytes:
     arrays = [np.asarray(f, np.uint8) for f in frames]
     ends = np.vstack([arrays[0], arrays[-1]]) if arrays[0].shape == arrays[-1].shape else arrays[0]
     palette = Image.fromarray(ends).quantize(colors=64, method=Image.Quantize.MEDIANCUT)
-    ims = [Image.fromarray(a).quantize(palette=palette, dither=Image.Dither.NONE) for a in arrays]
+    delay = gif_delay_ms(fps)
+    ims, delays, last = [], [], None
+    for a in arrays:
+        im = Image.fromarray(a).quantize(palette=palette, dither=Image.Dither.NONE)
+        # Pillow merges a frame equal to the one before (same indices, or same colours), adding the delays
+        key = (im.size, im.tobytes(), im.convert("RGB").tobytes())
+        if last is not None and (key[:2] == last[:2] or key[::2] == last[::2]):
+            delays[-1] += delay
+            continue
+        ims.append(im)
+        delays.append(delay)
+        last = key
+    delays = [min(d, GIF_DELAY_MS[1]) for d in delays]
     buf = io.BytesIO()
-    ims[0].save(buf, format="GIF", save_all=True, append_images=ims[1:], duration=int(1000 / fps), loop=0)
+    ims[0].save(buf, format="GIF", save_all=True, append_images=ims[1:],
+                duration=delays if len(ims) > 1 else delays[0], loop=0)
     return buf.getvalue()
 
 

@@ -1,8 +1,10 @@
 """Follow a moving hand: one colony that flows from each frame's gesture to the next (``fluidhand follow``).
 
 * **Frames** (:func:`pipeline.frames.read_frames`): a video OpenCV reads, an animated GIF, or a
-  folder of images in name order; every ``every``-th frame, resized to the first
-  frame's size. An unreadable source is a one-line :class:`FluidhandError`.
+  folder of images in name order; every ``every``-th frame, letterboxed to the first
+  frame's size. An unreadable source is a one-line :class:`FluidhandError`; an
+  unreadable frame is held, up to :data:`pipeline.frames.MAX_BAD_SHARE` of them, and
+  ``frames.csv``'s ``note`` says why (as it says which frames were letterboxed).
 * **Perception**: each frame is perceived; a frame with no hand, or a confidence
   below ``min_confidence``, is *held*: the colony keeps following the last good
   hand (frames before the first good one follow that first one).
@@ -36,7 +38,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import FluidhandError, NoHandFound
-from .frames import read_frames, same_size
+from .frames import HELD, Frames, given_frames, read_frames
 from .imitation import advance
 from .mapper import MapperSettings, build_plan, controller_for
 from .mapper.build import AREA_NOTE, retarget, scene_for, start_disc
@@ -45,7 +47,7 @@ from .presets import SETTLE_TOL, settings_for
 from .scoring import Colony, score
 from .sequence_files import CSV_FIELDS, FOLLOW_FILES, panels, render_following, write_following  # noqa: F401
 from .sph import ParticleState, Simulation
-from .vision import load_image, perceive
+from .vision import perceive
 from .vision.perceive import WORK_SIDE
 
 #: Input pace of a folder of frames (or a video/GIF that does not say), frames per second.
@@ -144,6 +146,25 @@ def _rescale_pad(hands, scales, ref) -> int:
     return min(int(math.ceil(need)) + RESCALE_MARGIN, max(w, h)) if need > 0 else 0
 
 
+def _frame_notes(frames: Frames, pace: float) -> list[str]:
+    """The run's notes on its frames: those held as unreadable, those letterboxed, the GIF's pace."""
+    from .render import gif_delay_ms
+
+    notes = []
+    bad = [frames[k][1] for k, why in sorted(frames.notes.items()) if why.startswith(HELD)]
+    boxed = sum(1 for why in frames.notes.values() if why.startswith("letterboxed"))
+    if bad:
+        notes.append(f"{len(bad)} unreadable frames held ({', '.join(bad[:3])}{', ...' if len(bad) > 3 else ''}; "
+                     f"frames.csv says why)")
+    if boxed:
+        notes.append(f"{boxed} frames of another size letterboxed to the first frame's")
+    shown = gif_delay_ms(pace) / 1000
+    if abs(shown - 1 / pace) > 0.01 / pace:
+        notes.append(f"follow.gif shows each frame for {shown:g} s, not the input's {1 / pace:.4g} s "
+                     f"(a GIF holds 0.02 to 655.35 s a frame)")
+    return notes
+
+
 def _hand_ok(image, work_side, min_confidence):
     try:
         hand = perceive(image, work_side=work_side)
@@ -179,12 +200,8 @@ def follow(source, preset: str = "balanced", control: str | None = None, every: 
     if time_per_frame is not None and not (time_per_frame > 0 and math.isfinite(time_per_frame)):
         raise FluidhandError(f"--time-per-frame must be a positive number, got {time_per_frame}")
     if isinstance(source, (list, tuple)):
-        if every < 1:
-            raise FluidhandError(f"--every must be at least 1, got {every}")
-        frames = same_size([(i, f"#{i}", load_image(im)) for i, im in enumerate(source) if i % every == 0])
+        frames = given_frames(source, every)
         src_fps = None
-        if not frames:
-            raise FluidhandError("no frames given")
     else:
         frames, src_fps = read_frames(source, every)
     pace = (fps if fps else src_fps or DEFAULT_FPS) / every  # frames per second of the kept frames
@@ -205,7 +222,7 @@ def follow(source, preset: str = "balanced", control: str | None = None, every: 
         from tqdm import tqdm
 
         todo = tqdm(frames, unit="frame", desc="perceiving", leave=False)
-    hands = [_hand_ok(im, work_side, min_confidence) for _, _, im in todo]
+    hands = [_hand_ok(im, work_side, min_confidence) if im is not None else None for _, _, im in todo]
     t_vision = time.perf_counter() - t0
     good = [i for i, h in enumerate(hands) if h is not None]
     if not good:
@@ -295,12 +312,13 @@ def follow(source, preset: str = "balanced", control: str | None = None, every: 
                          "iou": round(sc["iou"], 4), "iou_ceiling": None if ceil is None else round(ceil, 4),
                          "finger_count_colony": sc["finger_count_colony"], "scale": round(scale, 4),
                          "steps": sim.steps - steps0,
-                         "wall_s": round(time.perf_counter() - tf, 4)})
+                         "wall_s": round(time.perf_counter() - tf, 4), "note": frames.notes.get(k, "")})
             if bar is not None:
                 bar.update(1)
     finally:
         if bar is not None:
             bar.close()
+    notes += _frame_notes(frames, pace)
     lo, hi = min(ratios), max(ratios)
     if lo < 1 / AREA_NOTE or hi > AREA_NOTE:
         notes.append(f"the hand's area runs from {lo:.2f} to {hi:.2f} times the colony's ({n} particles of "
@@ -347,7 +365,9 @@ def follow(source, preset: str = "balanced", control: str | None = None, every: 
                       "retarget_median": float(np.median(t_retarget)) if t_retarget else None},
         "versions": {"python": platform.python_version(), "numpy": np.__version__, "numba": numba.__version__},
     }
-    result = Following(rows, summary, params, np.stack(positions), dx, [f[2] for f in frames], masks, pace)
+    shape = next(im for _, _, im in frames if im is not None).shape
+    images = [im if im is not None else np.full(shape, 128, np.uint8) for _, _, im in frames]  # bad: grey
+    result = Following(rows, summary, params, np.stack(positions), dx, images, masks, pace)
     if out is not None:
         write_following(result, Path(out))
     return result

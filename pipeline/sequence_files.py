@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
-import csv
 import io
 import os
+import shutil
 import tempfile
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -16,7 +16,7 @@ if TYPE_CHECKING:  # pragma: no cover
 
 FOLLOW_FILES = ("follow.gif", "follow.mp4", "frames.csv", "summary.json", "run.json", "colony.npz")
 CSV_FIELDS = ("index", "source_index", "time_s", "file", "held", "finger_count", "preshape", "confidence", "iou",
-              "iou_ceiling", "finger_count_colony", "scale", "lag", "settled", "steps", "wall_s")
+              "iou_ceiling", "finger_count_colony", "scale", "lag", "settled", "steps", "wall_s", "note")
 
 
 def panels(result: "Following") -> list[np.ndarray]:
@@ -43,15 +43,28 @@ def panels(result: "Following") -> list[np.ndarray]:
     return out
 
 
-def _mp4_bytes(frames: list[np.ndarray], fps: float) -> bytes | None:
-    """``mp4v`` MP4 bytes where this OpenCV can write them; None otherwise."""
+#: The frame rates an ``mp4v`` MP4 is written at (FFmpeg's MPEG-4 encoder refuses a time base outside them);
+#: a pace outside is shown at the nearer end.
+MP4_FPS = (0.002, 1000.0)
+
+
+def _mp4_bytes(frames: list[np.ndarray], fps: float, scratch: Path | None = None) -> bytes | None:
+    """``mp4v`` MP4 bytes where this OpenCV can write them; None otherwise.
+
+    OpenCV writes only to a named file: it is made in ``scratch`` (a folder the
+    caller removes, and that a rerun sweeps if this process is killed), else in
+    the system's temporary folder.
+    """
     import cv2
 
+    from .frames import quiet_stderr
+
     h, w = frames[0].shape[:2]
-    fd, tmp = tempfile.mkstemp(suffix=".mp4")
+    fd, tmp = tempfile.mkstemp(suffix=".mp4", dir=scratch)
     os.close(fd)
     try:
-        vw = cv2.VideoWriter(tmp, cv2.VideoWriter_fourcc(*"mp4v"), float(fps), (w, h))
+        with quiet_stderr():  # FFmpeg prints its refusals itself, several lines of them
+            vw = cv2.VideoWriter(tmp, cv2.VideoWriter_fourcc(*"mp4v"), float(np.clip(fps, *MP4_FPS)), (w, h))
         if not vw.isOpened():
             return None
         for f in frames:
@@ -65,21 +78,23 @@ def _mp4_bytes(frames: list[np.ndarray], fps: float) -> bytes | None:
         Path(tmp).unlink(missing_ok=True)
 
 
-def render_following(result: "Following") -> dict[str, bytes]:
-    """The files of a :class:`Following` as ``{name: bytes}`` (nothing written)."""
+def frames_csv(rows: list[dict]) -> bytes:
+    """``frames.csv``: one line per frame, :data:`CSV_FIELDS` (names made safe: :func:`pipeline.summary.csv_bytes`)."""
+    from .summary import csv_bytes
+
+    return csv_bytes(CSV_FIELDS, [[r.get(k) for k in CSV_FIELDS] for r in rows])
+
+
+def render_following(result: "Following", scratch: Path | None = None) -> dict[str, bytes]:
+    """The files of a :class:`Following` as ``{name: bytes}`` (nothing written; ``scratch``: see :func:`_mp4_bytes`)."""
     from .render import encode_gif, json_bytes
 
     pics = panels(result)
     files = {"follow.gif": encode_gif(pics, fps=result.fps)}
-    mp4 = _mp4_bytes(pics, result.fps)
+    mp4 = _mp4_bytes(pics, result.fps, scratch)
     if mp4:
         files["follow.mp4"] = mp4
-    buf = io.StringIO()
-    w = csv.DictWriter(buf, fieldnames=CSV_FIELDS, extrasaction="ignore", lineterminator="\n")
-    w.writeheader()
-    for r in result.rows:
-        w.writerow({k: ("" if r.get(k) is None else r.get(k)) for k in CSV_FIELDS})
-    files["frames.csv"] = buf.getvalue().encode()
+    files["frames.csv"] = frames_csv(result.rows)
     files["summary.json"] = json_bytes(result.summary)
     files["run.json"] = json_bytes(result.params)
     nb = io.BytesIO()
@@ -90,10 +105,21 @@ def render_following(result: "Following") -> dict[str, bytes]:
 
 
 def write_following(result: "Following", out: Path) -> None:
-    """Write :data:`FOLLOW_FILES` into ``out`` atomically (wholly old or wholly new)."""
+    """Write :data:`FOLLOW_FILES` into ``out`` atomically (wholly old or wholly new).
+
+    The MP4 is encoded in a folder named as :func:`pipeline.outputs.write_files` names its
+    temporaries (``.NAME.new-*`` beside ``out``), so that a run killed while encoding leaves
+    nothing that the next run's :func:`~pipeline.outputs.sweep_stale` does not remove.
+    """
     from . import outputs
 
-    files = render_following(result)
+    out = Path(os.path.abspath(out))
+    out.parent.mkdir(parents=True, exist_ok=True)
+    scratch = Path(tempfile.mkdtemp(prefix=f".{out.name}.new-", dir=out.parent))
+    try:
+        files = render_following(result, scratch)
+    finally:
+        shutil.rmtree(scratch, ignore_errors=True)
     # the swap replaces the follow files too (an old follow.mp4 is not carried into a run that wrote none)
     names = outputs.RESULT_NAMES
     outputs.RESULT_NAMES = names | frozenset(FOLLOW_FILES)
@@ -103,6 +129,4 @@ def write_following(result: "Following", out: Path) -> None:
         outputs.RESULT_NAMES = names
 
 
-
-
-__all__ = ["CSV_FIELDS", "FOLLOW_FILES", "panels", "render_following", "write_following"]
+__all__ = ["CSV_FIELDS", "FOLLOW_FILES", "frames_csv", "panels", "render_following", "write_following"]

@@ -3,7 +3,10 @@
 File names are hostile: the gallery percent-encodes every link behind ``./``
 and forbids all script but its own (a Content-Security-Policy with the hash
 of its one script); CSV cells that a spreadsheet would run as a formula get a
-leading ``'``.
+leading ``'``, and a cell holding a line break of any kind is quoted. A name
+that is not valid UTF-8 (a POSIX file name is bytes) is shown with its
+undecodable bytes as ``\\xNN`` escapes (:func:`shown`); its links name the
+exact bytes.
 """
 
 from __future__ import annotations
@@ -37,18 +40,57 @@ def _num(v) -> float | None:
 FORMULA_START = ("=", "+", "-", "@", "\t", "\r")
 
 
+def shown(text: str) -> str:
+    r"""``text`` as valid Unicode: the undecodable bytes of a file name (lone surrogates) as ``\xNN``.
+
+    Python decodes a file name that is not UTF-8 with ``surrogateescape``; such a
+    string cannot be encoded as UTF-8 (nor printed to a UTF-8 console) as it is.
+
+    >>> print(shown(os.fsdecode(b"\xff\xfe.png")), shown("h\u00e4nd.png"))
+    \xff\xfe.png händ.png
+    """
+    return text.encode("utf-8", "surrogateescape").decode("utf-8", "backslashreplace")
+
+
 def csv_cell(v):
-    """A CSV cell a spreadsheet shows as text: strings starting like a formula get a leading ``'``."""
+    """A CSV cell a spreadsheet shows as text: strings starting like a formula get a leading ``'``.
+
+    Strings are made valid Unicode first (:func:`shown`).
+    """
     if v is None:
         return ""
-    if isinstance(v, str) and v.startswith(FORMULA_START):
-        return "'" + v
+    if isinstance(v, str):
+        v = shown(v)
+        if v.startswith(FORMULA_START):
+            return "'" + v
     return v
 
 
+def csv_bytes(header, rows) -> bytes:
+    r"""UTF-8 CSV of ``header`` and ``rows`` (lists of cells), lines ending ``\n``, every cell :func:`csv_cell`.
+
+    A cell holding a carriage return or a newline is quoted, so that no reader
+    starts a new row (and no formula) inside it. The csv module quotes only the
+    characters of its line terminator, so each row is written with ``\r\n``
+    (both then quoted) and its terminator shortened to ``\n``.
+
+    >>> csv_bytes(["file"], [["a\r=1+1"], ["-2"], [3]])
+    b'file\n"a\r=1+1"\n\'-2\n3\n'
+    """
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\r\n")
+    lines = []
+    for row in [list(header), *rows]:
+        buf.seek(0)
+        buf.truncate()
+        w.writerow([csv_cell(v) for v in row])
+        lines.append(buf.getvalue()[:-2] + "\n")
+    return "".join(lines).encode("utf-8")
+
+
 def href(*parts: str) -> str:
-    """A relative link that stays a relative path: ``./`` then each part percent-encoded."""
-    return "./" + "/".join(quote(p, safe="") for p in parts)
+    """A relative link that stays a relative path: ``./`` then each part percent-encoded (its exact bytes)."""
+    return "./" + "/".join(quote(p.encode("utf-8", "surrogateescape"), safe="") for p in parts)
 
 
 def _aggregate(rows: list[dict]) -> dict:
@@ -107,11 +149,7 @@ def write_summaries(out: Path, jobs, outcomes: dict, problems: list[str]) -> lis
 
     lines = [BatchRow.of(j, outcomes.get(j.rel) or Outcome.failed("not processed (interrupted)"), out)
              for j in jobs]
-    buf = io.StringIO()
-    w = csv.writer(buf, lineterminator="\n")
-    w.writerow(CSV_FIELDS)
-    w.writerows(r.csv_row() for r in lines)
-    atomic_write_bytes(out / "summary.csv", buf.getvalue().encode("utf-8"))
+    atomic_write_bytes(out / "summary.csv", csv_bytes(CSV_FIELDS, [r.csv_row() for r in lines]))
     rows = [r.to_dict() for r in lines]
     labels = sorted({r["preshape_target"] for r in rows if r.get("preshape_target")})
     summary = {"overall": _aggregate(rows),
@@ -141,7 +179,7 @@ def gallery(rows: list[dict], summary: dict) -> str:
     """A static HTML gallery (relative links only: it opens from disk, no server)."""
     cards = []
     for r in rows:
-        name = html.escape(r["file"])
+        name = html.escape(shown(r["file"]))
         if r["status"] == "ok":
             parts = [p for p in Path(r["_dir"]).parts if p not in ("", ".")]
             gif, png = html.escape(href(*parts, "imitation.gif")), html.escape(href(*parts, "colony.png"))
@@ -154,7 +192,7 @@ def gallery(rows: list[dict], summary: dict) -> str:
                 f'fingers &rarr; {html.escape(str(r.get("finger_count_colony")))}</div></div>')
         else:
             cards.append(f'<div class="card failed" data-iou="-1"><div class="name">{name}</div>'
-                         f'<div class="err">failed: {html.escape(r["error"])}</div></div>')
+                         f'<div class="err">failed: {html.escape(shown(r["error"]))}</div></div>')
     o = summary["overall"]
     head = (f"{o['images']} images, {o['ok']} imitated, {o['failed']} failed; mean IoU "
             f"{o['iou_mean'] if o['iou_mean'] is None else round(o['iou_mean'], 3)}")

@@ -23,8 +23,6 @@ to ~20 % on a shared machine).
 
 from __future__ import annotations
 
-import csv
-import io
 import math
 import statistics
 import time
@@ -219,14 +217,10 @@ def markdown(summary: list[dict], images: int, folder: str = "") -> str:
 
 
 def csv_bytes(rows: list[dict], fields=ROW_FIELDS) -> bytes:
-    """CSV of ``rows`` (cells a spreadsheet would run as a formula get a leading ``'``)."""
-    from .summary import csv_cell
+    """CSV of ``rows`` (cells made safe for spreadsheets: :func:`pipeline.summary.csv_bytes`)."""
+    from .summary import csv_bytes as safe_csv
 
-    buf = io.StringIO()
-    w = csv.writer(buf, lineterminator="\n")
-    w.writerow(fields)
-    w.writerows([csv_cell(r.get(k)) for k in fields] for r in rows)
-    return buf.getvalue().encode("utf-8")
+    return safe_csv(fields, [[r.get(k) for k in fields] for r in rows])
 
 
 def plot(summary: list[dict], front: list[dict], size: tuple[int, int] = (900, 560)) -> np.ndarray:
