@@ -331,8 +331,6 @@ def test_result_files_of_imitate_and_follow_are_not_imitated(tmp_path):
 
 # --- defect 8, minor ---------------------------------------------------------------------------------------------
 
-@pytest.mark.xfail(strict=True, reason="pipeline/mapper/settings.py checks only the numbers in _BOUNDS; "
-                                       "out of this change's reach (the mapper is not edited here)")
 @pytest.mark.parametrize("over", [{"t_gather": "1"}, {"particles": 10.5}, {"fill_every": 2.5}, {"t_end": None}])
 def test_mapper_settings_refuse_a_wrong_type_by_name(over):
     from pipeline.mapper import MapperSettings

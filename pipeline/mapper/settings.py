@@ -55,6 +55,11 @@ _BOUNDS = {
     "anneal": (1.0, 100.0, True),
 }
 
+#: Settings that count things (a whole number is required, not 10.5) ...
+_INTEGERS = ("particles", "fill_every")
+#: ... and the schedule's times (numbers, checked for order below).
+_TIMES = ("t_gather", "t_branch", "t_extend", "t_end")
+
 
 @dataclass(frozen=True)
 class MapperSettings:
@@ -141,6 +146,10 @@ class MapperSettings:
             raise SettingsError(f"mapper setting 'kernel' must be one of {', '.join(KERNELS)}, got {self.kernel!r}")
         for f in fields(self):
             v = getattr(self, f.name)
+            if f.name in _INTEGERS and (isinstance(v, bool) or not isinstance(v, int)):
+                raise SettingsError(f"mapper setting {f.name!r} must be a whole number, got {v!r}")
+            if f.name in _TIMES and (isinstance(v, bool) or not isinstance(v, (int, float))):
+                raise SettingsError(f"mapper setting {f.name!r} must be a number of time units, got {v!r}")
             if f.name in _BOUNDS:
                 lo, hi, inclusive = _BOUNDS[f.name]
                 if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) \
