@@ -71,6 +71,21 @@ def padded_of(rgb: np.ndarray, variant: str) -> list[dict]:
     return finds
 
 
+def boxed_of(rgb: np.ndarray, variant: str) -> dict:
+    """The project's detector's box and the landmark network's reading there (:meth:`Landmarker.from_box`)."""
+    from pipeline.vision.detector import default_detector
+    from pipeline.vision.landmarks import Landmarker
+    from pipeline.vision.landmarks.landmarker import Region, landmark_region
+    lm = _LM.setdefault(variant, Landmarker(variant))
+    d = default_detector().surest(rgb)
+    x0, y0, x1, y1 = d.box
+    side = 1.5 * max(x1 - x0, y1 - y0, 1.0)
+    first = lm.landmarks(rgb, Region((x0 + x1) / 2, (y0 + y1) / 2, side, side, 0.0), 0.0)
+    h = lm.landmarks(rgb, landmark_region(first.points), 0.0)
+    return {"detection": round(d.score, 4), "box": [round(v, 1) for v in d.box], "presence": round(h.presence, 4),
+            "right": round(h.right, 4), "palm": 0.0, "points": np.round(h.points, 2).tolist()}
+
+
 def landmarks_of(rgb: np.ndarray, variant: str) -> list[dict]:
     """The two strongest palm finds and the landmark network's reading of each."""
     from pipeline.vision.landmarks import Landmarker
@@ -104,9 +119,10 @@ def one(job: tuple[Item, str, bool]) -> dict:
     row = {"key": it.key, "group": it.group, "count": -1 if variant == "rooms" else it.count,
            "gesture": it.gesture, "boxes": boxes, "size": [rgb.shape[1], rgb.shape[0]],
            "full": landmarks_of(rgb, "full"), "lite": landmarks_of(rgb, "lite")}
-    for v in ("full", "lite"):  # the fused route's second look, where the first missed
+    for v in ("full", "lite"):  # the fused route's second looks, where the first missed
         if missed(row[v]):
             row[v + "_pad"] = padded_of(rgb, v)
+            row[v + "_box"] = boxed_of(rgb, v)
     if own:
         row["own"] = own_of(rgb)
     return row
@@ -118,11 +134,13 @@ def pad_row(job: tuple[dict, Item, str]) -> dict:
     for v in ("full", "lite"):
         if missed(row[v]) and v + "_pad" not in row:
             row[v + "_pad"] = padded_of(rgb, v)
+        if missed(row[v]) and v + "_box" not in row:
+            row[v + "_box"] = boxed_of(rgb, v)
     return row
 
 
 def fill_pad(folder: Path, workers: int) -> int:
-    """Add the second look (``full_pad``, ``lite_pad``) to every cached row whose first look missed."""
+    """Add the second looks (``*_pad``, ``*_box``) to every cached row whose first look missed."""
     by_key = {it.key: it for it in items()}
     with Pool(workers) as pool:
         for path in sorted(folder.glob("*.jsonl")):

@@ -11,11 +11,22 @@ import numpy as np
 
 from .errors import FluidhandError, SimulationDiverged
 from .mapper import ControlPlan, MapperSettings, build_plan, controller_for
+from .mapper.converge import branch_tips
 from .presets import SETTLE_TOL, SETTLE_WINDOW, settings_for
 from .scoring import Colony, score
 from .sph import ParticleState, Simulation
 from .vision import HandShape, load_image, perceive
 from .vision.perceive import WORK_SIDE
+
+
+def ring_gap(plan, positions: np.ndarray) -> float | None:
+    """OK/O shapes: the gap (spacings) between the tips of the two branches round the ring at the end; else None.
+
+    Closed when at most about one spacing (:func:`.mapper.converge.branch_tips`); ``inf`` when a side is empty.
+    """
+    if plan.contact is None or plan.ring is None:
+        return None
+    return round(float(branch_tips(plan, positions)[2]), 3)
 
 
 @dataclass
@@ -145,7 +156,7 @@ def imitate(source, preset: str = "balanced", seed: int = 0, particles: int | No
     scores = score(hand, colony)
     t_end = time.perf_counter()
     scores.update(control=plan.control, steps=sim.steps, t_simulated=round(sim.t, 3), escaped=sim.escaped,
-                  wall_s=round(t_end - t0, 3))
+                  wall_s=round(t_end - t0, 3), ring_gap=ring_gap(plan, colony.positions))
     import numba
 
     params = {

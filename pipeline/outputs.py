@@ -48,9 +48,17 @@ def draw_hand(image: np.ndarray, hand) -> np.ndarray:
         cv2.polylines(out, [(f.polyline * s).round().astype(np.int32).reshape(-1, 1, 2)], False, (230, 60, 60), 2)
         tip = tuple(int(v) for v in (f.tip * s).round())
         cv2.circle(out, tip, 4, (255, 0, 0) if f.is_thumb else (230, 60, 60), -1)
-    for row in hand.defects:
-        if row[3] / 256.0 > 0.3 * hand.palm_radius:
-            cv2.circle(out, tuple(int(v) for v in (hand.contour[row[2]] * s).round()), 3, (240, 200, 40), -1)
+    if hand.landmarks is None:
+        for row in hand.defects:
+            if row[3] / 256.0 > 0.3 * hand.palm_radius:
+                cv2.circle(out, tuple(int(v) for v in (hand.contour[row[2]] * s).round()), 3, (240, 200, 40), -1)
+    else:  # the 21 landmarks, small and white; the ring thumb and index close, magenta
+        for q in hand.landmarks[:, :2]:
+            cv2.circle(out, tuple(int(v) for v in (q * s).round()), 2, (250, 250, 250), -1)
+        if hand.ring is not None and not hand.holes:
+            cv2.polylines(out, [(hand.ring * s).round().astype(np.int32).reshape(-1, 1, 2)], True, (200, 40, 200), 1)
+    if hand.contact is not None:
+        cv2.circle(out, tuple(int(v) for v in (hand.contact * s).round()), 5, (200, 40, 200), 2)
     cv2.putText(out, f"{hand.preshape}  {hand.finger_count} fingers", (6, 18), cv2.FONT_HERSHEY_SIMPLEX, 0.5,
                 (20, 20, 20), 1, cv2.LINE_AA)
     return out

@@ -33,7 +33,7 @@ def test_the_network_reads_the_bundled_indoor_hands_counts(name, count):
     img = load_image(DATA / name)
     reading = default_counter().read(img, default_detector().detect(img).box)
     assert reading.count == count and reading.confidence > 0.5  # most of the probability on the right count
-    hand = perceive(img)
+    hand = perceive(img, segmenter="learned")
     assert (hand.network_count, hand.finger_count, len(hand.fingers)) == (count, count, count)
     # the reading of the box the vision stage settled on: the detector's, or its closer look's
     first = default_detector().detect(img)
@@ -263,7 +263,8 @@ def test_eval_vision_reads_the_counts_and_leaves_them_to_the_geometry_when_asked
     counts = {}
     for flag in ([], ["--no-count-network"]):
         out = tmp_path / ("o" + "".join(flag))
-        r = subprocess.run([sys.executable, str(script), str(tmp_path), "--out", str(out), *flag],
+        r = subprocess.run([sys.executable, str(script), str(tmp_path), "--out", str(out), "--segmenter", "learned",
+                            *flag],
                            capture_output=True, text=True, timeout=300)
         assert r.returncode == 0, r.stderr
         got = list(csv.DictReader((out / "vision_eval.csv").open()))

@@ -89,7 +89,7 @@ def test_an_indoor_photo_the_detector_never_saw_is_found_and_counted(name):
     count, (bx0, by0, bx1, by1) = INDOOR[name]
     d = default_detector().detect(load_image(DATA / name))
     assert d.score > 0.5 and bx0 <= d.centre[0] <= bx1 and by0 <= d.centre[1] <= by1
-    hand = perceive(DATA / name)
+    hand = perceive(DATA / name, segmenter="learned")  # the project's own networks (the landmark route: test_landmarks)
     assert hand.path == "learned" and hand.detection == pytest.approx(d.score, abs=1e-6)
     cx, cy = hand.palm_center
     assert bx0 <= cx <= bx1 and by0 <= cy <= by1  # the palm lies in the labelled box, not on the face
@@ -319,7 +319,7 @@ def test_a_portrait_photo_is_letterboxed_and_its_box_mapped_back():
     assert d.score > NO_HAND_BELOW and bx0 <= d.centre[0] <= bx1 and by0 <= d.centre[1] <= by1
     x0, y0, x1, y1 = d.box
     assert 0 <= x0 < x1 <= 360 and 0 <= y0 < y1 <= 480
-    assert perceive(img).finger_count == count
+    assert perceive(img, segmenter="learned").finger_count == count
     same, offset = letterbox(load_image(DATA / "indoor_3_brick_wall.jpg"))
     assert offset == (0, 0) and same.shape == (480, 640, 3)  # a 4:3 photo as it is
 
@@ -348,7 +348,7 @@ def test_a_sideways_hand_is_found_turned_upright_and_its_box_turned_back(k):
     expected = (y0, w - x1, y1, w - x0) if k == 1 else (h - y1, x0, h - y0, x1)
     assert _iou(d.box, expected) > 0.95
     assert expected[0] <= d.centre[0] <= expected[2] and expected[1] <= d.centre[1] <= expected[3]
-    hand = perceive(turned)
+    hand = perceive(turned, segmenter="learned")
     assert hand.detection == pytest.approx(upright.score, abs=1e-6) and hand.finger_count == INDOOR["indoor_4_tshirt.jpg"][0]
 
 
@@ -497,17 +497,17 @@ def test_a_sideways_hand_the_detector_half_believes_is_found_where_both_networks
     photo = np.ascontiguousarray(np.rot90(load_image(DATA / "indoor_1_point.jpg")))  # 480 x 640 now
     x0, y0, x1, y1 = 384, 101, 481, 378  # its labelled box (SOURCE.md), turned as the photo was
     box = (y0, 640 - x1, y1, 640 - x0)
-    mirrored = perceive(photo)
+    mirrored = perceive(photo, segmenter="learned")
     assert mirrored.detection >= detector_module.JUDGED_AT_LEAST and mirrored.finger_count == 1
     monkeypatch.setattr(default_detector(), "mirrored", False)
-    hand = perceive(photo)
+    hand = perceive(photo, segmenter="learned")
     assert vouch.READ_MASK <= 0.9 and vouch.READ_COUNT >= 0.95
     assert 0.55 <= hand.detection < 0.65 and hand.finger_count == 1
     assert box[0] <= hand.palm_center[0] <= box[2] and box[1] <= hand.palm_center[1] <= box[3]
     assert hand.network_count == 1 and hand.network_confidence >= vouch.READ_COUNT
     monkeypatch.setattr(vouch, "READ_COUNT", 1.01)  # no reading is that sure
     with pytest.raises(NoHandFound):
-        perceive(photo)
+        perceive(photo, segmenter="learned")
 
 
 @pytest.mark.parametrize("upright_box,corner_box,corner,expect", [
@@ -594,7 +594,7 @@ def test_a_hand_at_a_quarter_of_the_frame_is_found_looking_closer():
     assert default_detector().detect(frame).score < NO_HAND_BELOW
     d = default_detector().surest(frame)
     assert d.score >= CLOSER_AT_LEAST and _iou(d.box, truth) > 0.6
-    hand = perceive(frame)
+    hand = perceive(frame, segmenter="learned")
     assert hand.finger_count == count and hand.detection == pytest.approx(d.score)
 
 

@@ -135,7 +135,7 @@ def test_the_network_cuts_an_indoor_hand_it_never_saw(name):
     img = load_image(DATA / name)
     found = Learned().cut(img, Detection(1.0, (x0, y0, x1, y1), ((x0 + x1) / 2, (y0 + y1) / 2)))
     assert found.seg.method == "learned"
-    hand = perceive(DATA / name)
+    hand = perceive(DATA / name, segmenter="learned")
     assert hand.segmentation == "learned" and hand.finger_count == count
     ys, xs = np.nonzero(hand.mask)
     inside = (xs >= x0) & (xs <= x1) & (ys >= y0) & (ys <= y1)
@@ -272,7 +272,7 @@ def test_a_hand_turned_sideways_or_upside_down_is_shown_upright_to_the_network(n
     prob, sure = masker.surest(img, box)
     assert upright < SURE_MASK <= sure  # unsure of the turned crop, sure of it turned back
     assert prob.shape == (SIDE, SIDE)
-    hand = perceive(img)
+    hand = perceive(img, segmenter="learned")
     assert hand.path == "learned" and hand.finger_count == count
 
 

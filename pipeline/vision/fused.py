@@ -5,7 +5,10 @@
 1. :class:`.landmarks.Landmarker` finds the hand (palm detector, rotated crop, landmarks).
    Where it finds none in the photo as taken, it looks once more at the photo set in a
    canvas :data:`PAD` times its size (:func:`padded`): the palm detector was made for hands
-   that leave room around them, and a hand filling a close-up is otherwise missed.
+   that leave room around them, and a hand filling a close-up is otherwise missed. Where
+   that misses too, the project's own detector's box is read by the landmark network
+   (:func:`find_hand21`): a second opinion on where the hand is, the landmark network's
+   presence the judge of whether it is one.
 2. :func:`.landmarks.hand.read_hand` reads the palm, the fingers held out, their
    skeleton and the thumb-index contact from the points.
 3. :func:`silhouette` cuts the mask: the mask network's probability (at least one half)
@@ -26,7 +29,9 @@ import numpy as np
 from . import classify, rings
 from .landmarks.fingers import palm_size
 from .landmarks.hand import LandmarkHand, read_hand
+from .detector import Detector
 from .landmarks.landmarker import Hand21, Landmarker
+from .landmarks.palm import Region
 from .masker import Masker, Photo, confidence, crop, crop_affine, onto
 from .shape import Finger, HandShape
 
@@ -40,6 +45,9 @@ BELOW_WRIST = 0.1
 FINGER_BAND = 0.2
 #: The mask is cut at a working size whose longer side is at most this many pixels.
 WORK_SIDE = 256
+#: Where the landmark model sees no hand, the project's own networks' find stands when their detector's
+#: peak reaches this (chosen leave-one-dataset-out, docs/vision.md).
+FALLBACK_FROM = 0.6
 
 
 def padded(rgb: np.ndarray, factor: float = PAD) -> tuple[np.ndarray, np.ndarray]:
@@ -50,21 +58,32 @@ def padded(rgb: np.ndarray, factor: float = PAD) -> tuple[np.ndarray, np.ndarray
     return out, np.array([left, top], float)
 
 
-def find_hand21(rgb: np.ndarray, lm: Landmarker) -> Hand21 | None:
-    """The landmark model's hand in ``rgb`` (looked for again in :func:`padded` when missed), or None."""
+def find_hand21(rgb: np.ndarray, lm: Landmarker, detector: Detector | None = None) -> tuple[Hand21 | None, str]:
+    """The landmark model's hand in ``rgb`` and which look found it (``'palm'``, ``'padded'``, ``'box'``).
+
+    The palm detector looks at the photo, then at it :func:`padded`; where both miss, the
+    project's ``detector`` gives its surest box and the landmark network reads that box
+    (:meth:`.landmarks.Landmarker.from_box`): the landmark network's presence decides. ``(None, '')``
+    when no look finds a hand.
+    """
     hands = lm.hands(rgb)
     if hands:
-        return hands[0]
+        return hands[0], "palm"
     big, off = padded(rgb)
     hands = lm.hands(big)
-    if not hands:
-        return None
-    h = hands[0]
-    pts = h.points.copy()
-    pts[:, :2] -= off
-    r = h.region
-    return Hand21(pts, h.presence, h.right, h.palm_score,
-                  type(r)(r.cx - off[0], r.cy - off[1], r.width, r.height, r.rotation))
+    if hands:
+        h = hands[0]
+        pts = h.points.copy()
+        pts[:, :2] -= off
+        r = h.region
+        return Hand21(pts, h.presence, h.right, h.palm_score,
+                      Region(r.cx - off[0], r.cy - off[1], r.width, r.height, r.rotation)), "padded"
+    if detector is not None and detector.available:
+        d = detector.surest(rgb)
+        h = lm.from_box(rgb, d.box)
+        if h is not None:
+            return Hand21(h.points, h.presence, h.right, d.score, h.region), "box"
+    return None, ""
 
 
 def box_of(points: np.ndarray, size: tuple[int, int], grow: float) -> tuple[float, float, float, float]:
@@ -123,12 +142,12 @@ def silhouette(photo: Photo, hand: LandmarkHand, masker: Masker | None) -> tuple
     return full, sure
 
 
-def landmark_shape(rgb: np.ndarray, lm: Landmarker, masker: Masker | None, timings: dict | None = None
-                   ) -> HandShape | None:
+def landmark_shape(rgb: np.ndarray, lm: Landmarker, masker: Masker | None, detector: Detector | None = None,
+                   timings: dict | None = None) -> HandShape | None:
     """The :class:`HandShape` the landmark route sees in an RGB photo, or None when it sees no hand."""
     from .perceive import outline  # the contour, hull and defects of any mask, as every route makes them
 
-    h21 = find_hand21(rgb, lm)
+    h21, look = find_hand21(rgb, lm, detector)
     if h21 is None:
         return None
     hand = read_hand(h21)
@@ -150,7 +169,7 @@ def landmark_shape(rgb: np.ndarray, lm: Landmarker, masker: Masker | None, timin
         fingers=fingers, holes=holes, finger_count=count,
         preshape=classify.preshape(count, ring=hand.contact is not None),
         confidence=float(h21.presence * (0.5 + 0.5 * hand.margin) * min(1.0, sure / 0.5)),
-        image_size=(W, H), segmentation="landmarks", path="landmarks",
+        image_size=(W, H), segmentation=f"landmarks ({look})", path="landmarks",
         detection=round(h21.palm_score, 4), detection_box=(round(x0, 1), round(y0, 1), round(x1, 1), round(y1, 1)),
         contact=None if hand.contact is None else hand.contact.copy(),
         ring=None if hand.ring is None else hand.ring.copy(),

@@ -29,6 +29,7 @@ from .counter import CountReading
 from .features import Tip
 from .fused import landmark_shape
 from .landmarks import default_landmarker
+from .detector import default_detector
 from .masker import default_masker
 from .io import load_image
 from .recount import counted_tips
@@ -130,7 +131,7 @@ def landmark_route(rgb: np.ndarray, segmenter: str, watch: "Stopwatch") -> HandS
         if segmenter == "landmarks":
             raise ModelMissing(f"the landmark route needs MediaPipe's hand models: {lm.why}")
         return None
-    hand = landmark_shape(rgb, lm, default_masker())
+    hand = landmark_shape(rgb, lm, default_masker(), default_detector())
     watch.lap("landmarks")
     if hand is None:
         if segmenter == "landmarks":

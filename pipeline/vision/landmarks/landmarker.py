@@ -30,6 +30,13 @@ CROP_SIDE = 224
 PRESENT = 0.5
 #: The networks the default landmarker runs: ``'full'`` or ``'lite'`` (docs/vision.md compares them).
 VARIANT = "full"
+#: The landmarks' own region (:func:`landmark_region`, MediaPipe's tracking step): the points that do not
+#: move with the fingers' bending, the box round them in the hand's frame scaled and moved as MediaPipe does.
+STEADY_POINTS = (0, 1, 2, 3, 5, 6, 9, 10, 13, 14, 17, 18)
+TRACK_SCALE, TRACK_SHIFT_Y = 2.0, -0.1
+#: A hand box from elsewhere (:meth:`Landmarker.from_box`) is first looked at as an upright square this many
+#: times its longer side.
+BOX_SCALE = 1.5
 
 
 @dataclass(frozen=True)
@@ -76,6 +83,36 @@ def to_photo(crop_points: np.ndarray, r: Region, side: int = CROP_SIDE) -> np.nd
     c, s = np.cos(r.rotation), np.sin(r.rotation)
     return np.column_stack([(c * x - s * y) * r.width + r.cx, (s * x + c * y) * r.height + r.cy,
                             p[:, 2] / side * r.width])
+
+
+def landmark_region(points: np.ndarray, scale: float = TRACK_SCALE, shift_y: float = TRACK_SHIFT_Y) -> Region:
+    """The rotated square a hand's landmarks imply for the next look at it (MediaPipe's landmarks-to-ROI step).
+
+    Rotation makes the wrist -> (middle base + the mean of index and ring bases) / 2 point up; the
+    box is that of :data:`STEADY_POINTS` in the hand's own frame, moved ``shift_y`` of its height
+    along the hand, squared on its long side and scaled by ``scale``.
+
+    Examples
+    --------
+    >>> p = np.zeros((21, 3)); p[:, 1] = -np.arange(21.0) * 5; p[:, 0] = 100
+    >>> r = landmark_region(p)
+    >>> round(r.rotation, 6), round(r.cx, 2), round(r.cy, 2), round(r.width, 2)
+    (0.0, 100.0, -54.0, 180.0)
+    """
+    p = np.asarray(points, np.float64)[:, :2]
+    x0, y0 = p[0]
+    x1, y1 = ((p[5] + p[13]) / 2 + p[9]) / 2
+    rot = np.pi / 2 - np.arctan2(-(y1 - y0), x1 - x0)
+    rot = float(rot - 2 * np.pi * np.floor((rot + np.pi) / (2 * np.pi)))
+    c, s = np.cos(rot), np.sin(rot)
+    frame = np.array([[c, s], [-s, c]])  # photo -> the hand's own axes
+    q = p[list(STEADY_POINTS)] @ frame.T
+    lo, hi = q.min(axis=0), q.max(axis=0)
+    cx, cy = ((lo + hi) / 2) @ frame
+    w, h = hi - lo
+    cx, cy = cx - h * shift_y * s, cy + h * shift_y * c
+    side = max(w, h) * scale
+    return Region(float(cx), float(cy), float(side), float(side), rot)
 
 
 class Landmarker:
@@ -134,6 +171,21 @@ class Landmarker:
         pts = outs["Identity"].reshape(21, 3)
         return Hand21(to_photo(pts, r), float(outs["Identity_1"].reshape(-1)[0]),
                       float(outs["Identity_2"].reshape(-1)[0]), palm_score, r)
+
+    def from_box(self, rgb: np.ndarray, box: tuple[float, float, float, float], present: float = PRESENT
+                 ) -> Hand21 | None:
+        """The landmark network's hand in a box found by another detector, or None where it sees none.
+
+        The box is looked at as an upright square :data:`BOX_SCALE` times its longer side; the
+        landmarks found there give the hand's own region (:func:`landmark_region`), looked at once
+        more, so that a turned hand is read upright. The second reading stands when its presence
+        reaches ``present``.
+        """
+        x0, y0, x1, y1 = box
+        side = BOX_SCALE * max(x1 - x0, y1 - y0, 1.0)
+        first = self.landmarks(rgb, Region((x0 + x1) / 2, (y0 + y1) / 2, side, side, 0.0), 0.0)
+        second = self.landmarks(rgb, landmark_region(first.points), 0.0)
+        return second if second.presence >= present else None
 
     def hands(self, rgb: np.ndarray, max_hands: int = 1, present: float = PRESENT) -> list[Hand21]:
         """Up to ``max_hands`` hands in an RGB uint8 photo, each with presence at least ``present``.
