@@ -201,7 +201,7 @@ def _preset_names() -> tuple[str, ...]:
 
 
 def _control_names() -> tuple[str, ...]:
-    from .mapper.settings import CONTROLS
+    from .mapper import CONTROLS
 
     return CONTROLS
 
@@ -219,7 +219,7 @@ def _kernel_names() -> tuple[str, ...]:
 
 
 PRESET_NAMES = LazyChoices(_preset_names)  # pipeline.presets.PRESETS
-CONTROL_NAMES = LazyChoices(_control_names)  # pipeline.mapper.settings.CONTROLS
+CONTROL_NAMES = LazyChoices(_control_names)  # pipeline.mapper.control.CONTROLLERS
 KERNEL_NAMES = LazyChoices(_kernel_names)  # pipeline.sph.kernels.KERNELS
 SWEEP_NAMES = LazyChoices(_sweep_names)  # pipeline.tradeoff.SWEEPS
 

@@ -165,12 +165,20 @@ def _frame_notes(frames: Frames, pace: float) -> list[str]:
     return notes
 
 
-def _hand_ok(image, work_side, min_confidence):
-    try:
-        hand = perceive(image, work_side=work_side)
-    except NoHandFound:
-        return None
-    return hand if hand.confidence >= min_confidence else None
+class _Perceiver:
+    """Perceives the frames in order, each from the previous frame's hand where there was one (tracking)."""
+
+    def __init__(self, work_side: int, min_confidence: float):
+        self.work_side, self.min_confidence, self.last = work_side, min_confidence, None
+
+    def __call__(self, image):
+        try:
+            hand = perceive(image, work_side=self.work_side, previous=self.last)
+        except NoHandFound:
+            self.last = None
+            return None
+        self.last = hand
+        return hand if hand.confidence >= self.min_confidence else None
 
 
 def follow(source, preset: str = "balanced", control: str | None = None, every: int = 1, fps: float | None = None,
@@ -222,7 +230,8 @@ def follow(source, preset: str = "balanced", control: str | None = None, every: 
         from tqdm import tqdm
 
         todo = tqdm(frames, unit="frame", desc="perceiving", leave=False)
-    hands = [_hand_ok(im, work_side, min_confidence) if im is not None else None for _, _, im in todo]
+    seen = _Perceiver(work_side, min_confidence)
+    hands = [seen(im) if im is not None else None for _, _, im in todo]
     t_vision = time.perf_counter() - t0
     good = [i for i, h in enumerate(hands) if h is not None]
     if not good:

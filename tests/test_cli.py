@@ -105,7 +105,7 @@ def test_python_api_names_stay_functions():
 
 def test_choices_come_from_their_one_home_and_parsing_imports_neither():
     from pipeline.cli import build_parser
-    from pipeline.mapper.settings import CONTROLS
+    from pipeline.mapper import CONTROLS
     from pipeline.presets import PRESETS
     from pipeline.sph.kernels import KERNELS
 

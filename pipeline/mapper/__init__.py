@@ -9,8 +9,10 @@ from .build import build_plan
 from .control import CONTROLLERS, Controller, controller_for
 from .field import FieldController
 from .plan import BudgetError, ControlPlan, Phase, ideal_lattice, signed_distance
-from .settings import CONTROLS, MapperSettings
+from .settings import MapperSettings
 from .targets import TargetsController
+
+CONTROLS = tuple(CONTROLLERS)  # the controllers' names
 
 __all__ = ["BudgetError", "CONTROLLERS", "CONTROLS", "ControlPlan", "Controller", "FieldController", "MapperSettings",
            "Phase", "TargetsController", "build_plan", "controller_for", "ideal_lattice", "signed_distance"]

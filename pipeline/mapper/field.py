@@ -110,6 +110,15 @@ class FieldController:
     the grid cells found uncovered at the last one.
     """
 
+    #: The SPH terms a scene under this controller switches on (``attractors`` only where it converges).
+    TERMS = ("pressure", "artificial_viscosity", "body_force", "attractors")
+
+    @classmethod
+    def scene_terms(cls, settings, converge: bool, terms: tuple[str, ...] | None = None) -> tuple[str, ...]:
+        """``terms`` (default :data:`TERMS`), the attractor kept only for an OK/O shape with ``contact > 0``."""
+        keep = converge and settings.contact > 0
+        return tuple(t for t in (cls.TERMS if terms is None else terms) if t != "attractors" or keep)
+
     def __init__(self, plan: ControlPlan):
         self.plan = plan
         s = plan.settings

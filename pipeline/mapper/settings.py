@@ -26,11 +26,15 @@ import math
 from dataclasses import dataclass, fields
 
 from ..errors import SettingsError
+from ..sph.kernels import KERNELS  # noqa: F401  (one home: the SPH core's registry; checked below)
 
-CONTROLS = ("field", "targets")
-KERNELS = ("gaussian", "cubic_spline", "wendland_c2")
-FIELD_TERMS = ("pressure", "artificial_viscosity", "body_force")
-TARGET_TERMS = ("pressure", "artificial_viscosity", "body_force", "attractors")
+
+def controls() -> tuple[str, ...]:
+    """The controllers' names, from the one registry :data:`.control.CONTROLLERS` (read when asked)."""
+    from .control import CONTROLLERS
+
+    return tuple(CONTROLLERS)
+
 
 #: Settings bounds: (low, high, low inclusive). A value outside is refused by name.
 _BOUNDS = {
@@ -140,8 +144,9 @@ class MapperSettings:
     terms: tuple[str, ...] | None = None
 
     def __post_init__(self) -> None:
-        if self.control not in CONTROLS:
-            raise SettingsError(f"mapper setting 'control' must be one of {', '.join(CONTROLS)}, got {self.control!r}")
+        if self.control not in controls():
+            raise SettingsError(f"mapper setting 'control' must be one of {', '.join(controls())}, "
+                                f"got {self.control!r}")
         if self.kernel not in KERNELS:
             raise SettingsError(f"mapper setting 'kernel' must be one of {', '.join(KERNELS)}, got {self.kernel!r}")
         for f in fields(self):
@@ -175,9 +180,6 @@ class MapperSettings:
         The field controller has an attractor only where the shape converges (OK/O)
         and ``contact > 0``, so its ``attractors`` term is on exactly then.
         """
-        terms = self.terms if self.terms is not None else TARGET_TERMS if self.control == "targets" else \
-            FIELD_TERMS + ("attractors",)
-        if self.control == "field":
-            keep = converge and self.contact > 0
-            terms = tuple(t for t in terms if t != "attractors" or keep)
-        return terms
+        from .control import CONTROLLERS
+
+        return CONTROLLERS[self.control].scene_terms(self, converge, self.terms)

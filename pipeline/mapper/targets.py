@@ -32,6 +32,14 @@ def _along(path: np.ndarray, s: np.ndarray) -> np.ndarray:
 class TargetsController:
     """Callables ``body_force(state, t)`` and ``attractors(state, t)`` for one plan (``control = "targets"``)."""
 
+    #: The SPH terms a scene under this controller switches on.
+    TERMS = ("pressure", "artificial_viscosity", "body_force", "attractors")
+
+    @classmethod
+    def scene_terms(cls, settings, converge: bool, terms: tuple[str, ...] | None = None) -> tuple[str, ...]:
+        """``terms``, default :data:`TERMS` (every particle has an attractor: its own place)."""
+        return cls.TERMS if terms is None else tuple(terms)
+
     def __init__(self, plan: ControlPlan):
         if plan.targets is None or plan.region is None:
             raise ValueError("the targets controller needs a plan built with control='targets'")

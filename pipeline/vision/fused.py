@@ -30,7 +30,7 @@ from . import classify, rings
 from .landmarks.fingers import palm_size
 from .landmarks.hand import LandmarkHand, read_hand
 from .detector import Detector
-from .landmarks.landmarker import Hand21, Landmarker
+from .landmarks.landmarker import PRESENT, Hand21, Landmarker, landmark_region
 from .landmarks.palm import Region
 from .masker import Masker, Photo, confidence, crop, crop_affine, onto
 from .shape import Finger, HandShape
@@ -58,14 +58,22 @@ def padded(rgb: np.ndarray, factor: float = PAD) -> tuple[np.ndarray, np.ndarray
     return out, np.array([left, top], float)
 
 
-def find_hand21(rgb: np.ndarray, lm: Landmarker, detector: Detector | None = None) -> tuple[Hand21 | None, str]:
-    """The landmark model's hand in ``rgb`` and which look found it (``'palm'``, ``'padded'``, ``'box'``).
+def find_hand21(rgb: np.ndarray, lm: Landmarker, detector: Detector | None = None,
+                previous: np.ndarray | None = None) -> tuple[Hand21 | None, str]:
+    """The landmark model's hand in ``rgb`` and which look found it (``'tracked'``, ``'palm'``, ``'padded'``, ``'box'``).
 
-    The palm detector looks at the photo, then at it :func:`padded`; where both miss, the
-    project's ``detector`` gives its surest box and the landmark network reads that box
+    With ``previous`` (the landmarks of the same hand in the previous video frame) the landmark
+    network first reads the region those landmarks imply (:func:`.landmarks.landmarker.landmark_region`,
+    MediaPipe's tracking), and the palm detector runs only where it sees no hand there. Then the
+    palm detector looks at the photo, then at it :func:`padded`; where both miss, the project's
+    ``detector`` gives its surest box and the landmark network reads that box
     (:meth:`.landmarks.Landmarker.from_box`): the landmark network's presence decides. ``(None, '')``
     when no look finds a hand.
     """
+    if previous is not None:
+        h = lm.landmarks(rgb, landmark_region(previous), 1.0)
+        if h.presence >= PRESENT:
+            return h, "tracked"
     hands = lm.hands(rgb)
     if hands:
         return hands[0], "palm"
@@ -143,11 +151,14 @@ def silhouette(photo: Photo, hand: LandmarkHand, masker: Masker | None) -> tuple
 
 
 def landmark_shape(rgb: np.ndarray, lm: Landmarker, masker: Masker | None, detector: Detector | None = None,
-                   timings: dict | None = None) -> HandShape | None:
-    """The :class:`HandShape` the landmark route sees in an RGB photo, or None when it sees no hand."""
+                   timings: dict | None = None, previous: np.ndarray | None = None) -> HandShape | None:
+    """The :class:`HandShape` the landmark route sees in an RGB photo, or None when it sees no hand.
+
+    ``previous``: the landmarks of the hand in the previous video frame (:func:`find_hand21`).
+    """
     from .perceive import outline  # the contour, hull and defects of any mask, as every route makes them
 
-    h21, look = find_hand21(rgb, lm, detector)
+    h21, look = find_hand21(rgb, lm, detector, previous)
     if h21 is None:
         return None
     hand = read_hand(h21)

@@ -43,7 +43,7 @@ WORK_SIDE = 256
 
 
 def perceive(source: str | Path | np.ndarray, work_side: int = WORK_SIDE,
-             segmenter: str | Segmenter = "auto") -> HandShape:
+             segmenter: str | Segmenter = "auto", previous: HandShape | None = None) -> HandShape:
     """Perceive the hand in an image file or array.
 
     Parameters
@@ -60,6 +60,10 @@ def perceive(source: str | Path | np.ndarray, work_side: int = WORK_SIDE,
         project's own networks; for silhouettes the classical route. ``'landmarks'``: the
         landmark route alone. ``'learned'``, ``'classical'``: the project's own routes, or any
         object with the :class:`.segmenters.Segmenter` interface.
+    previous : HandShape, optional
+        The hand perceived in the previous frame of a video: where it has landmarks, the
+        landmark network reads the region they imply first, and the palm detector runs only
+        where no hand is there (tracking, as MediaPipe's video mode does).
 
     Returns
     -------
@@ -87,7 +91,7 @@ def perceive(source: str | Path | np.ndarray, work_side: int = WORK_SIDE,
     watch.lap("load")
     if isinstance(segmenter, str) and segmenter in ("auto", "landmarks"):
         if not is_binary(rgb):  # a silhouette has no joints to see: the classical route reads it
-            hand = landmark_route(rgb, segmenter, watch)
+            hand = landmark_route(rgb, segmenter, watch, None if previous is None else previous.landmarks)
             if hand is not None:
                 return hand
         segmenter = "auto"
@@ -118,7 +122,8 @@ class Stopwatch:
         return {**self.laps, "total": time.perf_counter() - self.start}
 
 
-def landmark_route(rgb: np.ndarray, segmenter: str, watch: "Stopwatch") -> HandShape | None:
+def landmark_route(rgb: np.ndarray, segmenter: str, watch: "Stopwatch", previous: np.ndarray | None = None
+                   ) -> HandShape | None:
     """The landmark route's hand (:func:`.fused.landmark_shape`), or None where the project's own networks decide.
 
     With ``segmenter='landmarks'`` a photo the landmark model sees no hand in raises
@@ -131,7 +136,7 @@ def landmark_route(rgb: np.ndarray, segmenter: str, watch: "Stopwatch") -> HandS
         if segmenter == "landmarks":
             raise ModelMissing(f"the landmark route needs MediaPipe's hand models: {lm.why}")
         return None
-    hand = landmark_shape(rgb, lm, default_masker(), default_detector())
+    hand = landmark_shape(rgb, lm, default_masker(), default_detector(), previous=previous)
     watch.lap("landmarks")
     if hand is None:
         if segmenter == "landmarks":
