@@ -41,7 +41,7 @@ COUNT_LIKELY = 0.4
 #: ... and the count the geometry found has less than this one: the network all but rules it out
 #: (:meth:`CountReading.overrules`). Chosen on session ``2``, both networks trained without it
 #: (``--val-sessions 55,996,2``): 78.4 % exact without it; 0.6 / 0.1 79.9, 0.5 / 0.02 79.1,
-#: 0.5 / 0.05 80.6, 0.4 / 0.05 81.1, 0.3 / 0.05 81.1, 0.4 / 0.1 81.3 % (docs/MEASURED.md, 17th session).
+#: 0.5 / 0.05 80.6, 0.4 / 0.05 81.1, 0.3 / 0.05 81.1, 0.4 / 0.1 81.3 % (docs/MEASURED.md).
 FOUND_UNLIKELY = 0.05
 #: The side of the square crop the network reads (pixels): the crop is the mask network's
 #: (:func:`.masker.crop_affine`, the same place and extent), sampled at this resolution.

@@ -30,7 +30,7 @@ NO_HAND_BELOW = 0.4
 #: Each look is taken twice, at the photo as it is and mirrored, and the two heat maps averaged
 #: (:func:`mirror_averaged`): the network was trained on mirrored photos too, so the mirror is as good a
 #: view, and a hand it is sure of in both stands out of a room's patches that one view alone took for
-#: one. One more network run a look (docs/MEASURED.md, 29th session).
+#: one. One more network run a look (docs/MEASURED.md).
 MIRRORED = True
 #: An upright peak under this is looked for again in the photo turned by quarter turns (:meth:`Detector.surest`) ...
 TRY_TURNS_BELOW = 0.6
@@ -56,7 +56,7 @@ ZOOMED_AT_LEAST = 0.7
 #: Still unsure after the corners, it looks closer where the whole photo's heat map peaks: a tile this
 #: fraction of the photo's sides centred on a peak (kept inside the photo), seen at the network's input
 #: size (a hand at a quarter of the frame is a dozen pixels of the whole photo's input, and two corners
-#: cut it). Chosen on the training sessions (docs/MEASURED.md, 16th session).
+#: cut it). Chosen on the training sessions (docs/MEASURED.md).
 CLOSER_TILE = 0.3
 #: ... where the tile is at least this many pixels on its shorter side (a photo too small to need it),
 CLOSER_LEAST = 96

@@ -68,7 +68,7 @@ SIDE_THUMB_ASPECT = 0.4
 #: A peak on a straight row or column of contour longer than this (palm radii) is a cut, not a tip
 #: (:func:`straight_run`; a fingertip's flat top is under a fifth of that). A forearm is wider
 #: than a palm radius, a thumb the box cuts narrower (as :data:`.palm.ARM_RUN`; 0.7 until the
-#: 15th session: docs/MEASURED.md, "A finger the frame cuts is not the arm").
+#: docs/MEASURED.md, "A finger the frame cuts is not the arm").
 CUT_RUN = 1.0
 #: ... when it points back beyond this angle from "up": the forearm cut by the detector's box
 #: (a finger cut by a box too tight at the top is still a finger).

@@ -44,7 +44,7 @@ BLUE_GREEN = (-0.25, 0.12)
 #: 90.0 / 92.5 %, to this cast 92.0 / 92.5 % and 51.8 % (54 of the 220 scenes changed); with the blue
 #: side from -0.25, 92.0 / 92.5 % and 54.5 %; with the range as here 92.0 / 91.5 % and 55.0 %. The
 #: photos as taken 92.5 %, and the painted-out rooms' "no hand" 90.0 %, before and after (docs/MEASURED.md,
-#: 18th session).
+#: docs/MEASURED.md).
 TYPICAL = (0.115, -0.045)
 #: A cast outside these (red/green, blue/green) is no lamp's but a coloured scene, and is left as it is:
 #: a red, green, blue, orange or purple wall "white-balanced" to grey turns the skin towards the wall's
@@ -65,7 +65,7 @@ TYPICAL_GREY = 120.0
 #: ... or less, so that its 99th percentile stays at most this. Chosen on the training sessions (200
 #: photos, exact, as taken 92.5 %): two stops under 84.0 -> 95.0 %, a dark tone curve 88.5 -> 88.0 %,
 #: one stop under 93.0 % unchanged; gating on the mean grey level instead (under 70, the photos' least
-#: is 54) changed photos as taken and lost a dark tone curve's (docs/MEASURED.md, 18th session).
+#: is 54) changed photos as taken and lost a dark tone curve's (docs/MEASURED.md).
 TOP_AFTER = 230.0
 
 

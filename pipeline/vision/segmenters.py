@@ -69,11 +69,11 @@ GRABCUT_ITERATIONS = 0
 SURE_HAND = 0.6
 #: A detected box covering at least this fraction of the photo leaves the choice to the classical
 #: path (a hand filling a plain photo: cropping would change nothing the detector knows better; and a
-#: box that large is often the detector's doubt: without the rule, 19th session, the training sessions
+#: box that large is often the detector's doubt: without the rule, the training sessions
 #: gained 3 of 852 photos, a hand near the camera beside a face, but on the held-out photos turned by
 #: 90 degrees five frame-filling turned finds moved the palm out of the hand, 72.3 -> 70.4 %) ...
 #: unless the classical palm lies outside the box (:data:`PLAIN_AGREE_GROW`): then the box is cut
-#: (a neck taken beside a hand near the camera; 21st session, one training photo, no other change).
+#: (a neck taken beside a hand near the camera: one training photo, no other change).
 FILLS_FRAME = 0.45
 #: Gate, decided by measurement: a photo whose top, left and right borders vary less than this
 #: (Lab, root of the summed variances; plain digit photos 21 median, 29 at most; indoor photos 37
@@ -86,17 +86,17 @@ PLAIN_BORDER = 32.0
 #: ceiling at the edges, a person far from the camera) is no plain photo: where the two disagree the
 #: detector's box is cut first, and the classical find stands only when nothing hand-like is there.
 PLAIN_ACCEPT = 0.15
-PLAIN_AGREE_GROW = 0.1  # as PRIOR_GROW; chosen on the training sessions (docs/MEASURED.md, 16th session)
+PLAIN_AGREE_GROW = 0.1  # as PRIOR_GROW; chosen on the training sessions (docs/MEASURED.md)
 #: ... and when the rest of the photo, outside the classical find, is plain too (:func:`rest_spread`
 #: under this: digit photos 26 median, 30 at the 95th percentile; generated cluttered rooms with plain
-#: walls 34 median, and 32-48 on the empty ones whose walls fooled the border test; 20th session).
+#: walls 34 median, and 32-48 on the empty ones whose walls fooled the border test).
 PLAIN_REST = 30.0
 #: ... and, where the mask network is sure of a hand in the detector's box, only when the classical
 #: region and the pixels the network calls hand (probability 0.5 or more) agree: IoU at least this.
 #: A face or furniture that the colour stage merged with the hand makes the photo no plain photo
 #: either. On the digit photos the two agree at 0.88 or more on 99 % (0.69 at least); on the generated
 #: cluttered rooms with plain walls that pass the rest test, 0.46 median; a drawn face touching a
-#: bundled digit hand, 0.63-0.91 (20th session).
+#: bundled digit hand, 0.63-0.91.
 PLAIN_SAME = 0.8
 #: ... and overrules the classical find only when at least this sure of a hand (a drawn hand of dark
 #: skin on a yellow wall, whose mask the network gets wrong, is cut at 0.87-0.89; the cluttered rooms'
