@@ -43,8 +43,7 @@ BLUE_GREEN = (-0.25, 0.12)
 #: 87.5 / 90.0 % and 54.1 %: from -0.02 .. 0.25 and -0.16 .. 0.07, brought to the range's nearest edge
 #: 90.0 / 92.5 %, to this cast 92.0 / 92.5 % and 51.8 % (54 of the 220 scenes changed); with the blue
 #: side from -0.25, 92.0 / 92.5 % and 54.5 %; with the range as here 92.0 / 91.5 % and 55.0 %. The
-#: photos as taken 92.5 %, and the painted-out rooms' "no hand" 90.0 %, before and after (docs/MEASURED.md,
-#: docs/MEASURED.md).
+#: photos as taken 92.5 %, and the painted-out rooms' "no hand" 90.0 %, before and after (docs/MEASURED.md).
 TYPICAL = (0.115, -0.045)
 #: A cast outside these (red/green, blue/green) is no lamp's but a coloured scene, and is left as it is:
 #: a red, green, blue, orange or purple wall "white-balanced" to grey turns the skin towards the wall's
