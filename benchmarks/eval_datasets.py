@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import argparse
 import json
+from dataclasses import dataclass
 import sys
 from collections import defaultdict
 from pathlib import Path
@@ -40,10 +41,10 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "training"))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
-from fit_landmark_count import COUNTED, PRESENT, fit, load, tutorial_rule  # noqa: E402
+from fit_landmark_count import COUNTED, PRESENT, fit, load, route_find, tutorial_rule  # noqa: E402
 from tables import rate  # noqa: E402
 
-from pipeline.vision.fused import FALLBACK_FROM  # noqa: E402
+from pipeline.vision.fused import BOX_PRESENT, FALLBACK_FROM  # noqa: E402
 from pipeline.vision.landmarks.fingers import features  # noqa: E402
 from pipeline.vision.landmarks.hand import contact, read_hand  # noqa: E402
 from pipeline.vision.landmarks.landmarker import Hand21  # noqa: E402
@@ -52,23 +53,35 @@ from pipeline.vision.landmarks.palm import Region  # noqa: E402
 ROUTES = ("peer", "own", "landmarks", "fused")
 
 
-def first_find(row: dict, variant: str = "full", looks: tuple[str, ...] = ("", "_pad", "_box")) -> dict | None:
-    """The landmark route's hand in a cached row: the first of its looks that finds one (:func:`.fused.find_hand21`)."""
-    for look in looks:
-        got = row.get(variant + look, [])
-        finds = [h for h in (got[:1] if isinstance(got, list) else [got]) if h["presence"] >= PRESENT]
-        if finds:
-            return finds[0]
-    return None
+first_find = route_find
 
 
-def reading(row: dict, route: str, model, fallback_from: float, variant: str = "full", sure_from: float = 0.0
-            ) -> dict | None:
+@dataclass(frozen=True)
+class Rule:
+    """The fused route's numbers: the box look's presence, the doubt gate, the fallback's detector peak."""
+
+    box_from: float = BOX_PRESENT
+    sure_from: float = 0.0  # a landmark hand under this presence is a doubt the own networks may settle
+    fallback_from: float = FALLBACK_FROM  # the own networks' find stands from this detector peak (> 1: never)
+
+
+def _read(find: dict, model) -> dict:
+    """:func:`read_hand` of a cached find, remembered in the find, per model (the models live as long as the run)."""
+    memo = find.setdefault("_read", {})
+    if id(model) not in memo:
+        h = read_hand(Hand21(np.array(find["points"]), find["presence"], find["right"], find["palm"],
+                             Region(0, 0, 1, 1, 0)), model)
+        memo[id(model)] = {"count": h.count, "palm": h.palm_center, "ok": h.contact is not None and h.count >= 2}
+    return memo[id(model)]
+
+
+def reading(row: dict, route: str, model, rule: Rule = Rule(), variant: str = "full") -> dict | None:
     """What ``route`` perceives in a cached row: ``{'count', 'palm', 'ok'}``, or None for "no hand".
 
-    ``fused``: a landmark hand of presence under ``sure_from`` is a doubt: there the own networks'
-    find stands where their detector's peak reaches ``fallback_from``, as it does where the landmark
-    route sees no hand.
+    ``landmarks`` and ``fused``: the first look, the padded look, then the box look (its presence at
+    least ``rule.box_from``). ``fused``: a landmark hand of presence under ``rule.sure_from`` is a
+    doubt: there, and where the landmark route sees no hand, the own networks' find stands where their
+    detector's peak reaches ``rule.fallback_from``.
     """
     if route == "peer":
         finds = [h for h in row[variant][:1] if h["presence"] >= PRESENT]
@@ -77,18 +90,20 @@ def reading(row: dict, route: str, model, fallback_from: float, variant: str = "
         p = np.array(finds[0]["points"])
         return {"count": int(tutorial_rule(features(p)[None])[0]), "palm": p[[0, 5, 9, 13, 17], :2].mean(0),
                 "ok": contact(p) is not None}
-    lm = first_find(row, variant) if route != "own" else None
-    seen = None
+    seen, lm = None, None
+    if route != "own":
+        lm = route_find(row, variant, ("", "_pad"))
+        if lm is None:
+            box = row.get(variant + "_box")
+            lm = box if box and box["presence"] >= rule.box_from else None
     if lm is not None:
-        h = read_hand(Hand21(np.array(lm["points"]), lm["presence"], lm["right"], lm["palm"], Region(0, 0, 1, 1, 0)),
-                      model)
-        seen = {"count": h.count, "palm": h.palm_center, "ok": h.contact is not None and h.count >= 2}
-        if route != "fused" or lm["presence"] >= sure_from:
+        seen = _read(lm, model)
+        if route != "fused" or lm["presence"] >= rule.sure_from:
             return seen
     if route == "landmarks":
         return None
     own = row["own"]
-    if own["count"] < 0 or (route == "fused" and (own.get("detection") or 0.0) < fallback_from):
+    if own["count"] < 0 or (route == "fused" and (own.get("detection") or 0.0) < rule.fallback_from):
         return seen
     return {"count": own["count"], "palm": np.array(own["palm"]), "ok": own.get("preshape") == "ok"}
 
@@ -97,13 +112,12 @@ def in_a_box(palm: np.ndarray, boxes: list) -> bool:
     return any(b[0] <= palm[0] <= b[2] and b[1] <= palm[1] <= b[3] for b in boxes)
 
 
-def score_file(rows: list[dict], route: str, model, fallback_from: float, variant: str = "full",
-               sure_from: float = 0.0) -> dict:
+def score_file(rows: list[dict], route: str, model, rule: Rule = Rule(), variant: str = "full") -> dict:
     """Counts of the outcomes over one cached file's rows."""
     s = defaultdict(int)
     groups = defaultdict(lambda: [0, 0])
     for r in rows:
-        got = reading(r, route, model, fallback_from, variant, sure_from)
+        got = reading(r, route, model, rule, variant)
         truth = r["count"]
         if truth is not None and truth < 0:
             s["empty"] += 1
@@ -137,7 +151,7 @@ def models_lodo(cache: Path, variant: str = "full") -> dict:
     return out
 
 
-def table(cache: Path, fallback_from: float, variant: str = "full") -> list[dict]:
+def table(cache: Path, rule: Rule = Rule(), variant: str = "full") -> list[dict]:
     """One row per cached file and route."""
     fitted = models_lodo(cache, variant)
     rows_out = []
@@ -148,7 +162,7 @@ def table(cache: Path, fallback_from: float, variant: str = "full") -> list[dict
             continue
         model = fitted.get(dataset, fitted["*"])
         for route in ROUTES:
-            s = score_file(rows, route, model, fallback_from, variant)
+            s = score_file(rows, route, model, rule, variant)
             rows_out.append({"dataset": dataset, "variant": shown, "route": route,
                              "lodo": dataset in fitted and dataset in COUNTED, **s})
     return rows_out
@@ -162,17 +176,26 @@ def headline(s: dict) -> float | None:
     return None
 
 
-SURE_GRID = (0.0, 0.8, 0.9, 0.95, 0.98)
-FALLBACK_GRID = (0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 2.0)  # 2.0: never
+#: The datasets the project's own networks were trained on (their model cards): a rule that brings those
+#: networks in is never chosen on them, where they would look better than on photos they never saw.
+OWN_TRAINED = ("hands-indoor", "sign-language-digits")
+GRID = [Rule(box, sure, fall) for box in (0.5, 0.8, 0.9, 0.95) for sure in (0.0, 0.9, 0.95)
+        for fall in (2.0, 0.8, 0.6)]
+
+
+def simplicity(rule: Rule) -> tuple:
+    """Ties go to the rule that brings in less: no doubt gate, no fallback, the box look's usual presence."""
+    return (-rule.sure_from, rule.fallback_from, -rule.box_from)
 
 
 def choose(cache: Path, variant: str = "full") -> list[dict]:
-    """Leave-one-dataset-out choice of the fused route's two numbers (``sure_from``, ``fallback_from``).
+    """Leave-one-dataset-out choice of the fused route's numbers (:class:`Rule`, over :data:`GRID`).
 
-    For each held-out dataset the pair is chosen on the other datasets' files (each judged with a
+    For each held-out dataset the rule is chosen on the other datasets' files (each judged with a
     finger model fitted without it and without the held-out one: nothing of the held-out dataset
     is seen), by the mean of their headline rates (:func:`headline`); ties go to the simpler rule
-    (no doubt gate, then no fallback). Then the held-out dataset is judged once with that pair.
+    (:func:`simplicity`). The datasets the own networks were trained on (:data:`OWN_TRAINED`) take
+    no part in a choice. Then the held-out dataset is judged once with that rule.
     """
     data = load(cache, variant)
     files = {}
@@ -190,23 +213,18 @@ def choose(cache: Path, variant: str = "full") -> list[dict]:
             fits[key] = fit(np.concatenate([data[d]["F"] for d in keep]), np.concatenate([data[d]["y"] for d in keep]))
         return fits[key]
 
-    def mean_rate(names, held, sure, fall):
-        rates = []
-        for (d, shown), rows in files.items():
-            if d in names:
-                r = headline(score_file(rows, "fused", model_without(d, held), fall, variant, sure))
-                if r is not None:
-                    rates.append(r)
-        return float(np.mean(rates))
+    def mean_rate(names, held, rule):
+        rates = [headline(score_file(rows, "fused", model_without(d, held), rule, variant))
+                 for (d, _), rows in files.items() if d in names]
+        return float(np.mean([r for r in rates if r is not None]))
 
     out = []
     for held in datasets:
-        train = [d for d in datasets if d != held]
-        grid = [(sure, fall) for sure in SURE_GRID for fall in sorted(FALLBACK_GRID, reverse=True)]
-        best = max(grid, key=lambda sf: (round(mean_rate(train, held, *sf), 4), -SURE_GRID.index(sf[0]), sf[1]))
-        judged = {shown: headline(score_file(rows, "fused", model_without(held), best[1], variant, best[0]))
+        train = [d for d in datasets if d != held and d not in OWN_TRAINED]
+        best = max(GRID, key=lambda rule: (round(mean_rate(train, held, rule), 4), simplicity(rule)))
+        judged = {shown: headline(score_file(rows, "fused", model_without(held), best, variant))
                   for (d, shown), rows in files.items() if d == held}
-        out.append({"held_out": held, "sure_from": best[0], "fallback_from": best[1], "held_out_rates": judged})
+        out.append({"held_out": held, "rule": best, "chosen_on": train, "held_out_rates": judged})
     return out
 
 
@@ -222,13 +240,15 @@ def main() -> int:
               file=sys.stderr)
         return 2
     if args.choose:
-        print("| held out | sure from | fallback from | held-out rates with that choice |")
-        print("|---|---|---|---|")
+        print("| held out | chosen on | box look from | doubt under | fallback from | held-out rates with that choice |")
+        print("|---|---|---|---|---|---|")
         for r in choose(args.cache, args.landmarks):
             rates = ", ".join(f"{k} {100 * v:.1f} %" for k, v in r["held_out_rates"].items() if v is not None)
-            print(f"| {r['held_out']} | {r['sure_from']} | {r['fallback_from']} | {rates} |")
+            u = r["rule"]
+            fall = "never" if u.fallback_from > 1 else u.fallback_from
+            print(f"| {r['held_out']} | {', '.join(r['chosen_on'])} | {u.box_from} | {u.sure_from} | {fall} | {rates} |")
         return 0
-    rows = table(args.cache, args.fallback_from, args.landmarks)
+    rows = table(args.cache, Rule(fallback_from=args.fallback_from), args.landmarks)
     print(f"landmark networks '{args.landmarks}'; fallback from a detector peak of {args.fallback_from}; finger "
           "model fitted without the dataset it is judged on")
     print("| dataset | variant | route | exact count | false \"no hand\" | palm in box | \"no hand\" on empty | "

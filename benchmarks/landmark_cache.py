@@ -72,18 +72,14 @@ def padded_of(rgb: np.ndarray, variant: str) -> list[dict]:
 
 
 def boxed_of(rgb: np.ndarray, variant: str) -> dict:
-    """The project's detector's box and the landmark network's reading there (:meth:`Landmarker.from_box`)."""
+    """The project's detector's box and the landmark network's reading there (:meth:`Landmarker.read_box`)."""
     from pipeline.vision.detector import default_detector
     from pipeline.vision.landmarks import Landmarker
-    from pipeline.vision.landmarks.landmarker import Region, landmark_region
     lm = _LM.setdefault(variant, Landmarker(variant))
     d = default_detector().surest(rgb)
-    x0, y0, x1, y1 = d.box
-    side = 1.5 * max(x1 - x0, y1 - y0, 1.0)
-    first = lm.landmarks(rgb, Region((x0 + x1) / 2, (y0 + y1) / 2, side, side, 0.0), 0.0)
-    h = lm.landmarks(rgb, landmark_region(first.points), 0.0)
+    h = lm.read_box(rgb, d.box)
     return {"detection": round(d.score, 4), "box": [round(v, 1) for v in d.box], "presence": round(h.presence, 4),
-            "right": round(h.right, 4), "palm": 0.0, "points": np.round(h.points, 2).tolist()}
+            "right": round(h.right, 4), "palm": 0.0, "points": np.round(h.points, 2).tolist(), "turns": 4}
 
 
 def landmarks_of(rgb: np.ndarray, variant: str) -> list[dict]:
@@ -122,6 +118,7 @@ def one(job: tuple[Item, str, bool]) -> dict:
     for v in ("full", "lite"):  # the fused route's second looks, where the first missed
         if missed(row[v]):
             row[v + "_pad"] = padded_of(rgb, v)
+        if needs_box(row, v):
             row[v + "_box"] = boxed_of(rgb, v)
     if own:
         row["own"] = own_of(rgb)
@@ -134,23 +131,36 @@ def pad_row(job: tuple[dict, Item, str]) -> dict:
     for v in ("full", "lite"):
         if missed(row[v]) and v + "_pad" not in row:
             row[v + "_pad"] = padded_of(rgb, v)
-        if missed(row[v]) and v + "_box" not in row:
+        if needs_box(row, v):
             row[v + "_box"] = boxed_of(rgb, v)
     return row
 
 
+def needs_box(row: dict, v: str) -> bool:
+    """Whether the row's box look is missing or out of date: both earlier looks missed (full networks only)."""
+    return v == "full" and missed(row[v]) and missed(row.get(v + "_pad", [])) and \
+        row.get(v + "_box", {}).get("turns") != 4
+
+
+def needs_work(row: dict) -> bool:
+    return any((missed(row[v]) and v + "_pad" not in row) or needs_box(row, v) for v in ("full", "lite"))
+
+
 def fill_pad(folder: Path, workers: int) -> int:
-    """Add the second looks (``*_pad``, ``*_box``) to every cached row whose first look missed."""
+    """Add the second looks (``*_pad``, ``full_box``) to every cached row whose first look missed."""
     by_key = {it.key: it for it in items()}
     with Pool(workers) as pool:
         for path in sorted(folder.glob("*.jsonl")):
             variant = path.stem.split("__")[1]
             rows = [json.loads(line) for line in path.open()]
-            rows = pool.map(pad_row, [(r, by_key[r["key"]], variant) for r in rows], chunksize=8)
+            todo = [i for i, r in enumerate(rows) if needs_work(r)]
+            for i, r in zip(todo, pool.map(pad_row, [(rows[i], by_key[rows[i]["key"]], variant) for i in todo],
+                                           chunksize=4)):
+                rows[i] = r
             tmp = path.with_suffix(".tmp")
             tmp.write_text("".join(json.dumps(r) + "\n" for r in rows))
             tmp.replace(path)
-            print(f"{path.name}: second look added", flush=True)
+            print(f"{path.name}: second looks added to {len(todo)} photos", flush=True)
     return 0
 
 

@@ -34,7 +34,9 @@ from scipy.optimize import minimize
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from pipeline.vision.fused import BOX_PRESENT  # noqa: E402
 from pipeline.vision.landmarks.fingers import FEATURES, MODEL_PATH, FingerModel, design, features  # noqa: E402
+from pipeline.vision.landmarks.hand import touching  # noqa: E402
 
 #: The datasets with finger counts.
 COUNTED = ("sign-language-digits", "hands-indoor", "finger-counting", "gestures-lab")
@@ -43,27 +45,45 @@ L2 = 1e-2
 PRESENT = 0.5
 
 
+def route_find(row: dict, variant: str = "full", looks: tuple[str, ...] = ("", "_pad", "_box"),
+               box_from: float = BOX_PRESENT) -> dict | None:
+    """The landmark route's hand in a cached row: the first of its looks that finds one (:func:`.fused.find_hand21`).
+
+    The palm detector's looks (as taken, ``_pad``) find a hand from presence :data:`PRESENT`, the
+    box look (``_box``) from ``box_from``.
+    """
+    for look in looks:
+        got = row.get(variant + look, [])
+        least = box_from if look == "_box" else PRESENT
+        finds = [h for h in (got[:1] if isinstance(got, list) else [got]) if h["presence"] >= least]
+        if finds:
+            return finds[0]
+    return None
+
+
 def load(cache: Path, variant: str, datasets=COUNTED, kind: str = "asis") -> dict[str, dict]:
-    """Per dataset: features ``(n, 5, 7)``, counts ``(n,)``, groups, and how many counted photos had no hand found."""
+    """Per dataset: features ``(n, 5, 7)``, counts ``(n,)``, groups, the fingers touching the thumb
+    (:func:`.hand.touching`, never counted) and how many counted photos had no hand found."""
     out = {}
     for name in datasets:
         path = cache / f"{name}__{kind}.jsonl"
         if not path.exists():
             continue
-        F, y, g, missed = [], [], [], 0
+        F, y, g, touch, missed = [], [], [], [], 0
         for line in path.open():
             r = json.loads(line)
             if r["count"] is None or r["count"] < 0:
                 continue
-            finds = [h for h in r[variant][:1] if h["presence"] >= PRESENT]
-            if not finds:
+            find = route_find(r, variant)
+            if find is None:
                 missed += 1
                 continue
-            F.append(features(np.array(finds[0]["points"])))
+            F.append(features(np.array(find["points"])))
+            touch.append(touching(np.array(find["points"])))
             y.append(r["count"])
             g.append(r["group"])
         out[name] = {"F": np.array(F).reshape(-1, 5, len(FEATURES)), "y": np.array(y, int), "groups": g,
-                     "missed": missed}
+                     "touch": np.array(touch, bool).reshape(-1, 5), "missed": missed}
     return out
 
 
@@ -101,7 +121,7 @@ def tutorial_rule(F: np.ndarray) -> np.ndarray:
     out = F[:, :, 4] > 1.0
     out[:, 1:] &= F[:, 1:, 5] > 0.25
     out[:, 0] &= F[:, 0, 6] > 0.25
-    return out.sum(1)
+    return out.sum(1)  # (the tutorial's own contact test: a tip within a quarter palm of the thumb's)
 
 
 def lodo(data: dict[str, dict]) -> list[dict]:
@@ -111,7 +131,7 @@ def lodo(data: dict[str, dict]) -> list[dict]:
         train = [d for d in data if d != held]
         model = fit(np.concatenate([data[d]["F"] for d in train]), np.concatenate([data[d]["y"] for d in train]))
         d = data[held]
-        pred = (model.probabilities(d["F"]) >= 0.5).sum(1)
+        pred = ((model.probabilities(d["F"]) >= 0.5) & ~d["touch"]).sum(1)
         n_all = len(d["y"]) + d["missed"]
         by_group = defaultdict(list)
         for gi, ok in zip(d["groups"], pred == d["y"]):
@@ -125,11 +145,30 @@ def lodo(data: dict[str, dict]) -> list[dict]:
     return rows
 
 
+def logo(data: dict[str, dict]) -> list[dict]:
+    """Leave-one-group-out rows: each group's photos judged by a model fitted on every other photo of every dataset."""
+    rows = []
+    for name, d in data.items():
+        groups = np.array(d["groups"])
+        right = np.zeros(len(d["y"]), bool)
+        for g in sorted(set(d["groups"])):
+            held = groups == g
+            F = np.concatenate([d["F"][~held]] + [e["F"] for k, e in data.items() if k != name])
+            y = np.concatenate([d["y"][~held]] + [e["y"] for k, e in data.items() if k != name])
+            out = (fit(F, y).probabilities(d["F"][held]) >= 0.5) & ~d["touch"][held]
+            right[held] = out.sum(1) == d["y"][held]
+        per = [right[groups == g].mean() for g in sorted(set(d["groups"])) if (groups == g).sum() >= 10]
+        rows.append({"dataset": name, "groups": len(set(d["groups"])), "found": len(d["y"]),
+                     "exact_found": float(right.mean()), "worst_group": float(min(per)) if per else None})
+    return rows
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--cache", type=Path, default=ROOT / "out" / "landmark_cache")
     ap.add_argument("--variant", choices=("full", "lite"), default="full")
     ap.add_argument("--write", action="store_true", help=f"fit on every dataset and write {MODEL_PATH.name}")
+    ap.add_argument("--logo", action="store_true", help="also leave-one-group-out within each dataset")
     args = ap.parse_args()
     data = load(args.cache, args.variant)
     if len(data) < 2:
@@ -144,6 +183,13 @@ def main() -> int:
         wg = "-" if r["worst_group"] is None else f"{100 * r['worst_group']:.1f} %"
         print(f"| {r['held_out']} | {r['photos']} | {r['found']} | {100 * r['exact_found']:.1f} % | "
               f"{100 * r['exact_all']:.1f} % | {100 * r['rule_exact_found']:.1f} % | {wg} |")
+    if args.logo:
+        print("\nleave-one-group-out (each capture session / person / set judged by a model fitted without it)")
+        print("| dataset | groups | found | model exact (found) | worst group of 10+ photos |")
+        print("|---|---|---|---|---|")
+        for r in logo(data):
+            wg = "-" if r["worst_group"] is None else f"{100 * r['worst_group']:.1f} %"
+            print(f"| {r['dataset']} | {r['groups']} | {r['found']} | {100 * r['exact_found']:.1f} % | {wg} |")
     if args.write:
         model = fit(np.concatenate([d["F"] for d in data.values()]), np.concatenate([d["y"] for d in data.values()]))
         doc = {"model": model.to_json(), "variant": args.variant, "features": list(FEATURES),

@@ -45,9 +45,13 @@ BELOW_WRIST = 0.1
 FINGER_BAND = 0.2
 #: The mask is cut at a working size whose longer side is at most this many pixels.
 WORK_SIDE = 256
+#: The box look (the project's detector's box read by the landmark network) finds a hand from this
+#: presence: the box is a weaker prior than the palm detector's region (chosen leave-one-dataset-out,
+#: docs/vision.md).
+BOX_PRESENT = 0.9
 #: Where the landmark model sees no hand, the project's own networks' find stands when their detector's
-#: peak reaches this (chosen leave-one-dataset-out, docs/vision.md).
-FALLBACK_FROM = 0.6
+#: peak reaches this; above 1: never (chosen leave-one-dataset-out, docs/vision.md).
+FALLBACK_FROM = 2.0
 
 
 def padded(rgb: np.ndarray, factor: float = PAD) -> tuple[np.ndarray, np.ndarray]:
@@ -88,7 +92,7 @@ def find_hand21(rgb: np.ndarray, lm: Landmarker, detector: Detector | None = Non
                       Region(r.cx - off[0], r.cy - off[1], r.width, r.height, r.rotation)), "padded"
     if detector is not None and detector.available:
         d = detector.surest(rgb)
-        h = lm.from_box(rgb, d.box)
+        h = lm.from_box(rgb, d.box, BOX_PRESENT)
         if h is not None:
             return Hand21(h.points, h.presence, h.right, d.score, h.region), "box"
     return None, ""

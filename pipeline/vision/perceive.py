@@ -27,7 +27,7 @@ from ..errors import ModelMissing, NoHandFound
 from . import classify, features, rings
 from .counter import CountReading
 from .features import Tip
-from .fused import landmark_shape
+from .fused import FALLBACK_FROM, landmark_shape
 from .landmarks import default_landmarker
 from .detector import default_detector
 from .masker import default_masker
@@ -89,13 +89,22 @@ def perceive(source: str | Path | np.ndarray, work_side: int = WORK_SIDE,
     watch = Stopwatch()
     rgb = load_image(source)
     watch.lap("load")
+    second_opinion = False
     if isinstance(segmenter, str) and segmenter in ("auto", "landmarks"):
         if not is_binary(rgb):  # a silhouette has no joints to see: the classical route reads it
             hand = landmark_route(rgb, segmenter, watch, None if previous is None else previous.landmarks)
             if hand is not None:
                 return hand
+            if default_landmarker().available:  # it looked and saw none: the own networks' word, if it counts
+                if FALLBACK_FROM > 1.0:
+                    raise NoHandFound("no hand found: the landmark model sees none (palm detector, a larger "
+                                      "canvas, the detector's box)")
+                second_opinion = True
         segmenter = "auto"
     found = find_hand(rgb, work_side, segmenter)
+    if second_opinion and (found.detection is None or found.detection.score < FALLBACK_FROM):
+        raise NoHandFound("no hand found: the landmark model sees none, and the detector's peak is under "
+                          f"{FALLBACK_FROM}")
     watch.lap("segment")
     feats = finger_features(found.seg, found.count)
     watch.lap("features")

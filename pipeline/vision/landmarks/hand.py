@@ -8,10 +8,11 @@ pixels; the silhouette is the caller's (:mod:`pipeline.vision.fused`).
   on a flat open hand.
 - The fingers held out are :func:`.fingers.held_out`'s; each one's skeleton runs
   palm centre -> base -> middle joints -> tip along the landmarks.
-- Thumb and index touch (:func:`contact`) where their tips lie closer than
-  :data:`CONTACT` palm sizes: the OK / O ring's attractor is the point between the
-  two tips, whether or not the ring's hole is seen; the ring is the loop thumb
-  base -> thumb tip -> index tip -> index base.
+- A fingertip touching the thumb's (:func:`touching`: closer than :data:`CONTACT`
+  palm sizes) closes a ring: neither finger is held out. Where thumb and index touch
+  (:func:`contact`) the OK / O ring's attractor is the point between the two tips,
+  whether or not the ring's hole is seen; the ring is the loop thumb base -> thumb tip
+  -> index tip -> index base.
 """
 
 from __future__ import annotations
@@ -74,6 +75,28 @@ class LandmarkHand:
         return float(np.min(np.abs(2 * self.probabilities - 1)))
 
 
+def touching(points: np.ndarray, within: float = CONTACT) -> np.ndarray:
+    """``(5,)`` bool: the fingers (thumb first) whose tips touch another's (closer than ``within`` palm sizes, 2-D).
+
+    A fingertip on the thumb's tip closes a ring (the OK sign, the digits' thumb-to-finger signs):
+    neither finger is held out, whatever its joints say.
+
+    Examples
+    --------
+    >>> p = np.zeros((21, 3)); p[9] = (0, -100, 0); p[4] = (40, -120, 0); p[16] = (45, -118, 0)
+    >>> p[8], p[12], p[20] = (-40, -200, 0), (0, -210, 0), (80, -190, 0)
+    >>> touching(p).tolist()
+    [True, False, False, True, False]
+    """
+    p = np.asarray(points, float)
+    size = max(np.linalg.norm(p[9, :2] - p[0, :2]), np.linalg.norm(p[17, :2] - p[5, :2]), 1e-6)
+    out = np.zeros(5, bool)
+    for i, tip in enumerate((8, 12, 16, 20), start=1):
+        if np.linalg.norm(p[4, :2] - p[tip, :2]) < within * size:
+            out[0] = out[i] = True
+    return out
+
+
 def contact(points: np.ndarray, within: float = CONTACT) -> np.ndarray | None:
     """The point between thumb and index tips when they touch (closer than ``within`` palm sizes), else None.
 
@@ -101,10 +124,7 @@ def read_hand(hand: Hand21, model: FingerModel | None = None) -> LandmarkHand:
     size2d = max(np.linalg.norm(p[9, :2] - p[0, :2]), np.linalg.norm(p[17, :2] - p[5, :2]), 1.0)
     up = p[9, :2] - p[0, :2]
     orient = float(np.degrees(np.arctan2(up[0], -up[1])))
+    out = out & ~touching(p)  # a finger closing a ring with the thumb is not held out, nor is the thumb
     touch = contact(p)
-    ring = None
-    if touch is not None:
-        out = out.copy()
-        out[:2] = False  # a thumb and index closing a ring are not held out
-        ring = p[[2, 3, 4, 8, 7, 6, 5], :2]
+    ring = None if touch is None else p[[2, 3, 4, 8, 7, 6, 5], :2]
     return LandmarkHand(p, out, prob, centre, PALM_RADIUS * size2d, orient, touch, ring)

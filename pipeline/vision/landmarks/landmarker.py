@@ -37,6 +37,8 @@ TRACK_SCALE, TRACK_SHIFT_Y = 2.0, -0.1
 #: A hand box from elsewhere (:meth:`Landmarker.from_box`) is first looked at as an upright square this many
 #: times its longer side.
 BOX_SCALE = 1.5
+#: ... upright and at each quarter turn (radians, clockwise).
+TURNS = (0.0, np.pi / 2, -np.pi / 2, np.pi)
 
 
 @dataclass(frozen=True)
@@ -172,20 +174,26 @@ class Landmarker:
         return Hand21(to_photo(pts, r), float(outs["Identity_1"].reshape(-1)[0]),
                       float(outs["Identity_2"].reshape(-1)[0]), palm_score, r)
 
-    def from_box(self, rgb: np.ndarray, box: tuple[float, float, float, float], present: float = PRESENT
-                 ) -> Hand21 | None:
-        """The landmark network's hand in a box found by another detector, or None where it sees none.
+    def read_box(self, rgb: np.ndarray, box: tuple[float, float, float, float]) -> Hand21:
+        """The landmark network's best reading of a box found by another detector (whatever its presence).
 
-        The box is looked at as an upright square :data:`BOX_SCALE` times its longer side; the
-        landmarks found there give the hand's own region (:func:`landmark_region`), looked at once
-        more, so that a turned hand is read upright. The second reading stands when its presence
-        reaches ``present``.
+        The box is looked at as a square :data:`BOX_SCALE` times its longer side, upright and at
+        each quarter turn (the other detector does not say which way the hand points); the turn
+        whose reading is surest of a hand gives landmarks, whose own region
+        (:func:`landmark_region`) is read once more, so the hand is read upright.
         """
         x0, y0, x1, y1 = box
         side = BOX_SCALE * max(x1 - x0, y1 - y0, 1.0)
-        first = self.landmarks(rgb, Region((x0 + x1) / 2, (y0 + y1) / 2, side, side, 0.0), 0.0)
-        second = self.landmarks(rgb, landmark_region(first.points), 0.0)
-        return second if second.presence >= present else None
+        cx, cy = (x0 + x1) / 2, (y0 + y1) / 2
+        first = max((self.landmarks(rgb, Region(cx, cy, side, side, turn), 0.0) for turn in TURNS),
+                    key=lambda h: h.presence)
+        return self.landmarks(rgb, landmark_region(first.points), 0.0)
+
+    def from_box(self, rgb: np.ndarray, box: tuple[float, float, float, float], present: float = PRESENT
+                 ) -> Hand21 | None:
+        """:meth:`read_box`'s hand where its presence reaches ``present``, else None."""
+        h = self.read_box(rgb, box)
+        return h if h.presence >= present else None
 
     def hands(self, rgb: np.ndarray, max_hands: int = 1, present: float = PRESENT) -> list[Hand21]:
         """Up to ``max_hands`` hands in an RGB uint8 photo, each with presence at least ``present``.
