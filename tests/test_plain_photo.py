@@ -1,5 +1,6 @@
 """The plain-photo gate of the learned path: when a photo is plain, and when its classical find stands."""
 
+import functools
 import importlib
 
 import cv2
@@ -8,11 +9,16 @@ import pytest
 
 from hands import DATA, draw_face, fixed_detector
 from pipeline.errors import NoHandFound
-from pipeline.vision import load_image, perceive
+from pipeline.vision import load_image
+from pipeline.vision import perceive as perceive_any
 from pipeline.vision.detector import NO_HAND_BELOW
 from pipeline.vision.plain import border_spread, rest_spread
 from pipeline.vision.segment import segment
 from pipeline.vision.segmenters import Classical, Learned
+# The project's own route, which these tests are about: drawn hands (skin-coloured shapes, not photos)
+# and its plain-photo gate. The default route reads photos with the 21-point hand model
+# (tests/test_landmarks.py); a drawing has no joints for it to read.
+perceive = functools.partial(perceive_any, segmenter="learned")
 
 segmenters = importlib.import_module("pipeline.vision.segmenters")
 

@@ -344,7 +344,7 @@ def test_an_80_megapixel_photo_is_shrunk_while_read(tmp_path):
         tracemalloc.stop()
         assert max(rgb.shape[:2]) == LOAD_MAX_SIDE and abs(rgb.shape[1] / rgb.shape[0] - 10000 / 7900) < 0.01
         assert seconds < 10 and peak < 300e6, (name, seconds, peak)
-        assert perceive(rgb).finger_count == 5
+        assert perceive(rgb, segmenter="learned").finger_count == 5  # a drawn hand: the own route reads it
 
 
 # --- defect 7: the batch re-imitates its own output ----------------------------------------------------------------

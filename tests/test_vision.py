@@ -134,8 +134,10 @@ def test_decompression_bomb_is_refused_from_the_header(tmp_path):
 def test_tiny_and_blank_images():
     with pytest.raises(InvalidImage, match="too small"):
         perceive(np.zeros((1, 1, 3), np.uint8))
-    with pytest.raises(NoHandFound, match="no hand-like region"):
+    with pytest.raises(NoHandFound, match="no hand"):
         perceive(np.full((120, 160, 3), 200, np.uint8))
+    with pytest.raises(NoHandFound, match="no hand-like region"):  # the own route says why
+        perceive(np.full((120, 160, 3), 200, np.uint8), segmenter="learned")
 
 
 def test_sixteen_bit_input():
