@@ -35,7 +35,7 @@ def main() -> int:
     ap.add_argument("--sizes", default="400,2000")
     ap.add_argument("--h", type=float, default=1.3, help="smoothing length in spacings (the presets' 1.3)")
     a = ap.parse_args()
-    files, name = frames_of(a.folder, a.session, None)
+    files, name, _ = frames_of(a.folder, a.session, None)
     hands = []
     for f in files:
         try:

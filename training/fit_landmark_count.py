@@ -169,6 +169,8 @@ def main() -> int:
     ap.add_argument("--variant", choices=("full", "lite"), default="full")
     ap.add_argument("--write", action="store_true", help=f"fit on every dataset and write {MODEL_PATH.name}")
     ap.add_argument("--logo", action="store_true", help="also leave-one-group-out within each dataset")
+    ap.add_argument("--without", default=None, help="with --write: fit without this dataset (a held-out check)")
+    ap.add_argument("--out", type=Path, default=MODEL_PATH, help=f"with --write: where (default {MODEL_PATH})")
     args = ap.parse_args()
     data = load(args.cache, args.variant)
     if len(data) < 2:
@@ -191,14 +193,15 @@ def main() -> int:
             wg = "-" if r["worst_group"] is None else f"{100 * r['worst_group']:.1f} %"
             print(f"| {r['dataset']} | {r['groups']} | {r['found']} | {100 * r['exact_found']:.1f} % | {wg} |")
     if args.write:
-        model = fit(np.concatenate([d["F"] for d in data.values()]), np.concatenate([d["y"] for d in data.values()]))
+        used = {k: d for k, d in data.items() if k != args.without}
+        model = fit(np.concatenate([d["F"] for d in used.values()]), np.concatenate([d["y"] for d in used.values()]))
         doc = {"model": model.to_json(), "variant": args.variant, "features": list(FEATURES),
-               "label_noise": LABEL_NOISE, "l2": L2, "trained_on": list(data), "lodo": rows,
-               "photos": int(sum(len(d["y"]) for d in data.values()))}
-        tmp = MODEL_PATH.with_suffix(".tmp")
+               "label_noise": LABEL_NOISE, "l2": L2, "trained_on": list(used), "lodo": rows,
+               "photos": int(sum(len(d["y"]) for d in used.values()))}
+        tmp = args.out.with_suffix(".tmp")
         tmp.write_text(json.dumps(doc, indent=1))
-        tmp.replace(MODEL_PATH)
-        print(f"wrote {MODEL_PATH}")
+        tmp.replace(args.out)
+        print(f"wrote {args.out} (fitted on {', '.join(used)})")
     return 0
 
 

@@ -27,6 +27,7 @@ Examples
 from __future__ import annotations
 
 import json
+import os
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
@@ -127,9 +128,14 @@ class FingerModel:
         return cls(*(np.asarray(d[k], np.float64) for k in ("thumb_w", "finger_w", "bias", "mean", "scale")))
 
 
-@lru_cache(maxsize=2)
-def default_model(path: str = str(MODEL_PATH)) -> FingerModel:
-    """The fitted model (``data/models/landmark_count.json``)."""
+def default_model() -> FingerModel:
+    """The fitted model: ``$FLUIDHAND_FINGER_MODEL`` when set (a model fitted without the data it is judged
+    on, ``training/fit_landmark_count.py --without``), else ``data/models/landmark_count.json``."""
+    return _model_at(os.environ.get("FLUIDHAND_FINGER_MODEL") or str(MODEL_PATH))
+
+
+@lru_cache(maxsize=4)
+def _model_at(path: str) -> FingerModel:
     with open(path, encoding="utf-8") as f:
         return FingerModel.from_json(json.load(f)["model"])
 
