@@ -74,9 +74,28 @@ def quiet_warnings() -> None:
         warnings.simplefilter("ignore")
 
 
+#: The commands that perceive photos (and so may run the landmark route).
+PERCEIVING = ("imitate", "perceive", "follow", "batch", "tradeoff")
+
+
+def models_note(command: str) -> str | None:
+    """The one-line note for a perceiving command when MediaPipe's hand models are not installed, else None."""
+    if command not in PERCEIVING:
+        return None
+    from .vision.landmarks import default_landmarker
+
+    lm = default_landmarker()
+    if lm.available:
+        return None
+    return f"fluidhand: note: vision uses the project's own networks: {lm.why}"
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    note = models_note(args.command)
+    if note:
+        print(note, file=sys.stderr)
     try:
         with warnings.catch_warnings():
             quiet_warnings()

@@ -21,6 +21,7 @@ from pipeline.vision.landmarks.palm import (ANCHORS, Palm, Region, decode, hand_
                                             unletterbox, weighted_nms)
 
 perceive_module = importlib.import_module("pipeline.vision.perceive")  # the module, not the function it exports
+landmarker_module = importlib.import_module("pipeline.vision.landmarks.landmarker")
 perceive_fn = perceive
 LM = Landmarker("full")
 needs_models = pytest.mark.skipif(not LM.available, reason=f"landmark models not installed: {LM.why}")
@@ -196,3 +197,15 @@ def test_install_checks_every_file_and_writes_whole_files_only(tmp_path, monkeyp
     assert sorted(p.name for p in dest.iterdir()) == sorted([*good, models.LICENCE[1]])
     assert all(models.problem(n, dest) is None for n in good)
     assert (dest / "hand_landmark_full.tflite").stat().st_mode & 0o777 == 0o644
+
+
+def test_the_cli_says_in_one_line_when_the_models_are_missing(tmp_path, monkeypatch, capsys):
+    from pipeline import cli
+
+    monkeypatch.setenv("FLUIDHAND_MEDIAPIPE_DIR", str(tmp_path))  # an empty folder: no models
+    monkeypatch.setattr(landmarker_module, "_DEFAULT", {})  # made anew, over that folder
+    assert cli.main(["perceive", "data/hands/asl_5_open_palm.jpg", "--out", str(tmp_path / "o")]) == 0
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("fluidhand: note: vision uses the project's own networks: missing")
+    assert "make models" in err[0]
+    assert cli.models_note("bench") is None
