@@ -128,10 +128,21 @@ class FingerModel:
         return cls(*(np.asarray(d[k], np.float64) for k in ("thumb_w", "finger_w", "bias", "mean", "scale")))
 
 
+def model_path() -> Path:
+    """Where :func:`default_model` reads the finger model: ``$FLUIDHAND_FINGER_MODEL`` or :data:`MODEL_PATH`."""
+    return Path(os.environ.get("FLUIDHAND_FINGER_MODEL") or MODEL_PATH)
+
+
+def model_problem() -> str | None:
+    """Why the finger model cannot be read (its file missing), or None."""
+    path = model_path()
+    return None if path.is_file() else f"missing the finger model {path}"
+
+
 def default_model() -> FingerModel:
     """The fitted model: ``$FLUIDHAND_FINGER_MODEL`` when set (a model fitted without the data it is judged
     on, ``training/fit_landmark_count.py --without``), else ``data/models/landmark_count.json``."""
-    return _model_at(os.environ.get("FLUIDHAND_FINGER_MODEL") or str(MODEL_PATH))
+    return _model_at(str(model_path()))
 
 
 @lru_cache(maxsize=4)

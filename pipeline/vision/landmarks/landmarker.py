@@ -22,6 +22,7 @@ import cv2
 import numpy as np
 
 from . import models
+from .fingers import model_problem
 from .palm import INPUT_SIDE, Palm, Region, decode, hand_region, letterbox, region_warp, unletterbox, weighted_nms
 
 #: Landmark network input side.
@@ -130,7 +131,8 @@ class Landmarker:
     Attributes
     ----------
     available : bool
-        Whether both files are installed and intact; ``why`` says what is wrong when not.
+        Whether both files are installed and intact and the finger model is there (the route needs all
+        three); ``why`` says what is wrong when not.
     """
 
     def __init__(self, variant: str = VARIANT, folder: Path | None = None):
@@ -139,7 +141,7 @@ class Landmarker:
         self.variant = variant
         self.files = (f"palm_detection_{variant}.tflite", f"hand_landmark_{variant}.tflite")
         self.folder = folder
-        self.why = models.available(self.files, folder)
+        self.why = models.available(self.files, folder) or model_problem()
         self.available = self.why is None
         self._nets: tuple[cv2.dnn.Net, cv2.dnn.Net] | None = None
 
