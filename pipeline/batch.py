@@ -38,10 +38,11 @@ import zlib
 from dataclasses import dataclass, replace
 from pathlib import Path
 
-from .batch_exec import BatchError, Outcome, check_scheduler, run_dask, run_local
+from .batch_exec import BatchError, check_scheduler, run_dask, run_local
 from .batch_resume import decisive, previous, ran_with, record, relocate
 from .errors import FluidhandError
 from .outputs import OUTPUT_FILES, sweep_stale
+from .records import Outcome
 from .sequence_files import FOLLOW_FILES
 
 EXTENSIONS = {".jpg", ".jpeg", ".png", ".bmp", ".tif", ".tiff", ".webp", ".gif"}

@@ -16,9 +16,9 @@ import threading
 import time
 import zlib
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
-from dataclasses import dataclass, field
 
 from .errors import FluidhandError
+from .records import Outcome
 
 SCHEDULER_RE = re.compile(r"^tcp://(\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9_.-]+):(\d{1,5})$")
 WORKER_WAIT_S = 60.0
@@ -26,29 +26,6 @@ WORKER_WAIT_S = 60.0
 
 class BatchError(FluidhandError):
     """The batch cannot start or go on (missing folder, bad scheduler address, full disk, ...)."""
-
-
-@dataclass(frozen=True)
-class Outcome:
-    """What became of one image: a worker's result, an earlier run's record, or a failure.
-
-    ``files`` (``{name: bytes}``) travels from the worker until the client has
-    written them; ``decisive`` is a failure's settings, kept in ``error.json`` so
-    that a resume knows what failed; ``skipped`` and ``rerun`` are the client's.
-    """
-
-    status: str  # "ok" or "failed"
-    error: str = ""  # one line; "" when ok
-    scores: dict = field(default_factory=dict)
-    wall_s: float = 0.0
-    files: dict = field(default_factory=dict)
-    decisive: dict | None = None
-    skipped: bool = False
-    rerun: str = ""  # why an earlier result was not kept ("seed", "preset, settings", ...)
-
-    @classmethod
-    def failed(cls, error: str, wall_s: float = 0.0, decisive: dict | None = None) -> "Outcome":
-        return cls("failed", (error.splitlines() or [""])[0] or "failed", wall_s=wall_s, decisive=decisive)
 
 
 def _crc(rel: str) -> str:

@@ -19,8 +19,8 @@ import json
 import os
 from pathlib import Path
 
-from .batch_exec import Outcome
 from .outputs import RESULT_NAMES, is_complete, write_files
+from .records import Outcome
 from .render import atomic_write_json, json_bytes
 
 #: Bytes read at a time while hashing an image.

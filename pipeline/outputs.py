@@ -21,21 +21,15 @@ import cv2
 import numpy as np
 
 from .errors import FluidhandError
-from .render import draw_colony
+from .render import colony_frame, for_display
 
 OUTPUT_FILES = ("target.png", "colony.png", "imitation.gif", "scores.json", "colony.npz", "run.json")
 RESULT_NAMES = frozenset(OUTPUT_FILES + ("error.json",))  # what a swap replaces; anything else is carried over
 
 
-def _display(image: np.ndarray, max_side: int = 360) -> tuple[np.ndarray, float]:
-    h, w = image.shape[:2]
-    s = max_side / max(h, w)
-    return cv2.resize(image, (round(w * s), round(h * s)), interpolation=cv2.INTER_LINEAR), s
-
-
 def draw_hand(image: np.ndarray, hand) -> np.ndarray:
     """The hand as perceived: outline, hull, palm, skeleton and tips over the image."""
-    disp, s = _display(image)
+    disp, s = for_display(image)
     out = disp.copy()
     cont = (hand.contour * s).round().astype(np.int32).reshape(-1, 1, 2)
     cv2.drawContours(out, [cont], -1, (40, 200, 40), 2)
@@ -64,25 +58,17 @@ def draw_hand(image: np.ndarray, hand) -> np.ndarray:
     return out
 
 
-def _colony_frame(image_dim: np.ndarray, positions_world: np.ndarray, dx: float, s: float, label: str):
-    h, w = image_dim.shape[:2]
-    box = (0.0, w / s, 0.0, h / s)  # in input pixels
-    frame = draw_colony(positions_world * dx, box, background=image_dim, radius=0.45 * dx)
-    cv2.putText(frame, label, (6, 18), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (20, 20, 20), 1, cv2.LINE_AA)
-    return frame
-
-
 def render_files(result, image: np.ndarray) -> dict[str, bytes]:
     """The result files of an :class:`~pipeline.imitation.Imitation` as ``{name: bytes}`` (nothing written)."""
     from .render import encode_gif, encode_png, json_bytes
 
     hand, colony = result.hand, result.colony
-    disp, s = _display(image)
+    disp, s = for_display(image)
     sil = (disp * 0.35 + 165).astype(np.uint8)
     m = cv2.resize(hand.mask, (disp.shape[1], disp.shape[0]), interpolation=cv2.INTER_NEAREST) > 0
     sil[m] = (sil[m] * 0.6 + np.array([90, 90, 90]) * 0.4).astype(np.uint8)
-    final = _colony_frame(sil, colony.positions, colony.dx, s, f"IoU {result.scores['iou']:.3f}")
-    frames = [_colony_frame(sil, pos, colony.dx, s, f"{phase}  t={t:.1f}") for t, pos, phase in result.frames]
+    final = colony_frame(sil, colony.positions, colony.dx, s, f"IoU {result.scores['iou']:.3f}")
+    frames = [colony_frame(sil, pos, colony.dx, s, f"{phase}  t={t:.1f}") for t, pos, phase in result.frames]
     target = draw_hand(image, hand)
     return {
         "target.png": encode_png(target),

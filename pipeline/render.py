@@ -201,6 +201,45 @@ def draw_colony(points: np.ndarray, box: tuple[float, float, float, float], size
     return canvas
 
 
+def for_display(image: np.ndarray, max_side: int = 360) -> tuple[np.ndarray, float]:
+    """``image`` resized so that its longer side is ``max_side`` pixels.
+
+    Returns
+    -------
+    resized : (h, w, ...) array
+        The resized image (bilinear).
+    scale : float
+        Its pixels per input pixel.
+    """
+    h, w = image.shape[:2]
+    s = max_side / max(h, w)
+    return cv2.resize(image, (round(w * s), round(h * s)), interpolation=cv2.INTER_LINEAR), s
+
+
+def colony_frame(background: np.ndarray, positions_world: np.ndarray, dx: float, s: float,
+                 label: str) -> np.ndarray:
+    """The colony drawn over ``background`` (a picture of the input scaled by ``s``), ``label`` at the top left.
+
+    Parameters
+    ----------
+    background : (H, W, 3) uint8
+        The picture drawn on: the input image (or its mask) at ``s`` pixels per input pixel.
+    positions_world : (n, 2) array
+        Particle positions in world units; ``dx`` input pixels each.
+    dx : float
+        Input pixels per world unit (the lattice spacing).
+    s : float
+        Pixels of ``background`` per input pixel.
+    label : str
+        The caption.
+    """
+    h, w = background.shape[:2]
+    box = (0.0, w / s, 0.0, h / s)  # in input pixels
+    frame = draw_colony(positions_world * dx, box, background=background, radius=0.45 * dx)
+    cv2.putText(frame, label, (6, 18), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (20, 20, 20), 1, cv2.LINE_AA)
+    return frame
+
+
 def disc(r: int) -> np.ndarray:
     """Anti-aliased disc of radius ``r`` pixels: each pixel's coverage in [0, 1], shape ``(2r + 3, 2r + 3)``.
 

@@ -32,7 +32,7 @@ from __future__ import annotations
 import math
 import platform
 import time
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import asdict, replace
 from pathlib import Path
 
 import numpy as np
@@ -44,14 +44,13 @@ from .mapper import MapperSettings, build_plan, controller_for
 from .mapper.build import AREA_NOTE, retarget, scene_for, start_disc
 from .mapper.control import retarget_controller
 from .presets import SETTLE_TOL, settings_for
+from .records import DEFAULT_FPS, Following
 from .scoring import Colony, score
 from .sequence_files import CSV_FIELDS, FOLLOW_FILES, panels, render_following, write_following  # noqa: F401
 from .sph import ParticleState, Simulation
 from .vision import perceive
 from .vision.perceive import WORK_SIDE
 
-#: Input pace of a folder of frames (or a video/GIF that does not say), frames per second.
-DEFAULT_FPS = 10.0
 #: Per-frame simulated time, and the share of it with the fill/leaders on (extend) before the annealed hold.
 #: by measurement on hands-indoor session 55 (README: Follow a moving hand): the field controller's fluid needs
 #: about 4 time units to flow into a new gesture, the targets controller's springs 3
@@ -64,20 +63,6 @@ RESCALE_MARGIN = 2
 #: the frame grown by at most its own longer side.
 RESCALE_LIMIT = 4.0
 SIZE_FROM = ("first", "largest", "median")
-
-
-@dataclass
-class Following:
-    """Result of :func:`follow`: one row per frame, a summary, and the colony per frame."""
-
-    rows: list[dict]
-    summary: dict
-    params: dict
-    positions: np.ndarray  # (frames, n, 2) world units
-    dx: float
-    images: list = field(default_factory=list, repr=False)
-    masks: list = field(default_factory=list, repr=False)
-    fps: float = DEFAULT_FPS
 
 
 # ---------------------------------------------------------------------------------------------- running

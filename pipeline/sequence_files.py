@@ -7,27 +7,25 @@ import os
 import shutil
 import tempfile
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import numpy as np
 
-if TYPE_CHECKING:  # pragma: no cover
-    from .sequence import Following
+from .records import Following
 
 FOLLOW_FILES = ("follow.gif", "follow.mp4", "frames.csv", "summary.json", "run.json", "colony.npz")
 CSV_FIELDS = ("index", "source_index", "time_s", "file", "held", "finger_count", "preshape", "confidence", "iou",
               "iou_ceiling", "finger_count_colony", "scale", "lag", "settled", "steps", "wall_s", "note")
 
 
-def panels(result: "Following") -> list[np.ndarray]:
+def panels(result: Following) -> list[np.ndarray]:
     """Per frame, the input frame beside the colony drawn over the mask it followed (rescaled: see ``scale``)."""
     import cv2
 
-    from .outputs import _colony_frame, _display
+    from .render import colony_frame, for_display
 
     out = []
     for r, image, mask, pos in zip(result.rows, result.images, result.masks, result.positions):
-        disp, _ = _display(image, 240)
+        disp, _ = for_display(image, 240)
         s = disp.shape[0] / mask.shape[0]  # the mask's canvas may be larger than the frame (rescaled hands)
         sil = np.full((disp.shape[0], round(mask.shape[1] * s), 3), 235, np.uint8)
         m = cv2.resize(mask, (sil.shape[1], sil.shape[0]), interpolation=cv2.INTER_NEAREST) > 0
@@ -35,7 +33,7 @@ def panels(result: "Following") -> list[np.ndarray]:
         zoom = f"  x{r['scale']:.2f}" if abs(r.get("scale", 1.0) - 1.0) > 0.005 else ""
         label = (f"{r['finger_count']}{' held' if r['held'] else ''} -> {r['finger_count_colony']}  "
                  f"IoU {r['iou']:.2f}{zoom}")
-        col = _colony_frame(sil, pos.astype(float), result.dx, s, label)
+        col = colony_frame(sil, pos.astype(float), result.dx, s, label)
         left = disp.copy()
         cv2.putText(left, f"#{r['index']}  {r['preshape']}", (6, 18), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (255, 40, 40),
                     1, cv2.LINE_AA)
@@ -85,7 +83,7 @@ def frames_csv(rows: list[dict]) -> bytes:
     return csv_bytes(CSV_FIELDS, [[r.get(k) for k in CSV_FIELDS] for r in rows])
 
 
-def render_following(result: "Following", scratch: Path | None = None) -> dict[str, bytes]:
+def render_following(result: Following, scratch: Path | None = None) -> dict[str, bytes]:
     """The files of a :class:`Following` as ``{name: bytes}`` (nothing written; ``scratch``: see :func:`_mp4_bytes`)."""
     from .render import encode_gif, json_bytes
 
@@ -104,7 +102,7 @@ def render_following(result: "Following", scratch: Path | None = None) -> dict[s
     return files
 
 
-def write_following(result: "Following", out: Path) -> None:
+def write_following(result: Following, out: Path) -> None:
     """Write :data:`FOLLOW_FILES` into ``out`` atomically (wholly old or wholly new).
 
     The MP4 is encoded in a folder named as :func:`pipeline.outputs.write_files` names its

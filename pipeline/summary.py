@@ -23,6 +23,7 @@ from pathlib import Path
 from statistics import median
 from urllib.parse import quote
 
+from .records import Outcome
 from .render import atomic_write_bytes, json_bytes, nan_to_none
 
 #: The score columns, in order: of ``summary.csv`` and of the CLI's score table (the one list of them).
@@ -124,7 +125,7 @@ class BatchRow:
 
     @classmethod
     def of(cls, job, outcome, out: Path) -> "BatchRow":
-        """The row of ``job`` (a :class:`~pipeline.batch.Job`) from its :class:`~pipeline.batch_exec.Outcome`."""
+        """The row of ``job`` (a :class:`~pipeline.batch.Job`) from its :class:`~pipeline.records.Outcome`."""
         return cls(job.rel, outcome.status, outcome.error, outcome.scores, outcome.wall_s,
                    os.path.relpath(job.out, out), outcome.skipped, outcome.rerun)
 
@@ -145,8 +146,6 @@ class BatchRow:
 
 def write_summaries(out: Path, jobs, outcomes: dict, problems: list[str]) -> list[dict]:
     """Write the three summary files of a batch into ``out``; returns the rows (:meth:`BatchRow.to_dict`)."""
-    from .batch_exec import Outcome
-
     lines = [BatchRow.of(j, outcomes.get(j.rel) or Outcome.failed("not processed (interrupted)"), out)
              for j in jobs]
     atomic_write_bytes(out / "summary.csv", csv_bytes(CSV_FIELDS, [r.csv_row() for r in lines]))

@@ -18,7 +18,6 @@ from ..geometry import ideal_lattice, signed_distance
 from ..sph import Scene
 from ..sph.setup import lattice_density
 from ..vision import HandShape
-from .settings import MapperSettings
 
 __all__ = ["BudgetError", "ControlPlan", "Phase", "finger_width", "ideal_lattice", "rest_density", "signed_distance"]
 
@@ -41,7 +40,7 @@ class ControlPlan:
         Particle count.
     dx : float
         Particle spacing in image pixels (world unit).
-    settings : MapperSettings
+    settings : ~pipeline.mapper.settings.MapperSettings
         The knobs the plan was built with; ``settings.control`` names the controller.
     start : (n, 2)
         Initial positions (seeded random in the gather region).
@@ -69,7 +68,9 @@ class ControlPlan:
     """
 
     scene: Scene
-    settings: MapperSettings
+    # named, not imported: the settings check names against the controllers' registry, and the controllers
+    # import this module
+    settings: "MapperSettings"
     n: int
     dx: float
     start: np.ndarray

@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Callable
+from typing import TYPE_CHECKING, Callable, Protocol
 
 import numpy as np
 
@@ -34,19 +34,89 @@ from . import equations as eq
 
 if TYPE_CHECKING:  # pragma: no cover
     from .neighbours import NeighbourList
-    from .scene import Scene
-    from .simulation import Simulation
+    from .state import Attractors, ParticleState
 
 
-def _never(scene: "Scene") -> bool:
+# The scene and the simulation import this registry, so the terms name them only by the members they use.
+class TermScene(Protocol):
+    """What a term reads of a :class:`~pipeline.sph.scene.Scene` (its physics constants)."""
+
+    @property
+    def eos(self) -> str: ...
+
+    @property
+    def rho0(self) -> float: ...
+
+    @property
+    def B(self) -> float: ...
+
+    @property
+    def gamma(self) -> float: ...
+
+    @property
+    def RT(self) -> float: ...
+
+    @property
+    def pressure_floor(self) -> float | None: ...
+
+    @property
+    def alpha_pi(self) -> float: ...
+
+    @property
+    def mu(self) -> float: ...
+
+
+class TermSimulation(Protocol):
+    """What a term's pass reads and writes of a running :class:`~pipeline.sph.simulation.Simulation`.
+
+    Attributes
+    ----------
+    scene : TermScene
+        The scene it runs.
+    state : ParticleState
+        The particles; a pass writes ``p`` (pressure).
+    c : (n,) array
+        Per-particle sound speed, written by the artificial-viscosity pass.
+    exx, exy, eyy : (n,) arrays
+        Strain-rate components, written by the viscous-stress pass.
+    ax, ay : (n,) arrays
+        The step's accelerations; the ``add`` functions add to them.
+    lengths : (float, float)
+        The box's lengths (the period along a periodic axis).
+    periodic : (bool, bool)
+        Which axes are periodic.
+    pair_velocity : (array, array)
+        The velocities the pair loop sums (no-slip wall velocities where there are walls).
+    """
+
+    scene: TermScene
+    state: ParticleState
+    c: np.ndarray
+    exx: np.ndarray
+    exy: np.ndarray
+    eyy: np.ndarray
+    ax: np.ndarray
+    ay: np.ndarray
+    lengths: tuple[float, float]
+    periodic: tuple[bool, ...]
+    pair_velocity: tuple[np.ndarray, np.ndarray]
+
+    def body_force_now(self) -> np.ndarray:
+        """The body force on every particle now, ``(n, 2)``."""
+
+    def attractors_now(self) -> Attractors:
+        """The attractor points and each particle's target now."""
+
+
+def _never(scene: TermScene) -> bool:
     return False
 
 
-def _no_viscosity(scene: "Scene") -> float:
+def _no_viscosity(scene: TermScene) -> float:
     return 0.0
 
 
-def _no_check(scene: "Scene") -> str | None:
+def _no_check(scene: TermScene) -> str | None:
     return None
 
 
@@ -79,18 +149,18 @@ class Term:
     name: str
     equation: str
     pair: bool = False
-    prepare: Callable[["Simulation", "NeighbourList"], None] | None = None
-    add: Callable[["Simulation"], None] | None = None
+    prepare: Callable[[TermSimulation, NeighbourList], None] | None = None
+    add: Callable[[TermSimulation], None] | None = None
     input: str | None = None
-    uses_sound_speed: Callable[["Scene"], bool] = _never
-    viscosity: Callable[["Scene"], float] = _no_viscosity
-    check: Callable[["Scene"], str | None] = _no_check
+    uses_sound_speed: Callable[[TermScene], bool] = _never
+    viscosity: Callable[[TermScene], float] = _no_viscosity
+    check: Callable[[TermScene], str | None] = _no_check
 
 
 # --------------------------------------------------------------------------- the passes
 
 
-def _equation_of_state(sim: "Simulation", nl: "NeighbourList") -> None:
+def _equation_of_state(sim: TermSimulation, nl: NeighbourList) -> None:
     s, st = sim.scene, sim.state
     floor = 0.0 if s.pressure_floor is None else s.pressure_floor
     if s.eos == "tait":
@@ -99,7 +169,7 @@ def _equation_of_state(sim: "Simulation", nl: "NeighbourList") -> None:
         eq.ideal_gas_pressure(st.rho, s.RT, floor, s.pressure_floor is not None, st.p)
 
 
-def _sound_speed(sim: "Simulation", nl: "NeighbourList") -> None:
+def _sound_speed(sim: TermSimulation, nl: NeighbourList) -> None:
     s, st = sim.scene, sim.state
     if s.alpha_pi <= 0:  # only Monaghan's linear part uses c
         return
@@ -109,7 +179,7 @@ def _sound_speed(sim: "Simulation", nl: "NeighbourList") -> None:
         sim.c.fill(math.sqrt(s.RT))
 
 
-def _strain_rate(sim: "Simulation", nl: "NeighbourList") -> None:
+def _strain_rate(sim: TermSimulation, nl: NeighbourList) -> None:
     s, st = sim.scene, sim.state
     u, v = st.u, st.v
     if not st.mobile.all():  # walls: no-slip velocities for the viscous sums
@@ -120,19 +190,19 @@ def _strain_rate(sim: "Simulation", nl: "NeighbourList") -> None:
                    sim.exx, sim.exy, sim.eyy)
 
 
-def _add_body_force(sim: "Simulation") -> None:
+def _add_body_force(sim: TermSimulation) -> None:
     f = sim.body_force_now()
     sim.ax += f[:, 0]
     sim.ay += f[:, 1]
 
 
-def _add_attractors(sim: "Simulation") -> None:
+def _add_attractors(sim: TermSimulation) -> None:
     a, st = sim.attractors_now(), sim.state
     eq.attractor_accel(st.x, st.y, a.target, a.points[:, 0].copy(), a.points[:, 1].copy(), a.strength, a.radius,
                        sim.ax, sim.ay)
 
 
-def _needs_mu(scene: "Scene") -> str | None:
+def _needs_mu(scene: TermScene) -> str | None:
     if scene.mu == 0.0:
         return "term 'viscous_stress' is on but mu = 0; set mu > 0 or switch the term off"
     return None
@@ -153,4 +223,4 @@ REGISTRY: tuple[Term, ...] = (
 REGISTRY_BY_NAME: dict[str, Term] = {t.name: t for t in REGISTRY}
 NAMES: tuple[str, ...] = tuple(t.name for t in REGISTRY)
 
-__all__ = ["NAMES", "REGISTRY", "REGISTRY_BY_NAME", "Term"]
+__all__ = ["NAMES", "REGISTRY", "REGISTRY_BY_NAME", "Term", "TermScene", "TermSimulation"]
