@@ -52,10 +52,7 @@ MAY_IMPORT = {
 }
 #: Circles allowed for now, each by the set of its modules: only inside ``pipeline/vision/``, which is being
 #: reorganised into sub-packages. A listed circle that no longer exists fails the test, so the list only shrinks.
-KNOWN_CIRCLES = {
-    # fused.landmark_shape imports perceive.outline inside the function; perceive imports fused.landmark_shape
-    frozenset({"pipeline.vision.fused", "pipeline.vision.perceive"}),
-}
+KNOWN_CIRCLES: set[frozenset[str]] = set()
 
 
 def module_names(root: Path, package: str) -> dict[str, tuple[Path, bool]]:

@@ -33,6 +33,7 @@ from .detector import Detector
 from .landmarks.landmarker import PRESENT, Hand21, Landmarker, landmark_region
 from .landmarks.palm import Region
 from .masker import Masker, Photo, confidence, crop, crop_affine, onto
+from .outline import outline
 from .shape import Finger, HandShape
 
 #: A photo whose hand the detector misses is looked at again inside a canvas this many times its sides.
@@ -160,8 +161,6 @@ def landmark_shape(rgb: np.ndarray, lm: Landmarker, masker: Masker | None, detec
 
     ``previous``: the landmarks of the hand in the previous video frame (:func:`find_hand21`).
     """
-    from .perceive import outline  # the contour, hull and defects of any mask, as every route makes them
-
     h21, look = find_hand21(rgb, lm, detector, previous)
     if h21 is None:
         return None

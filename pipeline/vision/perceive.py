@@ -26,12 +26,13 @@ import numpy as np
 from ..errors import ModelMissing, NoHandFound
 from . import classify, features, rings
 from .counter import CountReading
+from .detector import default_detector
 from .features import Tip
 from .fused import FALLBACK_FROM, landmark_shape
-from .landmarks import default_landmarker
-from .detector import default_detector
-from .masker import default_masker
 from .io import load_image
+from .landmarks import default_landmarker
+from .masker import default_masker
+from .outline import Outline, convexity_defects, outline  # noqa: F401  (re-exported: perceive.outline)
 from .recount import counted_tips
 from .segment import Segmentation, is_binary
 from .segmenters import Found, Segmenter, choose
@@ -204,31 +205,6 @@ def resize_mask(hand: np.ndarray, size: tuple[int, int], scale: float) -> np.nda
     if scale > 1.0:  # majority vote of the working pixels under each input pixel
         return (cv2.resize(hand.astype(np.float32), size, interpolation=cv2.INTER_AREA) >= 0.5).astype(np.uint8)
     return hand
-
-
-@dataclass(frozen=True)
-class Outline:
-    """The outer contour of a mask, its convex hull and convexity defects (see :class:`HandShape`)."""
-
-    contour: np.ndarray  # (n, 2) int
-    hull: np.ndarray  # (m, 2) int, points of the contour
-    defects: np.ndarray  # (k, 4) int
-
-
-def outline(mask: np.ndarray) -> Outline:
-    """Outer contour, convex hull and convexity defects of ``mask``."""
-    contour = features.outer_contour(mask)
-    hull_idx = cv2.convexHull(contour.reshape(-1, 1, 2), returnPoints=False)
-    return Outline(contour, contour[hull_idx.reshape(-1)], convexity_defects(contour, hull_idx))
-
-
-def convexity_defects(contour: np.ndarray, hull_idx: np.ndarray) -> np.ndarray:
-    """``cv2.convexityDefects`` as a ``(k, 4)`` int array, empty when there are none or OpenCV refuses."""
-    try:
-        defects = cv2.convexityDefects(contour.reshape(-1, 1, 2), hull_idx)
-    except cv2.error:  # self-intersecting contour (rare, tiny masks)
-        defects = None
-    return np.zeros((0, 4), int) if defects is None else np.asarray(defects).reshape(-1, 4)
 
 
 def orientation_deg(p: features.Palm) -> float:
