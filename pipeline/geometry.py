@@ -39,6 +39,10 @@ def fast_signed_distance(mask: np.ndarray) -> np.ndarray:
     return out - cv2.distanceTransform(inside, cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
 
 
+#: The lattice's phases (fractions of a spacing) tried where the plain lattice misses the budget.
+PHASES = (0.5, 1 / 6, 5 / 6)
+
+
 def ideal_lattice(mask: np.ndarray, n: int, inset: float = 0.0,
                   sdf: np.ndarray | None = None) -> tuple[np.ndarray, float]:
     """About ``n`` lattice points (pixels) inside ``mask``: the best any ``n`` particles can place.
@@ -57,16 +61,37 @@ def ideal_lattice(mask: np.ndarray, n: int, inset: float = 0.0,
     if sdf is None:
         sdf = signed_distance(mask)
     h, w = mask.shape
-    dx = math.sqrt(area / n)
-    pts = np.zeros((0, 2))
-    for _ in range(12):
-        xs = np.arange(0.5 * dx - 0.5, w - 0.5, dx)
-        ys = np.arange(0.5 * dx - 0.5, h - 0.5, dx)
+    tol = max(2, n // 200)
+
+    def placed(dx: float, phase: tuple[float, float] = (0.5, 0.5)) -> np.ndarray:
+        xs = np.arange(phase[0] * dx - 0.5, w - 0.5, dx)
+        ys = np.arange(phase[1] * dx - 0.5, h - 0.5, dx)
         gx, gy = np.meshgrid(xs, ys)
         cand = np.column_stack([gx.ravel(), gy.ravel()])
         d = ndimage.map_coordinates(sdf, [cand[:, 1], cand[:, 0]], order=1, mode="nearest")
-        pts = cand[d < -inset * dx]
-        if abs(len(pts) - n) <= max(2, n // 200):
-            break
+        return cand[d < -inset * dx]
+
+    # The area's square root is the spacing of a filled shape; the count it gives corrects it (a few
+    # steps of dx <- dx sqrt(count / n)). On thin shapes that step overshoots (the inset grows with the
+    # spacing and empties the arms), so where it has not settled, the count, which falls as the spacing
+    # grows, is bracketed and halved; at each spacing the lattice is also shifted by thirds of a spacing
+    # (an arm about a spacing wide holds a row or none, by the lattice's phase), and the closest count
+    # seen stands.
+    dx = math.sqrt(area / n)
+    best = (math.inf, dx, np.zeros((0, 2)))
+    for _ in range(12):
+        pts = placed(dx)
+        best = min(best, (abs(len(pts) - n), dx, pts), key=lambda b: b[0])
+        if best[0] <= tol:
+            return best[2], best[1]
         dx *= math.sqrt(len(pts) / n) if len(pts) else 0.8
-    return pts, dx
+    lo, hi = 0.25, float(max(h, w))  # many points at the one end, none at the other
+    for _ in range(40):
+        mid = math.sqrt(lo * hi)
+        tries = [placed(mid, (px, py)) for px in PHASES for py in PHASES]
+        pts = min(tries, key=lambda q: abs(len(q) - n))
+        best = min(best, (abs(len(pts) - n), mid, pts), key=lambda b: b[0])
+        if best[0] <= tol or hi / lo < 1.0005:
+            break
+        lo, hi = (mid, hi) if len(pts) > n else (lo, mid)
+    return best[2], best[1]
