@@ -24,7 +24,18 @@ def test_square_colony_on_square_mask_scores_near_perfect():
     s = shape_scores(m, foot, pts * 2.0)
     assert s["iou"] > 0.95 and s["precision"] == 1.0 and s["coverage"] > 0.97
     assert s["chamfer"] < 0.02 and s["hausdorff95"] < 0.05 and s["hu_distance"] < 0.05
-    assert s["uniformity"] < 1e-6  # a perfect lattice
+    assert s["uniformity"] < 1e-6 and s["close_pairs"] == 0.0  # a perfect lattice
+
+
+def test_paired_particles_show_as_close_pairs_and_spread_neighbour_distances():
+    m = _square_mask()
+    pts = _square_colony()
+    paired = np.vstack([pts, pts[::2] + 0.05])  # every second particle gets a twin
+    foot = footprint(paired, np.ones(len(paired)), 1.3, m.shape, 2.0)
+    s = shape_scores(m, foot, paired * 2.0)
+    half = len(pts[::2])
+    assert s["close_pairs"] == pytest.approx(2 * half / len(paired))
+    assert s["uniformity"] > 0.5
 
 
 def test_shifted_colony_loses_exactly_its_overlap():

@@ -41,8 +41,30 @@ def uniformity(points: np.ndarray) -> float:
     return float(d.std() / max(d.mean(), 1e-12))
 
 
+def close_pairs(points: np.ndarray, spacing: float, below: float = 0.5) -> float:
+    """Share of particles whose nearest neighbour is closer than ``below`` times ``spacing``.
+
+    ``spacing`` is the colony's own length: the side of the area each particle would fill
+    evenly (the mask's area over the count, square-rooted), so that the measure does not move
+    when the particles that pair up are many. A settled fluid has none; particles that pair up
+    (the pairing instability) show here first.
+
+    Examples
+    --------
+    >>> g = np.stack(np.meshgrid(np.arange(10.0), np.arange(10.0)), -1).reshape(-1, 2)
+    >>> close_pairs(g, 1.0), round(close_pairs(np.vstack([g, g[:10] + 0.1]), 1.0), 4)   # 10 pairs among 110
+    (0.0, 0.1818)
+    """
+    pts = np.asarray(points, float).reshape(-1, 2)
+    if len(pts) < 2 or not spacing > 0:
+        return float("nan")
+    d = cKDTree(pts).query(pts, k=2)[0][:, 1]
+    return float(np.mean(d < below * spacing))
+
+
 def shape_scores(mask: np.ndarray, foot: np.ndarray, points_px: np.ndarray) -> dict:
-    """IoU, coverage, precision, Chamfer, Hausdorff95 (both / sqrt(area)), Hu distance, uniformity."""
+    """IoU, coverage, precision (the particles' entering rate: the share inside the mask), Chamfer, Hausdorff95
+    (both / sqrt(area)), Hu distance, uniformity (nearest-neighbour CV) and the share of close pairs."""
     m = mask > 0
     f = foot > 0
     inter = np.count_nonzero(m & f)
@@ -64,6 +86,7 @@ def shape_scores(mask: np.ndarray, foot: np.ndarray, points_px: np.ndarray) -> d
         "hausdorff95": h95 / norm,
         "hu_distance": float(hu),
         "uniformity": uniformity(pts),
+        "close_pairs": close_pairs(pts, float(np.sqrt(area / max(len(pts), 1)))),
     }
 
 
