@@ -44,16 +44,16 @@ sys.path.insert(0, str(ROOT / "benchmarks"))
 from fit_landmark_count import COUNTED, PRESENT, fit, load, route_find, tutorial_rule  # noqa: E402
 from tables import rate  # noqa: E402
 
-from pipeline.vision.fused import BOX_PRESENT, FALLBACK_FROM  # noqa: E402
+from pipeline.vision.fused import BOX_PRESENT  # noqa: E402
 from pipeline.vision.landmarks.fingers import features  # noqa: E402
 from pipeline.vision.landmarks.hand import contact, read_hand  # noqa: E402
 from pipeline.vision.landmarks.landmarker import Hand21  # noqa: E402
 from pipeline.vision.landmarks.palm import Region  # noqa: E402
 
 ROUTES = ("peer", "own", "landmarks", "fused")
-
-
-first_find = route_find
+#: The fused route's fallback to the own networks, by default never (above 1), as ``perceive`` does: the
+#: rule chosen by :func:`choose`.
+FALLBACK_FROM = 2.0
 
 
 @dataclass(frozen=True)

@@ -52,10 +52,10 @@ from .vision import perceive
 from .vision.perceive import WORK_SIDE
 
 #: Per-frame simulated time, and the share of it with the fill/leaders on (extend) before the annealed hold.
-#: by measurement on hands-indoor session 55 (README: Follow a moving hand): the field controller's fluid needs
+#: by measurement on hands-indoor session 55 (docs/follow.md): the field controller's fluid needs
 #: about 4 time units to flow into a new gesture, the targets controller's springs 3
 TIME_PER_FRAME = {"field": 4.0, "targets": 3.0}
-FILL_TIME = {"field": 0.5, "targets": 0.5}  # by measurement (README: Follow a moving hand)
+FILL_TIME = {"field": 0.5, "targets": 0.5}  # by measurement (docs/follow.md)
 MIN_CONFIDENCE = 0.3
 #: Margin (pixels) kept round a rescaled hand that would otherwise leave the frame.
 RESCALE_MARGIN = 2
@@ -180,7 +180,7 @@ def follow(source, preset: str = "balanced", control: str | None = None, every: 
     hand of median area, default; ``first``; ``largest``) picks the hand that fixes the budget;
     ``ceiling=False`` skips the ceiling (faster). ``move_with_hand`` (default) moves the colony rigidly by the
     palm's displacement when a new frame's hand is taken, so the fluid follows the gesture in the hand's own
-    frame; without it the fluid itself must flow to wherever the hand went (see the README's measurements).
+    frame; without it the fluid itself must flow to wherever the hand went (see docs/follow.md's measurements).
     ``rescale`` (default) shows the colony every hand at the budget hand's area, its palm where that hand's
     palm was (:meth:`~pipeline.vision.HandShape.scaled`): the camera's distance is factored out, so a fixed
     budget never has to crowd or thin out, and each frame is scored in that view (IoU does not change under

@@ -17,8 +17,9 @@
    finger held out, so a finger the network sees faintly is kept; the piece holding the
    palm is the hand.
 
-It returns ``None`` when the landmark model sees no hand: the caller
-(:func:`.perceive.perceive`) then asks the project's own networks.
+It returns ``None`` when the landmark model sees no hand: the photo shows none
+(the project's own networks are not asked again; that rule was chosen
+leave-one-dataset-out, docs/vision.md).
 """
 
 from __future__ import annotations
@@ -27,9 +28,9 @@ import cv2
 import numpy as np
 
 from . import classify, rings
+from .detector import Detector
 from .landmarks.fingers import palm_size
 from .landmarks.hand import LandmarkHand, read_hand
-from .detector import Detector
 from .landmarks.landmarker import PRESENT, Hand21, Landmarker, landmark_region
 from .landmarks.palm import Region
 from .masker import Masker, Photo, confidence, crop, crop_affine, onto
@@ -50,9 +51,6 @@ WORK_SIDE = 256
 #: presence: the box is a weaker prior than the palm detector's region (chosen leave-one-dataset-out,
 #: docs/vision.md).
 BOX_PRESENT = 0.9
-#: Where the landmark model sees no hand, the project's own networks' find stands when their detector's
-#: peak reaches this; above 1: never (chosen leave-one-dataset-out, docs/vision.md).
-FALLBACK_FROM = 2.0
 
 
 def padded(rgb: np.ndarray, factor: float = PAD) -> tuple[np.ndarray, np.ndarray]:
@@ -156,7 +154,7 @@ def silhouette(photo: Photo, hand: LandmarkHand, masker: Masker | None) -> tuple
 
 
 def landmark_shape(rgb: np.ndarray, lm: Landmarker, masker: Masker | None, detector: Detector | None = None,
-                   timings: dict | None = None, previous: np.ndarray | None = None) -> HandShape | None:
+                   previous: np.ndarray | None = None) -> HandShape | None:
     """The :class:`HandShape` the landmark route sees in an RGB photo, or None when it sees no hand.
 
     ``previous``: the landmarks of the hand in the previous video frame (:func:`find_hand21`).
@@ -187,4 +185,4 @@ def landmark_shape(rgb: np.ndarray, lm: Landmarker, masker: Masker | None, detec
         detection=round(h21.palm_score, 4), detection_box=(round(x0, 1), round(y0, 1), round(x1, 1), round(y1, 1)),
         contact=None if hand.contact is None else hand.contact.copy(),
         ring=None if hand.ring is None else hand.ring.copy(),
-        landmarks=hand.points.copy(), timings=dict(timings or {}))
+        landmarks=hand.points.copy())

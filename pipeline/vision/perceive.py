@@ -28,7 +28,7 @@ from . import classify, features, rings
 from .counter import CountReading
 from .detector import default_detector
 from .features import Tip
-from .fused import FALLBACK_FROM, landmark_shape
+from .fused import landmark_shape
 from .io import load_image
 from .landmarks import default_landmarker
 from .masker import default_masker
@@ -90,22 +90,13 @@ def perceive(source: str | Path | np.ndarray, work_side: int = WORK_SIDE,
     watch = Stopwatch()
     rgb = load_image(source)
     watch.lap("load")
-    second_opinion = False
     if isinstance(segmenter, str) and segmenter in ("auto", "landmarks"):
         if not is_binary(rgb):  # a silhouette has no joints to see: the classical route reads it
             hand = landmark_route(rgb, segmenter, watch, None if previous is None else previous.landmarks)
             if hand is not None:
                 return hand
-            if default_landmarker().available:  # it looked and saw none: the own networks' word, if it counts
-                if FALLBACK_FROM > 1.0:
-                    raise NoHandFound("no hand found: the landmark model sees none (palm detector, a larger "
-                                      "canvas, the detector's box)")
-                second_opinion = True
         segmenter = "auto"
     found = find_hand(rgb, work_side, segmenter)
-    if second_opinion and (found.detection is None or found.detection.score < FALLBACK_FROM):
-        raise NoHandFound("no hand found: the landmark model sees none, and the detector's peak is under "
-                          f"{FALLBACK_FROM}")
     watch.lap("segment")
     feats = finger_features(found.seg, found.count)
     watch.lap("features")
@@ -134,12 +125,13 @@ class Stopwatch:
 
 def landmark_route(rgb: np.ndarray, segmenter: str, watch: "Stopwatch", previous: np.ndarray | None = None
                    ) -> HandShape | None:
-    """The landmark route's hand (:func:`.fused.landmark_shape`), or None where the project's own networks decide.
+    """The landmark route's hand (:func:`.fused.landmark_shape`); None where its model files are missing.
 
-    With ``segmenter='landmarks'`` a photo the landmark model sees no hand in raises
-    :class:`~pipeline.errors.NoHandFound`, and missing model files raise
-    :class:`~pipeline.errors.ModelMissing`; with ``'auto'`` both leave the photo to the
-    project's own route (:func:`.fused.second_opinion` says whether its find stands).
+    A photo the landmark model sees no hand in raises :class:`~pipeline.errors.NoHandFound`:
+    the project's own networks are not asked again (docs/vision.md: asking them cost 2-6 points of
+    "no hand" on empty rooms for 0.1 point of count). Missing model files raise
+    :class:`~pipeline.errors.ModelMissing` with ``segmenter='landmarks'``; with ``'auto'`` they leave
+    the photo to the project's own route.
     """
     lm = default_landmarker()
     if not lm.available:
@@ -149,9 +141,8 @@ def landmark_route(rgb: np.ndarray, segmenter: str, watch: "Stopwatch", previous
     hand = landmark_shape(rgb, lm, default_masker(), default_detector(), previous=previous)
     watch.lap("landmarks")
     if hand is None:
-        if segmenter == "landmarks":
-            raise NoHandFound("no hand found: the landmark model sees none")
-        return None
+        raise NoHandFound("no hand found: the landmark model sees none (palm detector, a larger canvas, "
+                          "the detector's box)")
     return replace(hand, timings=watch.timings())
 
 

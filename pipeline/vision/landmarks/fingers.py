@@ -149,9 +149,3 @@ def default_model() -> FingerModel:
 def _model_at(path: str) -> FingerModel:
     with open(path, encoding="utf-8") as f:
         return FingerModel.from_json(json.load(f)["model"])
-
-
-def held_out(points: np.ndarray, model: FingerModel | None = None) -> np.ndarray:
-    """``(5,)`` bool: which fingers (thumb first) ``(21, 3)`` landmarks hold out."""
-    m = model or default_model()
-    return m.probabilities(features(points)) >= 0.5

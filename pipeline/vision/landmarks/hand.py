@@ -6,8 +6,8 @@ pixels; the silhouette is the caller's (:mod:`pipeline.vision.fused`).
 - The palm is the mean of the wrist and the four finger bases; its radius a fixed
   share of :func:`.fingers.palm_size` (:data:`PALM_RADIUS`), the palm disc's size
   on a flat open hand.
-- The fingers held out are :func:`.fingers.held_out`'s; each one's skeleton runs
-  palm centre -> base -> middle joints -> tip along the landmarks.
+- The fingers held out are those :class:`.fingers.FingerModel` gives one half or more;
+  each one's skeleton runs palm centre -> base -> middle joints -> tip along the landmarks.
 - A fingertip touching the thumb's (:func:`touching`: closer than :data:`CONTACT`
   palm sizes) closes a ring: neither finger is held out. Where thumb and index touch
   (:func:`contact`) the OK / O ring's attractor is the point between the two tips,
@@ -75,6 +75,11 @@ class LandmarkHand:
         return float(np.min(np.abs(2 * self.probabilities - 1)))
 
 
+def palm_size_2d(p: np.ndarray) -> float:
+    """:func:`.fingers.palm_size` in the photo's plane (x, y only), at least one pixel."""
+    return float(max(np.linalg.norm(p[9, :2] - p[0, :2]), np.linalg.norm(p[17, :2] - p[5, :2]), 1.0))
+
+
 def touching(points: np.ndarray, within: float = CONTACT) -> np.ndarray:
     """``(5,)`` bool: the fingers (thumb first) whose tips touch another's (closer than ``within`` palm sizes, 2-D).
 
@@ -89,7 +94,7 @@ def touching(points: np.ndarray, within: float = CONTACT) -> np.ndarray:
     [True, False, False, True, False]
     """
     p = np.asarray(points, float)
-    size = max(np.linalg.norm(p[9, :2] - p[0, :2]), np.linalg.norm(p[17, :2] - p[5, :2]), 1e-6)
+    size = palm_size_2d(p)
     out = np.zeros(5, bool)
     for i, tip in enumerate((8, 12, 16, 20), start=1):
         if np.linalg.norm(p[4, :2] - p[tip, :2]) < within * size:
@@ -109,8 +114,7 @@ def contact(points: np.ndarray, within: float = CONTACT) -> np.ndarray | None:
     True
     """
     p = np.asarray(points, float)
-    size = max(np.linalg.norm(p[9, :2] - p[0, :2]), np.linalg.norm(p[17, :2] - p[5, :2]), 1e-6)
-    if np.linalg.norm(p[4, :2] - p[8, :2]) >= within * size:
+    if np.linalg.norm(p[4, :2] - p[8, :2]) >= within * palm_size_2d(p):
         return None
     return (p[4, :2] + p[8, :2]) / 2.0
 
@@ -119,12 +123,10 @@ def read_hand(hand: Hand21, model: FingerModel | None = None) -> LandmarkHand:
     """The :class:`LandmarkHand` of one landmark network reading."""
     p = hand.points
     prob = (model or default_model()).probabilities(features(p))
-    out = prob >= 0.5
+    out = (prob >= 0.5) & ~touching(p)  # a finger closing a ring with the thumb is not held out, nor is the thumb
     centre = p[list(PALM_POINTS), :2].mean(axis=0)
-    size2d = max(np.linalg.norm(p[9, :2] - p[0, :2]), np.linalg.norm(p[17, :2] - p[5, :2]), 1.0)
     up = p[9, :2] - p[0, :2]
     orient = float(np.degrees(np.arctan2(up[0], -up[1])))
-    out = out & ~touching(p)  # a finger closing a ring with the thumb is not held out, nor is the thumb
     touch = contact(p)
     ring = None if touch is None else p[[2, 3, 4, 8, 7, 6, 5], :2]
-    return LandmarkHand(p, out, prob, centre, PALM_RADIUS * size2d, orient, touch, ring)
+    return LandmarkHand(p, out, prob, centre, PALM_RADIUS * palm_size_2d(p), orient, touch, ring)
