@@ -64,10 +64,11 @@ _BOUNDS = {
     "sense": (0.5, 50.0, True),
     "speed_cap": (0.0, 1e4, False),
     "accel_cap": (0.0, 1e6, False),
+    "min_separation": (0.0, 1.0, False),
 }
 
 #: Robots' limits: None (no cap) or a positive number.
-_CAPS = ("speed_cap", "accel_cap")
+_CAPS = ("speed_cap", "accel_cap", "min_separation")
 #: Settings that count things (a whole number is required, not 10.5) ...
 _INTEGERS = ("particles", "fill_every")
 #: ... and the schedule's times (numbers, checked for order below).
@@ -134,6 +135,11 @@ class MapperSettings:
         A robot's top speed (spacings per time unit) and top acceleration: where either is
         set, the scene's ``robot_limits`` term caps every particle to it at every step
         (see :mod:`pipeline.sph.terms`). None: no cap (the paper's fluid).
+    min_separation : float or None
+        A robot's least distance to any other, in spacings (at most 1): where set, the scene's
+        ``repulsive_core`` term keeps every pair at least this far apart at every step, its
+        strength sized by ``speed_cap`` (required with it), and the colony starts on a hexagonal
+        lattice instead of a random disc (:func:`pipeline.mapper.build.start_lattice`). None: no core.
     """
 
     control: str = "field"
@@ -166,6 +172,7 @@ class MapperSettings:
     background_pressure: bool = False
     speed_cap: float | None = None
     accel_cap: float | None = None
+    min_separation: float | None = None
 
     def __post_init__(self) -> None:
         if self.control not in controls():
@@ -190,6 +197,9 @@ class MapperSettings:
                         or (v < lo if inclusive else v <= lo) or v > hi:
                     kind = f"a number in {'[' if inclusive else '('}{lo:g}, {hi:g}]"
                     raise SettingsError(f"mapper setting {f.name!r} must be {kind}, got {v!r}")
+        if self.min_separation is not None and self.speed_cap is None:
+            raise SettingsError(f"mapper setting 'min_separation' ({self.min_separation!r} spacings) needs a "
+                                "'speed_cap': the core that keeps particles apart is sized by the top speed")
         times = (0.0, self.t_gather, self.t_branch, self.t_extend, self.t_end)
         if not all(math.isfinite(t) for t in times) or any(b < a for a, b in zip(times, times[1:])) \
                 or self.t_end <= 0 or self.t_end > 1e4:
@@ -209,7 +219,8 @@ class MapperSettings:
         The field controller has an attractor only where the shape converges (OK/O)
         and ``contact > 0``, so its ``attractors`` term is on exactly then. With
         ``background_pressure`` the term of that name joins ``pressure``; with a
-        ``speed_cap`` or an ``accel_cap``, ``robot_limits`` joins.
+        ``speed_cap`` or an ``accel_cap``, ``robot_limits`` joins, and with a ``min_separation``,
+        ``repulsive_core`` (a pair share, so before the added forces).
         """
         from .control import CONTROLLERS
 
@@ -218,6 +229,8 @@ class MapperSettings:
             terms = tuple(terms) + ("background_pressure",)
         if (self.speed_cap is not None or self.accel_cap is not None) and "robot_limits" not in terms:
             terms = tuple(terms) + ("robot_limits",)
+        if self.min_separation is not None and "repulsive_core" not in terms:
+            terms = tuple(terms) + ("repulsive_core",)
         return terms
 
 

@@ -111,6 +111,29 @@ def artificial_viscosity(vdotx, r2, h, rhoi, rhoj, ci, cj, alpha, beta):
     return (-alpha * 0.5 * (ci + cj) * phi + beta * phi * phi) / (0.5 * (rhoi + rhoj))
 
 
+@numba.njit(cache=True, nogil=True, inline="always")
+def repulsive_core(r2, r0, strength):
+    """The ``repulsive_core`` pair share: ``s`` with ``a_i += s x_ij``, a Lennard-Jones-style core.
+
+    ``s = D ((r0/r)**12 - (r0/r)**4) / r**2`` for ``r < r0``, else 0 (``D = strength``): the
+    repulsive force of Monaghan (1994, J. Comput. Phys. 110, 399), which his boundary particles
+    exert, here between every pair. It is zero at ``r0``, grows as ``r**-13`` below it and
+    without bound as the pair closes; its potential (per unit mass)
+    ``D ((r0/r)**12 / 12 - (r0/r)**4 / 4 + 1/6)`` is what a pair's kinetic energy must exceed
+    to come within ``r``. Written in ``r**2`` (no square root) and pairwise antisymmetric.
+
+    >>> round(repulsive_core(0.25, 1.0, 1.0), 6)   # r = 0.5: (2**12 - 2**4) / 0.25
+    16320.0
+    >>> repulsive_core(1.0, 1.0, 5.0), repulsive_core(1.5, 1.0, 5.0)
+    (0.0, 0.0)
+    """
+    if r2 >= r0 * r0:
+        return 0.0
+    q2 = r0 * r0 / r2  # (r0/r)**2
+    q4 = q2 * q2
+    return strength * (q4 * q4 * q4 - q4) / r2
+
+
 @numba.njit(cache=True, nogil=True, parallel=True, fastmath=True)
 def _strain_kernel(x, y, u, v, vol, index, f, count, lx, ly, px, py, exx, exy, eyy):
     for i in numba.prange(x.size):
@@ -154,7 +177,7 @@ def strain_rate(x, y, u, v, m, rho, nl, lx, ly, px, py, exx, exy, eyy):
 
 
 #: The pair shares :func:`force_pass` can compose, by term name (see :mod:`.terms`).
-PAIR_TERMS = ("pressure", "artificial_viscosity", "viscous_stress")
+PAIR_TERMS = ("pressure", "artificial_viscosity", "viscous_stress", "repulsive_core")
 
 
 @lru_cache(maxsize=None)
@@ -173,20 +196,21 @@ def force_pass(terms: tuple[str, ...], px: bool, py: bool):
     callable
         ``forces(kin, fields, params, index, f, count, ax, ay)`` with
         ``kin = (x, y, u, v, m, rho)``, ``fields = (p, c, exx, exy, eyy)`` and
-        ``params = (mu, h, alpha_pi, beta_pi, lx, ly)``; it overwrites ``ax, ay``
+        ``params = (mu, h, alpha_pi, beta_pi, lx, ly, core_r0, core_strength)``; it overwrites ``ax, ay``
         with the internal (particle-particle) acceleration.
     """
     unknown = sorted(set(terms) - set(PAIR_TERMS))
     if unknown:
         raise ValueError(f"no pair share for term(s) {', '.join(unknown)}; pair terms are {', '.join(PAIR_TERMS)}")
     P, AV, VS = "pressure" in terms, "artificial_viscosity" in terms, "viscous_stress" in terms
+    RC = "repulsive_core" in terms
     PX, PY = px, py
 
     @numba.njit(cache=True, nogil=True, parallel=True, fastmath=True)
     def forces(kin, fields, params, index, f, count, ax, ay):
         x, y, u, v, m, rho = kin
         p, c, exx, exy, eyy = fields
-        mu, h, alpha, beta, lx, ly = params
+        mu, h, alpha, beta, lx, ly, r0, core = params
         for i in numba.prange(x.size):
             axi = 0.0
             ayi = 0.0
@@ -213,6 +237,10 @@ def force_pass(terms: tuple[str, ...], px: bool, py: bool):
                     syy = eyy[i] + eyy[j]
                     axi += s * (sxx * gx + sxy * gy)
                     ayi += s * (sxy * gx + syy * gy)
+                if RC:
+                    s = repulsive_core(dx * dx + dy * dy, r0, core)
+                    axi += s * dx
+                    ayi += s * dy
             ax[i] = axi
             ay[i] = ayi
 

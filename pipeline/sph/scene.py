@@ -66,7 +66,7 @@ class Scene:
         pressure that makes particles clump), or ``None`` for none.
     terms : tuple of str
         Switched-on terms, any of ``pressure``, ``background_pressure``, ``artificial_viscosity``,
-        ``viscous_stress``, ``body_force``, ``attractors`` (declared in
+        ``viscous_stress``, ``repulsive_core``, ``body_force``, ``attractors``, ``robot_limits`` (declared in
         :mod:`pipeline.sph.terms`).
     beta_pi, alpha_pi : float
         Artificial-viscosity coefficients (Eq. 7 uses ``beta_pi``; ``alpha_pi``
@@ -94,6 +94,11 @@ class Scene:
     speed_cap, accel_cap : float or None
         A robot's top speed and top acceleration, read where the ``robot_limits`` term is on
         (see :func:`pipeline.sph.terms.cap_accelerations`); None leaves that one uncapped.
+    min_separation : float or None
+        The distance (length units) the ``repulsive_core`` term keeps every pair apart, read where
+        that term is on (which needs it set; see :func:`pipeline.sph.terms.core_parameters`).
+    core_strength : float or None
+        The core's ``D`` (acceleration times length); None sizes it from ``speed_cap``.
     skin : float
         Verlet skin of the neighbour search, in units of ``h``, in ``[0, 1]``: candidate
         pairs within ``(2 + skin) h`` are kept and searched again only when a particle has
@@ -123,6 +128,8 @@ class Scene:
     max_speed: float = 1e8
     speed_cap: float | None = None
     accel_cap: float | None = None
+    min_separation: float | None = None
+    core_strength: float | None = None
     skin: float = 0.0
 
     def __post_init__(self) -> None:
@@ -174,7 +181,7 @@ def _validate(s: Scene) -> None:
         _positive(s, name)
     for name in ("beta_pi", "alpha_pi", "mu", "skin", "background"):
         _positive(s, name, allow_zero=True)
-    for name in ("speed_cap", "accel_cap"):
+    for name in ("speed_cap", "accel_cap", "min_separation", "core_strength"):
         if getattr(s, name) is not None:
             _positive(s, name)
     if s.skin > 1.0:

@@ -29,7 +29,7 @@ from .neighbours import NeighbourSearch
 from .order import CellOrder
 from .scene import Scene
 from .state import AttractorInput, Attractors, BodyForce, ParticleState
-from .terms import REGISTRY
+from .terms import REGISTRY, core_parameters
 
 _BOUNDARY_CODE = {"open": 0, "wall": 1, "periodic": 2}
 #: A fixed step this many times above the stability bound (at Courant number 1) is refused.
@@ -114,7 +114,8 @@ class Simulation:
                                       gradient_scale(s.kernel, s.renormalise_kernel), s.skin)
         pair = tuple(t.name for t in self.terms if t.pair)
         self._forces = eq.force_pass(pair, *self.periodic) if pair else None
-        self._params = (s.mu, s.h, s.alpha_pi, s.beta_pi, *self.lengths)
+        core = core_parameters(s) if s.has("repulsive_core") else (0.0, 0.0)
+        self._params = (s.mu, s.h, s.alpha_pi, s.beta_pi, *self.lengths, *core)
         n = self._st.n
         self.sort_every = int(SORT_EVERY if n >= SORT_ABOVE else 0) if sort_every is None else int(sort_every)
         self.order = CellOrder(self.search.grid)
@@ -260,7 +261,7 @@ class Simulation:
             if s.eos == "tait":
                 c *= max(rho_max / s.rho0, 1.0) ** (0.5 * (s.gamma - 1.0))
         nu = sum(t.viscosity(s) for t in self.terms)
-        return stable_dt(s.h, c, vmax, amax, nu, s.cfl)
+        return min([stable_dt(s.h, c, vmax, amax, nu, s.cfl), *(t.max_dt(s, vmax) for t in self.terms)])
 
     def _check(self) -> None:
         st = self._st

@@ -17,7 +17,7 @@ and its :class:`Term` here.
 Examples
 --------
 >>> [t.name for t in REGISTRY if t.pair]
-['pressure', 'artificial_viscosity', 'viscous_stress']
+['pressure', 'artificial_viscosity', 'viscous_stress', 'repulsive_core']
 >>> REGISTRY_BY_NAME["body_force"].input
 'body_force'
 """
@@ -73,6 +73,15 @@ class TermScene(Protocol):
 
     @property
     def accel_cap(self) -> float | None: ...
+
+    @property
+    def h(self) -> float: ...
+
+    @property
+    def min_separation(self) -> float | None: ...
+
+    @property
+    def core_strength(self) -> float | None: ...
 
     @property
     def terms(self) -> tuple[str, ...]: ...
@@ -135,6 +144,10 @@ def _no_check(scene: TermScene) -> str | None:
     return None
 
 
+def _no_step_limit(scene: TermScene, vmax: float) -> float:
+    return math.inf
+
+
 @dataclass(frozen=True)
 class Term:
     """One switchable physics term.
@@ -165,6 +178,9 @@ class Term:
         in memory (:mod:`.order`).
     limit : callable ``(sim)`` or None
         Run after each half-step kick of the velocities: a limit on them (a top speed).
+    max_dt : callable ``(scene, vmax) -> float``
+        The longest step the term allows, given the fastest particle's speed now
+        (``inf``: no limit of its own); the step is the least of every bound.
     """
 
     name: str
@@ -178,6 +194,7 @@ class Term:
     check: Callable[[TermScene], str | None] = _no_check
     arrays: tuple[str, ...] = ()
     limit: Callable[[TermSimulation], None] | None = None
+    max_dt: Callable[[TermScene, float], float] = _no_step_limit
 
 
 # --------------------------------------------------------------------------- the passes
@@ -281,6 +298,70 @@ def _needs_a_cap(scene: TermScene) -> str | None:
     return None
 
 
+#: The repulsive core acts below ``CORE_REACH * min_separation`` (its ``r0``) ...
+CORE_REACH = 1.5
+#: ... with a strength that gives its potential at ``min_separation`` this many times the kinetic
+#: energy of a pair closing head-on at twice the top speed (per unit mass, ``speed_cap**2``) ...
+CORE_MARGIN = 4.0
+#: ... and a time step on which a pair closes at most this share of ``min_separation`` (``2 v dt``).
+CORE_STEP = 0.1
+
+
+def core_potential(ratio: float) -> float:
+    """The core's potential per unit of strength at ``r = r0 / ratio``: ``ratio**12 / 12 - ratio**4 / 4 + 1/6``
+    (the work :func:`~pipeline.sph.equations.repulsive_core` does on a pair from ``r0`` in to ``r``).
+
+    >>> round(core_potential(1.0), 12), round(core_potential(1.5), 4)
+    (0.0, 9.7132)
+    """
+    return ratio ** 12 / 12.0 - ratio ** 4 / 4.0 + 1.0 / 6.0
+
+
+def core_parameters(scene: TermScene) -> tuple[float, float]:
+    """``(r0, D)`` of the ``repulsive_core`` term (``(0, 0)`` where it is off).
+
+    ``r0 = CORE_REACH * min_separation``. ``D`` is ``core_strength`` where the scene gives it, else
+    sized by the top speed: a pair closing head-on at ``2 v`` (both at ``speed_cap``) has a kinetic
+    energy of ``v**2`` per unit mass, and ``D = CORE_MARGIN v**2 / core_potential(CORE_REACH)`` makes the
+    core's potential at ``min_separation`` four times that, so the pair turns round before it, with
+    room for the other forces pushing it together (``tests/test_sph_terms.py``: a head-on collision at
+    the cap stays apart).
+
+    >>> class S: min_separation, core_strength, speed_cap = 0.5, None, 2.0
+    >>> r0, D = core_parameters(S()); r0, round(D * core_potential(1.5), 6)
+    (0.75, 16.0)
+    """
+    d = scene.min_separation
+    if d is None:
+        return 0.0, 0.0
+    if scene.core_strength is not None:
+        return CORE_REACH * d, float(scene.core_strength)
+    v = scene.speed_cap if scene.speed_cap is not None else 0.0
+    return CORE_REACH * d, CORE_MARGIN * v * v / core_potential(CORE_REACH)
+
+
+def _core_step(scene: TermScene, vmax: float) -> float:
+    """``dt <= CORE_STEP min_separation / (2 v)``: in one step a pair closes at most ``2 v dt`` (``v`` the
+    speed cap where there is one, which no particle exceeds within the step, else the fastest now)."""
+    v = scene.speed_cap if scene.speed_cap is not None else vmax
+    if not v > 0.0 or scene.min_separation is None:
+        return math.inf
+    return CORE_STEP * scene.min_separation / (2.0 * v)
+
+
+def _needs_a_distance(scene: TermScene) -> str | None:
+    if scene.min_separation is None:
+        return "term 'repulsive_core' is on but min_separation is None; set the distance pairs are kept apart"
+    if scene.core_strength is None and scene.speed_cap is None:
+        return ("term 'repulsive_core' is on with neither core_strength nor speed_cap; its strength is sized "
+                "by the top speed, so set one")
+    if CORE_REACH * scene.min_separation >= 2.0 * scene.h:
+        return (f"term 'repulsive_core' reaches {CORE_REACH:g} x min_separation = "
+                f"{CORE_REACH * scene.min_separation:g}, beyond the kernel's support 2h = {2.0 * scene.h:g}; "
+                "its pairs would not be in the neighbour list")
+    return None
+
+
 def _needs_mu(scene: TermScene) -> str | None:
     if scene.mu == 0.0:
         return "term 'viscous_stress' is on but mu = 0; set mu > 0 or switch the term off"
@@ -296,6 +377,8 @@ REGISTRY: tuple[Term, ...] = (
          uses_sound_speed=lambda s: s.alpha_pi > 0),
     Term("viscous_stress", "Eqs. 6, 8", pair=True, prepare=_strain_rate,
          viscosity=lambda s: s.mu / s.rho0, check=_needs_mu),
+    Term("repulsive_core", "a Lennard-Jones core (Monaghan 1994)", pair=True, check=_needs_a_distance,
+         max_dt=_core_step),
     Term("body_force", "Eq. 6 (F)", add=_add_body_force, input="body_force"),
     Term("attractors", "formation control", add=_add_attractors, input="attractors"),
     # last: it caps the sum of every force above
@@ -307,4 +390,5 @@ REGISTRY: tuple[Term, ...] = (
 REGISTRY_BY_NAME: dict[str, Term] = {t.name: t for t in REGISTRY}
 NAMES: tuple[str, ...] = tuple(t.name for t in REGISTRY)
 
-__all__ = ["NAMES", "background_pressure", "cap_accelerations", "cap_velocities", "REGISTRY", "REGISTRY_BY_NAME", "Term", "TermScene", "TermSimulation"]
+__all__ = ["CORE_MARGIN", "CORE_REACH", "CORE_STEP", "NAMES", "background_pressure", "core_parameters",
+           "core_potential", "cap_accelerations", "cap_velocities", "REGISTRY", "REGISTRY_BY_NAME", "Term", "TermScene", "TermSimulation"]
