@@ -63,11 +63,17 @@ def spec_of(args: argparse.Namespace):
     try:
         return RunSpec.of(args.preset, particles=getattr(args, "particles", None), control=args.control,
                           seed=args.seed, steps=getattr(args, "steps", None),
-                          speed_cap=getattr(args, "speed_cap", None), accel_cap=getattr(args, "accel_cap", None))
+                          speed_cap=getattr(args, "speed_cap", None), accel_cap=getattr(args, "accel_cap", None),
+                          min_separation=getattr(args, "min_separation", None))
     except FluidhandError as e:  # the library names its parameter; the command line names the flag
         name, _, rest = str(e).partition(" ")
         if name in ("preset", "particles", "control", "seed", "steps"):
             raise FluidhandError(f"--{name} {rest}") from None
+        for setting in ("speed_cap", "accel_cap", "min_separation"):
+            if str(e).startswith(f"mapper setting {setting!r} "):
+                flag = "--" + setting.replace("_", "-")
+                raise FluidhandError(flag + str(e)[len(f"mapper setting {setting!r}"):]
+                                     .replace("'speed_cap'", "--speed-cap")) from None
         raise
 
 
@@ -301,6 +307,9 @@ def _run_options(p: argparse.ArgumentParser, out_help: str, seed_help: str) -> N
                    help="a robot's top speed, spacings per time unit: no particle moves faster at any step")
     p.add_argument("--accel-cap", type=positive_float, default=None, dest="accel_cap",
                    help="a robot's top acceleration, spacings per time unit squared")
+    p.add_argument("--min-separation", type=positive_float, default=None, dest="min_separation", metavar="S",
+                   help="a robot's least distance to any other, spacings (at most 1; needs --speed-cap): a "
+                        "repulsive core keeps every pair this far apart at every step, from a lattice start")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
 
 

@@ -53,7 +53,8 @@ class RunSpec:
     ----------
     settings : MapperSettings
         The preset's settings with ``particles`` and ``control`` applied (or the settings given whole), and
-        :meth:`of`'s ``speed_cap`` / ``accel_cap`` (a robot's limits, see ``MapperSettings``) where given.
+        :meth:`of`'s ``speed_cap`` / ``accel_cap`` / ``min_separation`` (a robot's limits, see
+        ``MapperSettings``) where given.
     preset : str
         The preset named (recorded; ``settings`` already holds what it chose).
     particles, control : int or str or None
@@ -94,7 +95,8 @@ class RunSpec:
     def of(cls, preset: str = "balanced", *, particles: int | None = None, control: str | None = None,
            settings: MapperSettings | None = None, seed: int = 0, steps: int | None = None,
            settle_tol: float = SETTLE_TOL, work_side: int = WORK_SIDE, max_steps: int = MAX_STEPS,
-           speed_cap: float | None = None, accel_cap: float | None = None) -> "RunSpec":
+           speed_cap: float | None = None, accel_cap: float | None = None,
+           min_separation: float | None = None) -> "RunSpec":
         """Resolve ``preset`` (or ``settings``, taken whole) with the overrides, checking every value once."""
         if not isinstance(preset, str) or preset not in PRESETS:
             raise SettingsError(f"preset must be one of {', '.join(PRESETS)}, got {preset!r}")
@@ -109,7 +111,8 @@ class RunSpec:
             raise SettingsError(f"settings must be a MapperSettings, got {type(settings).__name__}")
         base = PRESETS[preset] if settings is None else settings
         over = {**({"particles": particles} if particles else {}), **({"control": control} if control else {}),
-                **{k: v for k, v in (("speed_cap", speed_cap), ("accel_cap", accel_cap)) if v is not None}}
+                **{k: v for k, v in (("speed_cap", speed_cap), ("accel_cap", accel_cap),
+                                     ("min_separation", min_separation)) if v is not None}}
         resolved = replace(base, **over) if over else base
         if particles:  # a budget above the one the schedule was set for: the fluid has further to travel
             resolved = grow_schedule(resolved, base.particles)

@@ -304,7 +304,7 @@ CORE_REACH = 1.5
 #: energy of a pair closing head-on at twice the top speed (per unit mass, ``speed_cap**2``) ...
 CORE_MARGIN = 4.0
 #: ... and a time step on which a pair closes at most this share of ``min_separation`` (``2 v dt``).
-CORE_STEP = 0.1
+CORE_STEP = 0.25
 
 
 def core_potential(ratio: float) -> float:
