@@ -139,7 +139,7 @@ class MapperSettings:
         A robot's least distance to any other, in spacings (at most 1): where set, the scene's
         ``repulsive_core`` term keeps every pair at least this far apart at every step, its
         strength sized by ``speed_cap`` (required with it), and the colony starts on a hexagonal
-        lattice instead of a random disc (:func:`pipeline.mapper.build.start_lattice`). None: no core.
+        lattice instead of a random disc (:func:`pipeline.mapper.start.start_lattice`). None: no core.
     """
 
     control: str = "field"

@@ -17,7 +17,8 @@ import numpy as np
 from ..errors import SimulationDiverged
 from ..mapper import ControlPlan, MapperSettings, build_plan, controller_for
 from ..mapper.build import retarget as retarget_plan
-from ..mapper.build import scene_for, start_disc, start_lattice
+from ..mapper.build import scene_for
+from ..mapper.start import start_for
 from ..mapper.control import retarget_controller
 from ..scoring import Colony, score
 from ..sph import ParticleState, Simulation
@@ -125,8 +126,8 @@ class ColonyRun:
         """
         base = build_plan(ref, spec.settings, spec.seed)
         base.scene = scene_for(spec.settings, ref.mask.shape, base.dx, converge=True)
-        place = start_lattice if spec.settings.min_separation is not None else start_disc  # as build_plan
-        base.start = place(base.n, first.palm_center / base.dx, first.mask.shape, base.dx, spec.seed)
+        base.start = start_for(spec.settings, base.n, first.palm_center / base.dx, first.mask.shape, base.dx,
+                               spec.seed)
         plan = base
         if ref is not first or spec.settings.control == "targets":
             plan = retarget_plan(base, first, positions=base.start, settings=spec.settings)

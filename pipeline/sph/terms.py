@@ -311,10 +311,10 @@ def core_potential(ratio: float) -> float:
     """The core's potential per unit of strength at ``r = r0 / ratio``: ``ratio**12 / 12 - ratio**4 / 4 + 1/6``
     (the work :func:`~pipeline.sph.equations.repulsive_core` does on a pair from ``r0`` in to ``r``).
 
-    >>> round(core_potential(1.0), 12), round(core_potential(1.5), 4)
+    >>> core_potential(1.0), round(core_potential(1.5), 4)
     (0.0, 9.7132)
     """
-    return ratio ** 12 / 12.0 - ratio ** 4 / 4.0 + 1.0 / 6.0
+    return (ratio ** 12 - 1.0) / 12.0 - (ratio ** 4 - 1.0) / 4.0
 
 
 def core_parameters(scene: TermScene) -> tuple[float, float]:
