@@ -323,9 +323,9 @@ def core_parameters(scene: TermScene) -> tuple[float, float]:
     ``r0 = CORE_REACH * min_separation``. ``D`` is ``core_strength`` where the scene gives it, else
     sized by the top speed: a pair closing head-on at ``2 v`` (both at ``speed_cap``) has a kinetic
     energy of ``v**2`` per unit mass, and ``D = CORE_MARGIN v**2 / core_potential(CORE_REACH)`` makes the
-    core's potential at ``min_separation`` four times that, so the pair turns round before it, with
-    room for the other forces pushing it together (``tests/test_sph_terms.py``: a head-on collision at
-    the cap stays apart).
+    core's potential at ``min_separation`` ``CORE_MARGIN`` times that, so the pair turns round before it,
+    with room for the other forces pushing it together (``tests/test_repulsive_core.py``: a head-on
+    collision at the cap, pushed on as the fill drive pushes, stays apart).
 
     >>> class S: min_separation, core_strength, speed_cap = 0.5, None, 2.0
     >>> r0, D = core_parameters(S()); r0, round(D * core_potential(1.5), 6)
