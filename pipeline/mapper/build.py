@@ -5,8 +5,9 @@
    area; the narrowest finger must be at least ``MIN_ACROSS`` spacings wide,
    or the plan says so in its notes, and so it does for any part of the shape
    narrower than a spacing (:func:`thin_note`), which no lattice place reaches.
-2. **Start** (:func:`start_disc`): particles placed at random (seeded) in a disc
-   at the palm, moved inwards so that it lies inside the image.
+2. **Start** (:func:`~pipeline.mapper.start.start_for`): particles placed at random (seeded)
+   in a disc at the palm, moved inwards so that it lies inside the image; with a
+   ``min_separation`` a hexagonal lattice on the same disc instead (:mod:`.start`).
 3. **Converge** (:func:`ring_contact`): for the OK/O shapes, the point where
    thumb and index meet (the ring's far side from the palm) and the ring.
 4. **Schedule** (:func:`schedule`): gather -> branch -> extend (or converge) -> hold.
@@ -28,19 +29,17 @@ from ..errors import BudgetError, SettingsError
 from ..geometry import fast_signed_distance, thin_parts
 from ..sph import Scene
 from ..vision import HandShape
-from .obstacle import CLEAR as OBSTACLE_CLEAR
 from .obstacle import check as check_obstacle
 from .obstacle import subtract as subtract_obstacle
 from .plan import ControlPlan, Phase, finger_width, ideal_lattice, rest_density, signed_distance
 from .settings import _BOUNDS, MapperSettings
+from .start import START_SPREAD, start_clear_of, start_disc, start_for, start_lattice  # noqa: F401  (re-exported)
 
 #: The largest budget the settings accept.
 _BUDGET_LIMIT = int(_BOUNDS["particles"][1])
 
 #: The narrowest finger should be at least this many particle spacings wide.
 MIN_ACROSS = 2.0
-#: Start disc radius, in units of the radius of a disc holding ``n`` unit-area particles.
-START_SPREAD = 1.3
 #: Walls sit this many smoothing lengths (plus 2 spacings) outside the image.
 WALL_MARGIN_H = 4.0
 #: Targets controller: finger targets lie beyond this many palm radii from the palm centre ...
@@ -105,49 +104,6 @@ def thin_note(mask: np.ndarray, dx: float) -> str | None:
             f"the narrowest is {narrow.width:.1f} px wide, {narrow.length:.0f} px long, at x, y = {where}; {fill}")
 
 
-def start_disc(n: int, center: np.ndarray, image_shape: tuple[int, int], dx: float, seed: int) -> np.ndarray:
-    """``n`` seeded random points (world) in a disc at ``center``, moved to lie inside the image."""
-    rng = np.random.default_rng(seed)
-    radius = START_SPREAD * math.sqrt(n / math.pi)
-    h, w = image_shape
-    lo, hi = radius, np.array([w, h]) / dx - radius
-    c = np.where(lo < hi, np.clip(center, lo, hi), np.array([w, h]) / (2 * dx))
-    rr = radius * np.sqrt(rng.uniform(0, 1, n))
-    th = rng.uniform(0, 2 * np.pi, n)
-    return c + np.column_stack([rr * np.cos(th), rr * np.sin(th)])
-
-
-def start_clear_of(obstacle: np.ndarray, start: np.ndarray, center: np.ndarray, dx: float, seed: int,
-                   tries: int = 50) -> np.ndarray:
-    """``start`` (world) with its points on or near the obstacle (within its margin) drawn again from the same disc.
-
-    Raises :class:`SettingsError` where the disc at ``center`` (world) is too nearly covered by the
-    obstacle to hold the colony.
-    """
-    near = signed_distance(obstacle) < OBSTACLE_CLEAR * dx  # pixels on the obstacle or in its margin
-    h, w = obstacle.shape
-    start = start.copy()
-
-    def bad(pts):
-        px = np.clip(np.rint(pts * dx).astype(int), 0, [w - 1, h - 1])
-        return near[px[:, 1], px[:, 0]]
-
-    out = bad(start)
-    for k in range(tries):
-        if not out.any():
-            return start
-        more = start_disc(len(start), center, obstacle.shape, dx, seed + 1 + k)  # the same disc: the same n
-        more = more[~bad(more)][: int(out.sum())]
-        idx = np.flatnonzero(out)[: len(more)]
-        start[idx] = more
-        out = bad(start)
-    if out.any():
-        x, y = center * dx
-        raise SettingsError(f"the colony's start (a disc at x, y = {x:.0f}, {y:.0f} px) is covered by the obstacle; "
-                            "start it elsewhere")
-    return start
-
-
 def ring_contact(hand: HandShape, dx: float) -> tuple[np.ndarray | None, np.ndarray | None]:
     """OK/O shapes: ``(contact, ring)`` in world units, else ``(None, None)``.
 
@@ -187,7 +143,7 @@ def scene_for(s: MapperSettings, image_shape: tuple[int, int], dx: float, conver
     return Scene(h=s.hfac, kernel=s.kernel, rho0=rho0, B=s.B * rho0, pressure_floor=0.0, alpha_pi=0.5, beta_pi=1.0,
                  terms=s.scene_terms(converge), cfl=s.cfl, dt=0.2,
                  box=(-margin, w / dx + margin, -margin, h / dx + margin), boundary="wall",
-                 speed_cap=s.speed_cap, accel_cap=s.accel_cap)
+                 speed_cap=s.speed_cap, accel_cap=s.accel_cap, min_separation=s.min_separation)
 
 
 def assign_targets(hand: HandShape, targets_px: np.ndarray, dx: float, start: np.ndarray,
@@ -266,9 +222,7 @@ def build_plan(hand: HandShape, settings: MapperSettings = MapperSettings(), see
     centre = hand.palm_center if start is None else np.asarray(start, float)
     if centre.shape != (2,) or not np.isfinite(centre).all():
         raise SettingsError(f"the start must be a point (x, y) in pixels, got {start!r}")
-    start = start_disc(n, centre / dx, hand.mask.shape, dx, seed)
-    if obstacle is not None:
-        start = start_clear_of(obstacle, start, centre / dx, dx, seed)
+    start = start_for(s, n, centre / dx, hand.mask.shape, dx, seed, obstacle)
     contact, ring = ring_contact(hand, dx)
     converge = contact is not None
     targets = region = None
