@@ -65,15 +65,38 @@ VARIANTS: dict[str, dict] = {
     "even h1.0": {**PAPER, **_EVEN, "hfac": 1.0, "field_inset": 0.9},
     "preset": {},
     "preset no pressure": NO_PRESSURE,
+    # issue 44, the edge: a wall the kernel sees (wall_boundary, spacings inside the edge), particle shifting
+    "wall 0": {"wall_boundary": 0.0},
+    "wall 0.5": {"wall_boundary": 0.5},
+    "wall 1.0": {"wall_boundary": 1.0},
+    "shift 0.02": {"shifting": 0.02},
+    "shift 0.05": {"shifting": 0.05},
+    "shift 0.15": {"shifting": 0.15},
+    "wall 0.5 shift 0.05": {"wall_boundary": 0.5, "shifting": 0.05},
 }
 
 
-def nn_stats(pos: np.ndarray) -> dict:
-    """Nearest-neighbour CV, close-pair shares and the minimum separation (world units: spacings)."""
+#: Particles deeper than this many spacings inside the outline count as interior, the rest as edge.
+EDGE = 3.0
+
+
+def _cv(d: np.ndarray) -> float:
+    return float(d.std() / d.mean()) if d.size > 1 else float("nan")
+
+
+def nn_stats(pos: np.ndarray, depth: np.ndarray | None = None) -> dict:
+    """Nearest-neighbour CV, close-pair shares and the minimum separation (world units: spacings).
+
+    With ``depth`` (each particle's distance inside the outline, spacings) also the CV of the
+    interior (``depth > EDGE``) and edge particles' nearest-neighbour distances (``nn_in``, ``nn_edge``).
+    """
     d = cKDTree(pos).query(pos, 2)[0][:, 1]
     med = float(np.median(d))
-    return {"nn_cv": float(d.std() / d.mean()), "lt03": float(np.mean(d < 0.3 * med)),
-            "lt05": float(np.mean(d < 0.5 * med)), "min_sep": float(d.min())}
+    out = {"nn_cv": _cv(d), "lt03": float(np.mean(d < 0.3 * med)),
+           "lt05": float(np.mean(d < 0.5 * med)), "min_sep": float(d.min())}
+    if depth is not None:
+        out.update(nn_in=_cv(d[depth > EDGE]), nn_edge=_cv(d[depth <= EDGE]))
+    return out
 
 
 def held_out(k: int) -> list[Path]:
@@ -91,7 +114,10 @@ def run(path: Path, settings, seed: int = 0) -> dict:
     st = sim.state
     colony = Colony(st.positions, st.velocities, st.rho.copy(), st.m.copy(), plan.scene.h, plan.dx, plan.scene.kernel)
     s = score(hand, colony)
-    out = nn_stats(st.positions[st.active])
+    pos = st.positions[st.active]
+    h, w = plan.sdf.shape
+    px = np.clip(np.rint(pos * plan.dx).astype(int), 0, [w - 1, h - 1])
+    out = nn_stats(pos, -plan.sdf[px[:, 1], px[:, 0]])
     out.update(iou=float(s["iou"]), ceiling=float(s["iou_ceiling"]), tips=float(s["fingertip_recall"]),
                steps=sim.steps, s=wall)
     return out
@@ -139,24 +165,27 @@ def main() -> int:
             r.update(image=p.name, variant=name)
             rows.append(r)
             print(f"  {p.name[:28]:28s} {name:16s} " + " ".join(
-                f"{k}={r[k]:.3f}" for k in ("nn_cv", "lt03", "lt05", "min_sep", "iou", "tips", "s") if k in r),
+                f"{k}={r[k]:.3f}" for k in ("nn_cv", "nn_in", "nn_edge", "lt05", "min_sep", "iou", "tips", "s") if k in r),
                 flush=True)
     a.out.mkdir(parents=True, exist_ok=True)
     write_csv(a.out / "evenness.csv", rows)
     print(f"\n{len(paths)} images, preset {a.preset}, medians (IoU, tip recall: means)")
-    print("| variant | failed | nn_cv | <0.3 | <0.5 | min sep | IoU | IoU/ceil | tip recall | steps | s | s ratio |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
+    print("| variant | failed | nn_cv | interior | edge | <0.3 | <0.5 | min sep | IoU | IoU/ceil | tip recall | steps | s "
+          "| s ratio |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     t0 = None
     for name in names:
         ok = [r for r in rows if r["variant"] == name and r["status"] == "ok"]
         if not ok:
-            print(f"| {name} | {len(paths)} | | | | | | | | | | |")
+            print(f"| {name} | {len(paths)} | | | | | | | | | | | | |")
             continue
-        med = {k: float(np.median([r[k] for r in ok])) for k in ("nn_cv", "lt03", "lt05", "min_sep", "steps", "s")}
+        med = {k: float(np.median([r[k] for r in ok])) for k in ("nn_cv", "nn_in", "nn_edge", "lt03", "lt05", "min_sep",
+                                                           "steps", "s")}
         mean = {k: float(np.nanmean([r[k] for r in ok])) for k in ("iou", "tips")}
         ratio = float(np.mean([r["iou"] / r["ceiling"] for r in ok]))
         t0 = med["s"] if t0 is None else t0
-        print(f"| {name} | {len(paths) - len(ok)} | {med['nn_cv']:.3f} | {med['lt03']:.3f} | {med['lt05']:.3f} | "
+        print(f"| {name} | {len(paths) - len(ok)} | {med['nn_cv']:.3f} | {med['nn_in']:.3f} | {med['nn_edge']:.3f} | "
+              f"{med['lt03']:.3f} | {med['lt05']:.3f} | "
               f"{med['min_sep']:.3f} | {mean['iou']:.4f} | {ratio:.4f} | {mean['tips']:.3f} | {med['steps']:.0f} | "
               f"{med['s']:.3f} | {med['s'] / t0:.2f} |")
     return 0

@@ -187,7 +187,7 @@ def scene_for(s: MapperSettings, image_shape: tuple[int, int], dx: float, conver
     return Scene(h=s.hfac, kernel=s.kernel, rho0=rho0, B=s.B * rho0, pressure_floor=0.0, alpha_pi=0.5, beta_pi=1.0,
                  terms=s.scene_terms(converge), cfl=s.cfl, dt=0.2,
                  box=(-margin, w / dx + margin, -margin, h / dx + margin), boundary="wall",
-                 speed_cap=s.speed_cap, accel_cap=s.accel_cap)
+                 speed_cap=s.speed_cap, accel_cap=s.accel_cap, shift=s.shifting)
 
 
 def assign_targets(hand: HandShape, targets_px: np.ndarray, dx: float, start: np.ndarray,

@@ -54,6 +54,8 @@ DRIVE_NEAR_SKELETON = 0.9
 THIN = 0.35
 #: ... the half-width being the deepest point within the inset plus this many spacings.
 THIN_REACH = 1.5
+#: With a wall the kernel sees (``wall_boundary``), the field wall starts this many spacings beyond it.
+BACKSTOP = 0.5
 
 _PHI, _NX, _NY, _FX, _FY, _DX, _DY, _GC, _INSET = range(9)
 _OPSI, _ONX, _ONY = range(9, 12)  # with an obstacle only (:mod:`pipeline.mapper.obstacle`)
@@ -158,6 +160,14 @@ class FieldController:
         self._box = _bounds(self._inside)
         inset = wall_inset(phi, s.field_inset)
         self._want = phi < -inset  # the cells the colony should cover
+        self._wall = None
+        if s.wall_boundary is not None:
+            # the wall the kernel sees sits wall_boundary spacings inside the edge (less where thin); the field
+            # wall becomes a backstop beyond it
+            kin = wall_inset(phi, s.wall_boundary)
+            self._wall = np.ascontiguousarray(np.stack([-(phi + kin), nx, ny], axis=-1))
+            self._wall_buf = np.zeros((0, 3))
+            inset = kin - BACKSTOP
         gx, gy = grid.centres_px(1.0)
         self._palm_cells = np.hypot(gx - plan.palm_center[0], gy - plan.palm_center[1]) < GATHER_PALM * plan.palm_radius
         fields = np.zeros((9,) + grid.shape)
@@ -249,6 +259,16 @@ class FieldController:
         return self._buf
 
     # ------------------------------------------------------------------ controller inputs
+    def boundary(self, state: ParticleState, t: float) -> np.ndarray:
+        """The wall the kernel sees (``wall_boundary``): each particle's distance from it (spacings, positive
+        inside) and its outward unit normal, ``(n, 3)``."""
+        if self._wall is None:
+            raise ValueError("this controller's settings have no wall_boundary")
+        if self._wall_buf.shape[0] != state.n:
+            self._wall_buf = np.zeros((state.n, 3))
+        sample(self._wall, state.x, state.y, CELL, self._wall_buf)
+        return self._wall_buf
+
     def body_force(self, state: ParticleState, t: float) -> np.ndarray:
         s = self.g
         phase = self.plan.phase_at(t)

@@ -64,10 +64,12 @@ _BOUNDS = {
     "sense": (0.5, 50.0, True),
     "speed_cap": (0.0, 1e4, False),
     "accel_cap": (0.0, 1e6, False),
+    "wall_boundary": (-5.0, 10.0, True),
+    "shifting": (0.0, 10.0, True),
 }
 
 #: Robots' limits: None (no cap) or a positive number.
-_CAPS = ("speed_cap", "accel_cap")
+_CAPS = ("speed_cap", "accel_cap", "wall_boundary")
 #: Settings that count things (a whole number is required, not 10.5) ...
 _INTEGERS = ("particles", "fill_every")
 #: ... and the schedule's times (numbers, checked for order below).
@@ -130,6 +132,13 @@ class MapperSettings:
         Also switch on the scene's ``background_pressure`` term (a uniform pressure ``p_b = B`` added
         to the equation of state, which evens the colony; see :mod:`pipeline.sph.terms`) wherever
         ``pressure`` is on.
+    wall_boundary : float or None
+        Field and local controllers: a wall the SPH kernel sees (the scene's ``wall_boundary`` term),
+        this many spacings inside the mask's edge (less in thin parts, as the field wall); the
+        field wall then starts ``BACKSTOP`` spacings beyond it. None: the field wall alone.
+    shifting : float
+        The scene's ``shifting`` term (particle shifting, Lind et al. 2012) with this coefficient
+        ``A``; 0 leaves it off.
     speed_cap, accel_cap : float or None
         A robot's top speed (spacings per time unit) and top acceleration: where either is
         set, the scene's ``robot_limits`` term caps every particle to it at every step
@@ -166,6 +175,8 @@ class MapperSettings:
     background_pressure: bool = False
     speed_cap: float | None = None
     accel_cap: float | None = None
+    wall_boundary: float | None = None
+    shifting: float = 0.0
 
     def __post_init__(self) -> None:
         if self.control not in controls():
@@ -209,7 +220,8 @@ class MapperSettings:
         The field controller has an attractor only where the shape converges (OK/O)
         and ``contact > 0``, so its ``attractors`` term is on exactly then. With
         ``background_pressure`` the term of that name joins ``pressure``; with a
-        ``speed_cap`` or an ``accel_cap``, ``robot_limits`` joins.
+        ``speed_cap`` or an ``accel_cap``, ``robot_limits`` joins; with ``wall_boundary``
+        the term of that name (where ``pressure`` is on), with ``shifting > 0`` ``shifting``.
         """
         from .control import CONTROLLERS
 
@@ -218,6 +230,13 @@ class MapperSettings:
             terms = tuple(terms) + ("background_pressure",)
         if (self.speed_cap is not None or self.accel_cap is not None) and "robot_limits" not in terms:
             terms = tuple(terms) + ("robot_limits",)
+        if self.wall_boundary is not None and "pressure" in terms and "wall_boundary" not in terms:
+            if not hasattr(CONTROLLERS[self.control], "boundary"):
+                raise SettingsError(f"mapper setting 'wall_boundary' needs the field or local controller, "
+                                    f"not {self.control!r}")
+            terms = ("wall_boundary",) + tuple(terms)
+        if self.shifting > 0 and "shifting" not in terms:
+            terms = tuple(terms) + ("shifting",)
         return terms
 
 

@@ -80,6 +80,9 @@ class Steer:
     def attractors(self, state, t):
         return self.ctrl.attractors(state, t - self.t0)
 
+    def boundary(self, state, t):
+        return self.ctrl.boundary(state, t - self.t0)
+
 
 class ColonyRun:
     """One colony under one :class:`RunSpec`: a plan, its controller and the :class:`Simulation` they steer.
@@ -106,7 +109,8 @@ class ColonyRun:
         if state is None:
             state = ParticleState.from_positions(plan.start, sc.rho0)  # unit area each: m = rho0 A / N
         self.sim = Simulation(sc, state, body_force=self.steer.body_force if sc.has("body_force") else None,
-                              attractors=self.steer.attractors if sc.has("attractors") else None)
+                              attractors=self.steer.attractors if sc.has("attractors") else None,
+                              boundary=self.steer.boundary if sc.has("wall_boundary") else None)
 
     @classmethod
     def for_hand(cls, hand: HandShape, spec: RunSpec, obstacle: np.ndarray | None = None,

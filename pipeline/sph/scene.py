@@ -65,9 +65,9 @@ class Scene:
         Clamp pressure from below (``0.0`` removes the tensile free-surface
         pressure that makes particles clump), or ``None`` for none.
     terms : tuple of str
-        Switched-on terms, any of ``pressure``, ``background_pressure``, ``artificial_viscosity``,
-        ``viscous_stress``, ``body_force``, ``attractors`` (declared in
-        :mod:`pipeline.sph.terms`).
+        Switched-on terms, any of ``wall_boundary``, ``pressure``, ``background_pressure``,
+        ``artificial_viscosity``, ``viscous_stress``, ``body_force``, ``attractors``, ``shifting``,
+        ``robot_limits`` (declared in :mod:`pipeline.sph.terms`).
     beta_pi, alpha_pi : float
         Artificial-viscosity coefficients (Eq. 7 uses ``beta_pi``; ``alpha_pi``
         adds Monaghan's linear term ``-alpha c phi``).
@@ -94,6 +94,10 @@ class Scene:
     speed_cap, accel_cap : float or None
         A robot's top speed and top acceleration, read where the ``robot_limits`` term is on
         (see :func:`pipeline.sph.terms.cap_accelerations`); None leaves that one uncapped.
+    shift, shift_surface : float
+        The ``shifting`` term's coefficient ``A`` (each step a particle moves ``-A h^2 grad C``) and the
+        concentration below which a particle counts as at a free surface and shifts only along it
+        (see :mod:`pipeline.sph.boundary`); read only where that term is on.
     skin : float
         Verlet skin of the neighbour search, in units of ``h``, in ``[0, 1]``: candidate
         pairs within ``(2 + skin) h`` are kept and searched again only when a particle has
@@ -123,6 +127,8 @@ class Scene:
     max_speed: float = 1e8
     speed_cap: float | None = None
     accel_cap: float | None = None
+    shift: float = 0.0
+    shift_surface: float = 0.9
     skin: float = 0.0
 
     def __post_init__(self) -> None:
@@ -172,7 +178,7 @@ def _validate(s: Scene) -> None:
     _choice(s.dt_policy, "dt_policy", DT_POLICIES)
     for name in ("rho0", "B", "RT", "dt", "cfl", "max_speed"):
         _positive(s, name)
-    for name in ("beta_pi", "alpha_pi", "mu", "skin", "background"):
+    for name in ("beta_pi", "alpha_pi", "mu", "skin", "background", "shift", "shift_surface"):
         _positive(s, name, allow_zero=True)
     for name in ("speed_cap", "accel_cap"):
         if getattr(s, name) is not None:

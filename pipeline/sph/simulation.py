@@ -25,6 +25,7 @@ from ..errors import SceneError, SimulationDiverged
 from . import equations as eq
 from .integrator import apply_boundaries, drift, extremes, kick, stable_dt
 from .kernels import gradient_scale, kernel_alpha, kernel_id, kernel_wf
+from .boundary import wall_tables
 from .neighbours import NeighbourSearch
 from .order import CellOrder
 from .scene import Scene
@@ -62,6 +63,10 @@ class Simulation:
         Required when the scene's ``body_force`` term is on, refused otherwise.
     attractors : Attractors or callable ``f(state, t) -> Attractors``
         Required when the ``attractors`` term is on, refused otherwise.
+    boundary : array (n, 3), or callable ``f(state, t) -> (n, 3)``
+        Each particle's distance from a wall the kernel sees (positive on the fluid's side) and
+        the wall's unit normal pointing out of the fluid, ``(d, nx, ny)``. Required when the
+        ``wall_boundary`` term is on, refused otherwise (see :mod:`.boundary`).
     threads : int, optional
         Threads of the compiled passes (capped at numba's); by default one below
         :data:`SERIAL_BELOW` particles and numba's current number above.
@@ -80,14 +85,15 @@ class Simulation:
     """
 
     def __init__(self, scene: Scene, state: ParticleState, body_force: BodyForce | None = None,
-                 attractors: AttractorInput = None, threads: int | None = None, sort_every: int | None = None):
+                 attractors: AttractorInput = None, threads: int | None = None, sort_every: int | None = None,
+                 boundary=None):
         if threads is not None and int(threads) < 1:
             raise ValueError(f"threads must be >= 1, got {threads}")
         if sort_every is not None and int(sort_every) < 0:
             raise ValueError(f"sort_every must be >= 0, got {sort_every}")
         self.threads = None if threads is None else int(threads)
         self.scene = scene
-        inputs = {"body_force": body_force, "attractors": attractors}
+        inputs = {"body_force": body_force, "attractors": attractors, "boundary": boundary}
         for term in REGISTRY:
             if term.input is None:
                 continue
@@ -99,15 +105,20 @@ class Simulation:
         #: the switched-on terms, in the order a step computes them
         self.terms = tuple(t for t in REGISTRY if scene.has(t.name))
         self._limits = tuple(t.limit for t in self.terms if t.limit is not None)
+        self._moves = tuple(t.move for t in self.terms if t.move is not None)
         self._stepping = False  # inside a step, ``state`` is the sorted one
         self._st = ParticleState(state.x, state.y, state.u, state.v, state.m, state.rho, state.p, state.active,
                                  state.mobile)
         self.body_force = body_force
         self.attractors = attractors
+        self.boundary = boundary
+        self.wall = None  # the boundary's (d, nx, ny) this step, where the wall_boundary term is on
+        self._wall_tables = None
         s = scene
         self._kid = kernel_id(s.kernel)
         self._alpha = kernel_alpha(s.kernel, s.h, s.renormalise_kernel)
         self._w0 = kernel_wf(self._kid, 0.0, self._alpha, s.h)[0]
+        self.neighbours_w0 = self._w0
         self.periodic = tuple(b == "periodic" for b in s.boundary)
         self.lengths = (s.box[1] - s.box[0], s.box[3] - s.box[2])
         self.search = NeighbourSearch(self._kid, s.h, self._alpha, s.box, self.periodic,
@@ -122,6 +133,9 @@ class Simulation:
         self.ax, self.ay = np.zeros(n), np.zeros(n)
         self.c = np.zeros(n)
         self.exx, self.exy, self.eyy = np.zeros(n), np.zeros(n), np.zeros(n)
+        for term in self.terms:
+            for name in term.arrays:
+                setattr(self, name, np.zeros(n))
         self.t = 0.0
         self.steps = 0
         self.escaped = 0
@@ -238,6 +252,21 @@ class Simulation:
             raise SceneError(f"body force must have shape (2,) or ({n}, 2), got {f.shape}")
         return self.order.to_memory(f) if callable(bf) else self._memory_order("body_force", f)
 
+    def boundary_now(self) -> np.ndarray:
+        """The wall distance and normal per particle at the current time, ``(n, 3)``, in memory order."""
+        fn = self.boundary
+        b = fn(self.order.unsorted(self._st, handed=False), self.t) if callable(fn) else fn
+        b = np.asarray(b, dtype=float)
+        if b.shape != (self._st.n, 3):
+            raise SceneError(f"boundary must have shape ({self._st.n}, 3) (distance, normal x, normal y), got {b.shape}")
+        return self.order.to_memory(b) if callable(fn) else self._memory_order("boundary", b)
+
+    def wall_tables(self) -> tuple[np.ndarray, np.ndarray, float]:
+        """The scene kernel's wall tables ``(Gamma, L, step)`` (:func:`.boundary.wall_tables`), made once."""
+        if self._wall_tables is None:
+            self._wall_tables = wall_tables(self._kid, self._alpha, self.scene.h)
+        return self._wall_tables
+
     def attractors_now(self) -> Attractors:
         """The attractors at the current time, checked against the particle count; targets in memory order."""
         st = self._st
@@ -312,6 +341,8 @@ class Simulation:
         kick(st.u, st.v, self.ax, self.ay, kickable, 0.5 * dt)
         self._limit()
         drift(st.x, st.y, st.u, st.v, st.active, dt)
+        for move in self._moves:
+            move(self)
         if not (np.isfinite(st.x).all() and np.isfinite(st.y).all()):
             self._diverged("position", "became non-finite")
         self.escaped += apply_boundaries(st.x, st.y, st.u, st.v, st.active, *self.scene.box, *self._bcodes)

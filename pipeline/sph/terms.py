@@ -20,6 +20,8 @@ Examples
 ['pressure', 'artificial_viscosity', 'viscous_stress']
 >>> REGISTRY_BY_NAME["body_force"].input
 'body_force'
+>>> REGISTRY_BY_NAME["wall_boundary"].input
+'boundary'
 """
 
 from __future__ import annotations
@@ -30,6 +32,7 @@ from typing import TYPE_CHECKING, Callable, Protocol
 
 import numpy as np
 
+from . import boundary as bd
 from . import equations as eq
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -75,6 +78,15 @@ class TermScene(Protocol):
     def accel_cap(self) -> float | None: ...
 
     @property
+    def shift(self) -> float: ...
+
+    @property
+    def shift_surface(self) -> float: ...
+
+    @property
+    def h(self) -> float: ...
+
+    @property
     def terms(self) -> tuple[str, ...]: ...
 
     def has(self, term: str) -> bool: ...
@@ -116,8 +128,20 @@ class TermSimulation(Protocol):
     periodic: tuple[bool, ...]
     pair_velocity: tuple[np.ndarray, np.ndarray]
 
+    neighbours_w0: float
+    wall: tuple[np.ndarray, np.ndarray, np.ndarray] | None
+    shift_x: np.ndarray
+    shift_y: np.ndarray
+    working_state: ParticleState
+
     def body_force_now(self) -> np.ndarray:
         """The body force on every particle now, ``(n, 2)``."""
+
+    def boundary_now(self) -> np.ndarray:
+        """Each particle's distance from the wall and the wall's unit normal now, ``(n, 3)``."""
+
+    def wall_tables(self) -> tuple[np.ndarray, np.ndarray, float]:
+        """The scene kernel's ``Gamma`` and ``L`` tables and their step (:func:`.boundary.wall_tables`)."""
 
     def attractors_now(self) -> Attractors:
         """The attractor points and each particle's target now."""
@@ -165,6 +189,8 @@ class Term:
         in memory (:mod:`.order`).
     limit : callable ``(sim)`` or None
         Run after each half-step kick of the velocities: a limit on them (a top speed).
+    move : callable ``(sim)`` or None
+        Run after each drift of the positions: a displacement of its own (particle shifting).
     """
 
     name: str
@@ -178,6 +204,7 @@ class Term:
     check: Callable[[TermScene], str | None] = _no_check
     arrays: tuple[str, ...] = ()
     limit: Callable[[TermSimulation], None] | None = None
+    move: Callable[[TermSimulation], None] | None = None
 
 
 # --------------------------------------------------------------------------- the passes
@@ -242,6 +269,51 @@ def _add_attractors(sim: TermSimulation) -> None:
                        sim.ax, sim.ay)
 
 
+def _wall_density(sim: TermSimulation, nl: NeighbourList) -> None:
+    """The ``wall_boundary`` term's first half: the wall's missing kernel mass joins each density."""
+    st = sim.state
+    b = sim.boundary_now()
+    d, nx, ny = (np.ascontiguousarray(b[:, k]) for k in range(3))
+    sim.wall = (d, nx, ny)
+    gamma, _, step = sim.wall_tables()
+    bd.wall_density(st.rho, sim.scene.rho0, d, gamma, step, st.active)
+
+
+def _wall_push(sim: TermSimulation) -> None:
+    """The ``wall_boundary`` term's second half: the wall fluid's pressure on each particle."""
+    st = sim.state
+    d, nx, ny = sim.wall
+    _, line, step = sim.wall_tables()
+    bd.wall_push(st.p, st.rho, d, nx, ny, line, step, st.active, sim.ax, sim.ay)
+
+
+#: A particle shifts at most this many smoothing lengths in one step.
+SHIFT_LIMIT = 0.1
+
+
+def _shift_prepare(sim: TermSimulation, nl: NeighbourList) -> None:
+    """Particle shifting's vectors from the concentration gradient now, applied after the next drift."""
+    s, st = sim.scene, sim.state
+    with np.errstate(divide="ignore", invalid="ignore"):
+        vol = np.where(st.rho > 0, st.m / st.rho, 0.0)
+    n = st.n
+    c, gx, gy = np.empty(n), np.empty(n), np.empty(n)
+    bd.concentration(st.x, st.y, vol, sim.neighbours_w0, nl.index, nl.w, nl.f, nl.count, sim.lengths[0],
+                     sim.lengths[1], *sim.periodic, c, gx, gy)
+    if s.has("wall_boundary"):  # the wall is fluid to the concentration too
+        d, nx, ny = sim.wall
+        gamma, line, step = sim.wall_tables()
+        bd.wall_concentration(c, gx, gy, d, nx, ny, gamma, line, step, st.active)
+    bd.shift_vectors(c, gx, gy, s.shift * s.h * s.h, s.shift_surface, SHIFT_LIMIT * s.h, st.active & st.mobile,
+                     sim.shift_x, sim.shift_y)
+
+
+def _shift_move(sim: TermSimulation) -> None:
+    st = sim.working_state  # run from the step, outside the passes: the particles as they lie in memory
+    st.x += sim.shift_x
+    st.y += sim.shift_y
+
+
 def _needs_pressure(scene: TermScene) -> str | None:
     if "pressure" not in scene.terms:
         return "term 'background_pressure' is on but 'pressure' is off; it is a share of the equation of state"
@@ -287,7 +359,22 @@ def _needs_mu(scene: TermScene) -> str | None:
     return None
 
 
+def _needs_pressure_for_wall(scene: TermScene) -> str | None:
+    if "pressure" not in scene.terms:
+        return "term 'wall_boundary' is on but 'pressure' is off; the wall pushes with the fluid's pressure"
+    return None
+
+
+def _needs_a_shift(scene: TermScene) -> str | None:
+    if not scene.shift > 0.0:
+        return f"term 'shifting' is on but shift = {scene.shift!r}; set shift > 0"
+    return None
+
+
 REGISTRY: tuple[Term, ...] = (
+    # first: its density correction comes before the equation of state
+    Term("wall_boundary", "Kulasegaram et al. 2004; Ferrand et al. 2013", prepare=_wall_density, add=_wall_push,
+         input="boundary", check=_needs_pressure_for_wall),
     Term("pressure", "Eqs. 6, 9, 10", pair=True, prepare=_equation_of_state,
          uses_sound_speed=lambda s: True),
     # no pass of its own: the equation of state above adds p_b (see background_pressure)
@@ -298,6 +385,8 @@ REGISTRY: tuple[Term, ...] = (
          viscosity=lambda s: s.mu / s.rho0, check=_needs_mu),
     Term("body_force", "Eq. 6 (F)", add=_add_body_force, input="body_force"),
     Term("attractors", "formation control", add=_add_attractors, input="attractors"),
+    Term("shifting", "Lind et al. 2012", prepare=_shift_prepare, move=_shift_move, check=_needs_a_shift,
+         arrays=("shift_x", "shift_y")),
     # last: it caps the sum of every force above
     Term("robot_limits", "a robot's top speed and acceleration (Reynolds 1999)", add=cap_accelerations,
          limit=cap_velocities, check=_needs_a_cap),
