@@ -47,9 +47,11 @@ from tables import write_csv  # noqa: E402
 BUNDLED = Path(__file__).resolve().parents[1] / "data" / "hands"
 
 #: The paper's fluid as the balanced preset had it before issue 44: Gaussian kernel at 1.3 spacings, no background.
-PAPER = {"kernel": "gaussian", "hfac": 1.3, "field_inset": 1.3, "background_pressure": False}
+PAPER = {"kernel": "gaussian", "hfac": 1.3, "field_inset": 1.3, "background_pressure": False, "image_edge": False,
+         "wall_boundary": None}
 NO_PRESSURE = {"terms": ("artificial_viscosity", "body_force", "attractors")}
-_EVEN = {"kernel": "wendland_c2", "hfac": 1.1, "background_pressure": True}
+_EVEN = {"kernel": "wendland_c2", "hfac": 1.1, "background_pressure": True, "image_edge": False,
+         "wall_boundary": None, "wall_from": "gather"}
 
 #: name -> the settings that differ from the preset's (``preset``: the preset as it is)
 VARIANTS: dict[str, dict] = {
@@ -65,9 +67,27 @@ VARIANTS: dict[str, dict] = {
     "even h1.0": {**PAPER, **_EVEN, "hfac": 1.0, "field_inset": 0.9},
     "preset": {},
     "preset no pressure": NO_PRESSURE,
+    # the balanced preset before the kernel's wall (issue 44's first fix: Wendland, h 1.1, background pressure)
+    "before wall": {"image_edge": False, "wall_boundary": None, "wall_from": "gather"},
     # issue 44, the edge: a wall the kernel sees (wall_boundary, spacings inside the edge), particle shifting
+    "edge": {"image_edge": True},
+    "edge wall 0": {"image_edge": True, "wall_boundary": 0.0},
+    "edge wall 0 from extend": {"image_edge": True, "wall_boundary": 0.0, "wall_from": "extend"},
+    "edge wall 0 from hold": {"image_edge": True, "wall_boundary": 0.0, "wall_from": "hold"},
+    "edge wall 0.25 from hold": {"image_edge": True, "wall_boundary": 0.25, "wall_from": "hold"},
+    "edge wall 0 from hold shift 0.02": {"image_edge": True, "wall_boundary": 0.0, "wall_from": "hold",
+                                         "shifting": 0.02},
     "wall 0": {"wall_boundary": 0.0},
+    "wall 0.25": {"wall_boundary": 0.25},
     "wall 0.5": {"wall_boundary": 0.5},
+    "wall -0.25": {"wall_boundary": -0.25},
+    "wall 0 from branch": {"wall_boundary": 0.0, "wall_from": "branch"},
+    "wall 0 from extend": {"wall_boundary": 0.0, "wall_from": "extend"},
+    "wall 0 from hold": {"wall_boundary": 0.0, "wall_from": "hold"},
+    "wall 0.25 from extend": {"wall_boundary": 0.25, "wall_from": "extend"},
+    "wall 0.25 from hold": {"wall_boundary": 0.25, "wall_from": "hold"},
+    "wall 0 shift 0.02": {"wall_boundary": 0.0, "shifting": 0.02},
+    "wall 0 shift 0.05": {"wall_boundary": 0.0, "shifting": 0.05},
     "wall 1.0": {"wall_boundary": 1.0},
     "shift 0.02": {"shifting": 0.02},
     "shift 0.05": {"shifting": 0.05},

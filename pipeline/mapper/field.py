@@ -167,7 +167,11 @@ class FieldController:
             kin = wall_inset(phi, s.wall_boundary)
             self._wall = np.ascontiguousarray(np.stack([-(phi + kin), nx, ny], axis=-1))
             self._wall_buf = np.zeros((0, 3))
-            inset = kin - BACKSTOP
+            phases = [p for p in plan.schedule if p.name == s.wall_from or (s.wall_from == "extend" and p.name == "converge")]
+            self._wall_start = phases[0].start if phases else 0.0
+            self._backstop = kin - BACKSTOP  # the field wall's inset once the kernel's wall is there
+            if self._wall_start <= 0.0:
+                inset = self._backstop
         gx, gy = grid.centres_px(1.0)
         self._palm_cells = np.hypot(gx - plan.palm_center[0], gy - plan.palm_center[1]) < GATHER_PALM * plan.palm_radius
         fields = np.zeros((9,) + grid.shape)
@@ -266,17 +270,40 @@ class FieldController:
             raise ValueError("this controller's settings have no wall_boundary")
         if self._wall_buf.shape[0] != state.n:
             self._wall_buf = np.zeros((state.n, 3))
+        if t < self._wall_start:  # not yet: every particle out of the kernel's reach of it
+            self._wall_buf[:, 0] = np.inf
+            self._wall_buf[:, 1:] = 0.0
+            return self._wall_buf
         sample(self._wall, state.x, state.y, CELL, self._wall_buf)
+        self._beyond_image(state, self._wall_buf, 0, 1, 2, -1.0)
         return self._wall_buf
+
+    def _beyond_image(self, state: ParticleState, f: np.ndarray, dist: int, nx: int, ny: int, sign: float) -> None:
+        """Fields sampled past the image's edge (clamped there) continued beyond it: the distance grows by how
+        far the particle is out, along the direction out of the image (``sign`` -1: a distance inside)."""
+        h, w = self.grid.shape
+        ox = state.x - np.clip(state.x, 0.0, w * CELL)
+        oy = state.y - np.clip(state.y, 0.0, h * CELL)
+        out = np.flatnonzero((ox != 0.0) | (oy != 0.0))
+        if out.size == 0:
+            return
+        r = np.hypot(ox[out], oy[out])
+        f[out, dist] += sign * r
+        f[out, nx], f[out, ny] = ox[out] / r, oy[out] / r
 
     def body_force(self, state: ParticleState, t: float) -> np.ndarray:
         s = self.g
+        if self._wall is not None and t >= self._wall_start and self._backstop is not None:
+            self._fields[..., _INSET] = self._backstop  # the kernel's wall is up: the field wall steps back
+            self._backstop = None
         phase = self.plan.phase_at(t)
         if self._calls % s.fill_every == 0 or phase != self._phase_of_fill:
             self.update_fill(state, t)
             self._phase_of_fill = phase
         self._calls += 1
         f = self.sampled(state)
+        if s.image_edge:  # a particle past the image's edge is pushed back in
+            self._beyond_image(state, f, _PHI, _NX, _NY, 1.0)
         self._fresh = True
         return self._accelerations(state, t, f)
 

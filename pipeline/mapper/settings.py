@@ -68,6 +68,8 @@ _BOUNDS = {
     "shifting": (0.0, 10.0, True),
 }
 
+#: The phases ``wall_from`` may name, in the schedule's order (``extend`` also stands for ``converge``).
+WALL_FROM = ("gather", "branch", "extend", "hold")
 #: Robots' limits: None (no cap) or a positive number.
 _CAPS = ("speed_cap", "accel_cap", "wall_boundary")
 #: Settings that count things (a whole number is required, not 10.5) ...
@@ -136,6 +138,14 @@ class MapperSettings:
         Field and local controllers: a wall the SPH kernel sees (the scene's ``wall_boundary`` term),
         this many spacings inside the mask's edge (less in thin parts, as the field wall); the
         field wall then starts ``BACKSTOP`` spacings beyond it. None: the field wall alone.
+    wall_from : {'gather', 'branch', 'extend', 'hold'}
+        The phase from which that wall is there (``extend`` stands for ``converge`` too); before
+        it the field wall alone holds the colony, as without ``wall_boundary``.
+    image_edge : bool
+        Field and local controllers: the fields sampled past the image's edge are continued
+        beyond it (the distance to the mask grows with how far out a particle is, the normal
+        points out of the image), so the wall brings back a particle that flowed out where the
+        hand is cut by the image's edge. False: clamped at the edge (there the wall may not push).
     shifting : float
         The scene's ``shifting`` term (particle shifting, Lind et al. 2012) with this coefficient
         ``A``; 0 leaves it off.
@@ -176,6 +186,8 @@ class MapperSettings:
     speed_cap: float | None = None
     accel_cap: float | None = None
     wall_boundary: float | None = None
+    wall_from: str = "gather"
+    image_edge: bool = False
     shifting: float = 0.0
 
     def __post_init__(self) -> None:
@@ -184,6 +196,11 @@ class MapperSettings:
                                 f"got {self.control!r}")
         if self.kernel not in KERNELS:
             raise SettingsError(f"mapper setting 'kernel' must be one of {', '.join(KERNELS)}, got {self.kernel!r}")
+        if self.wall_from not in WALL_FROM:
+            raise SettingsError(f"mapper setting 'wall_from' must be one of {', '.join(WALL_FROM)}, "
+                                f"got {self.wall_from!r}")
+        if not isinstance(self.image_edge, bool):
+            raise SettingsError(f"mapper setting 'image_edge' must be true or false, got {self.image_edge!r}")
         if not isinstance(self.background_pressure, bool):
             raise SettingsError(f"mapper setting 'background_pressure' must be true or false, "
                                 f"got {self.background_pressure!r}")

@@ -15,7 +15,10 @@ Ferrand et al. 2013, Int. J. Numer. Meth. Fluids 71, 446), the missing part adds
 Both are 1-D functions of ``d``, tabulated once per kernel (:func:`wall_tables`). A particle in an
 even fluid next to the wall then has the density and the pressure balance of one deep inside: the
 edge is not thinner, and the wall pushes back where the fluid presses on it. Beyond the wall
-(``d < 0``) the density goes on rising (``Gamma = 1 - Gamma(-d)``) and the push stays at ``L(0)``.
+(``d < 0``) the density goes on rising (``Gamma = 1 - Gamma(-d)``) and the push stays at ``L(0)``, so
+a particle pushed through is pushed back harder; from one support beyond on both fade out linearly
+over the next support, so that a colony started far across the wall is not blown apart by it
+(whatever brings such particles in, a body force, is the scene's).
 
 **Particle shifting** (Lind, Xu, Stansby & Rogers 2012, J. Comput. Phys. 231, 1499): after each drift
 every particle moves down the gradient of the particle concentration
@@ -85,25 +88,33 @@ def _values(kid, q, alpha, h):
 def table_at(table, step, d):
     """Linear interpolation of ``table`` at ``d >= 0`` (0 beyond its end)."""
     s = d / step
-    k = int(s)
-    if k >= table.size - 1:
+    if not s < table.size - 1:  # beyond the support (or infinitely far: no wall)
         return 0.0
+    k = int(s)
     f = s - k
     return table[k] * (1.0 - f) + table[k + 1] * f
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
+def beyond(support, d):
+    """1 up to one support (``2h``) beyond the wall, falling linearly to 0 over the next (a particle started far out)."""
+    return min(1.0, max(0.0, 2.0 + d / support))
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
 def wall_gamma(gamma, step, d):
-    """``Gamma(d)``, continued beyond the wall as ``1 - Gamma(-d)`` (``d < 0``)."""
+    """``Gamma(d)``; beyond the wall (``d < 0``) ``1 - Gamma(-d)``, faded out from one support on (:func:`beyond`)."""
     if d >= 0.0:
         return table_at(gamma, step, d)
-    return 2.0 * gamma[0] - table_at(gamma, step, -d)
+    return (2.0 * gamma[0] - table_at(gamma, step, -d)) * beyond(step * (gamma.size - 1), d)
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
 def wall_line(line, step, d):
-    """``L(d)``, held at ``L(0)`` beyond the wall (``d < 0``)."""
-    return table_at(line, step, max(d, 0.0))
+    """``L(d)``; beyond the wall ``L(0)``, faded out from one support on (:func:`beyond`)."""
+    if d >= 0.0:
+        return table_at(line, step, d)
+    return line[0] * beyond(step * (line.size - 1), d)
 
 
 @numba.njit(cache=True, nogil=True)
