@@ -22,7 +22,7 @@ def test_scene_terms_are_the_registry():
     assert TERMS == T.NAMES
     assert tuple(t.name for t in T.REGISTRY if t.pair) == PAIR_TERMS
     # a term with an input names a Simulation argument
-    assert {t.input for t in T.REGISTRY if t.input} == {"body_force", "attractors"}
+    assert {t.input for t in T.REGISTRY if t.input} == {"body_force", "attractors", "boundary"}
 
 
 def test_a_term_check_is_the_scene_error():
