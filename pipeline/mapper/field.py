@@ -29,6 +29,8 @@ contact where thumb and index meet, pulls the particles within
 
 from __future__ import annotations
 
+import math
+
 import cv2
 import numba
 import numpy as np
@@ -72,6 +74,21 @@ def _control(f, u, v, inward, fill, drive, damping, out):
         push = inward * min(max(f[i, _PHI] + f[i, _INSET], 0.0), 3.0)
         out[i, 0] = -push * f[i, _NX] + fill * f[i, _FX] + drive * f[i, _DX] - damping * u[i]
         out[i, 1] = -push * f[i, _NY] + fill * f[i, _FY] + drive * f[i, _DY] - damping * v[i]
+
+
+@numba.njit(cache=True, nogil=True)
+def _continue_beyond(x, y, width, height, f, dist, nx, ny, sign):
+    """For each point past the rectangle ``[0, width] x [0, height]``: ``f[i, dist] += sign r``, ``f[i, nx:ny]`` the
+    unit direction out of it, ``r`` its distance from the rectangle (see ``FieldController._beyond_image``)."""
+    for i in range(x.size):
+        ox = x[i] - min(max(x[i], 0.0), width)
+        oy = y[i] - min(max(y[i], 0.0), height)
+        if ox == 0.0 and oy == 0.0:
+            continue
+        r = math.sqrt(ox * ox + oy * oy)
+        f[i, dist] += sign * r
+        f[i, nx] = ox / r
+        f[i, ny] = oy / r
 
 
 def _bounds(mask: np.ndarray) -> tuple[slice, slice]:
@@ -271,8 +288,9 @@ class FieldController:
         if self._wall_buf.shape[0] != state.n:
             self._wall_buf = np.zeros((state.n, 3))
         if t < self._wall_start:  # not yet: every particle out of the kernel's reach of it
-            self._wall_buf[:, 0] = np.inf
-            self._wall_buf[:, 1:] = 0.0
+            if not self._wall_buf[0, 0] == np.inf:
+                self._wall_buf[:, 0] = np.inf
+                self._wall_buf[:, 1:] = 0.0
             return self._wall_buf
         sample(self._wall, state.x, state.y, CELL, self._wall_buf)
         self._beyond_image(state, self._wall_buf, 0, 1, 2, -1.0)
@@ -282,14 +300,7 @@ class FieldController:
         """Fields sampled past the image's edge (clamped there) continued beyond it: the distance grows by how
         far the particle is out, along the direction out of the image (``sign`` -1: a distance inside)."""
         h, w = self.grid.shape
-        ox = state.x - np.clip(state.x, 0.0, w * CELL)
-        oy = state.y - np.clip(state.y, 0.0, h * CELL)
-        out = np.flatnonzero((ox != 0.0) | (oy != 0.0))
-        if out.size == 0:
-            return
-        r = np.hypot(ox[out], oy[out])
-        f[out, dist] += sign * r
-        f[out, nx], f[out, ny] = ox[out] / r, oy[out] / r
+        _continue_beyond(state.x, state.y, w * CELL, h * CELL, f, dist, nx, ny, sign)
 
     def body_force(self, state: ParticleState, t: float) -> np.ndarray:
         s = self.g

@@ -40,6 +40,7 @@ Examples
 from __future__ import annotations
 
 import math
+from functools import lru_cache
 
 import numba
 import numpy as np
@@ -51,8 +52,11 @@ from .kernels import SUPPORT, kernel_alpha, kernel_id, kernel_wf  # noqa: F401  
 TABLE = 513
 
 
+@lru_cache(maxsize=16)
 def wall_tables(kid: int, alpha: float, h: float, n: int = TABLE, quad: int = 4000) -> tuple[np.ndarray, np.ndarray, float]:
     """``Gamma(d)`` and ``L(d)`` at ``d = k step``, ``k = 0..n-1``, ``step = 2h / (n - 1)``; returns ``(Gamma, L, step)``.
+
+    Made once per kernel and ``h`` (cached; the arrays are read-only).
 
     ``L(d) = 2 int_0^{sqrt(4h^2 - d^2)} W(sqrt(d^2 + y^2)) dy`` by the midpoint rule in ``y`` (``quad`` points),
     ``Gamma(d) = int_d^{2h} L(s) ds`` by the trapezoidal rule over the table, from the support's end inwards.
@@ -69,6 +73,8 @@ def wall_tables(kid: int, alpha: float, h: float, n: int = TABLE, quad: int = 40
         line[k] = 2.0 * w.sum() * (ymax / quad)
     gamma = np.zeros(n)
     gamma[:-1] = np.cumsum((0.5 * (line[1:] + line[:-1]) * step)[::-1])[::-1]
+    gamma.flags.writeable = False
+    line.flags.writeable = False
     return gamma, line, step
 
 
