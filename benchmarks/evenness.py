@@ -48,10 +48,10 @@ BUNDLED = Path(__file__).resolve().parents[1] / "data" / "hands"
 
 #: The paper's fluid as the balanced preset had it before issue 44: Gaussian kernel at 1.3 spacings, no background.
 PAPER = {"kernel": "gaussian", "hfac": 1.3, "field_inset": 1.3, "background_pressure": False, "image_edge": False,
-         "wall_boundary": None}
+         "wall_boundary": None, "hold_dense": None}
 NO_PRESSURE = {"terms": ("artificial_viscosity", "body_force", "attractors")}
 _EVEN = {"kernel": "wendland_c2", "hfac": 1.1, "background_pressure": True, "image_edge": False,
-         "wall_boundary": None, "wall_from": "gather"}
+         "wall_boundary": None, "wall_from": "gather", "hold_dense": None}
 
 #: name -> the settings that differ from the preset's (``preset``: the preset as it is)
 VARIANTS: dict[str, dict] = {
@@ -68,7 +68,8 @@ VARIANTS: dict[str, dict] = {
     "preset": {},
     "preset no pressure": NO_PRESSURE,
     # the balanced preset before the kernel's wall (issue 44's first fix: Wendland, h 1.1, background pressure)
-    "before wall": {"image_edge": False, "wall_boundary": None, "wall_from": "gather"},
+    "before wall": {"image_edge": False, "wall_boundary": None, "wall_from": "gather", "hold_dense": None},
+    "no hold_dense": {"hold_dense": None},
     # issue 44, the edge: a wall the kernel sees (wall_boundary, spacings inside the edge), particle shifting
     "edge": {"image_edge": True},
     "edge wall 0": {"image_edge": True, "wall_boundary": 0.0},

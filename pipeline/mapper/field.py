@@ -56,6 +56,12 @@ DRIVE_NEAR_SKELETON = 0.9
 THIN = 0.35
 #: ... the half-width being the deepest point within the inset plus this many spacings.
 THIN_REACH = 1.5
+#: While the hold's fade waits for a compressed colony (``hold_dense``), the fill drive is this many times its own.
+WAIT_FILL = 2.0
+#: ... and it pulls only toward holes at least this many cells (half spacings) in radius: a morphological opening
+#: drops the specks the colour function leaves inside a colony still flowing, so the pull crosses the palm to the
+#: side that is really empty instead of stopping at the nearest speck.
+WAIT_OPEN = 1
 #: With a wall the kernel sees (``wall_boundary``), the field wall starts this many spacings beyond it.
 BACKSTOP = 0.5
 
@@ -224,6 +230,9 @@ class FieldController:
         self._calls = 0
         self._fresh = False  # _buf holds this step's samples (set by body_force, used once by attractors)
         self._phase_of_fill = None
+        self._hold_wait = 0.0  # time the hold's fade has waited for a compressed colony to spread (hold_dense)
+        self._waiting = False
+        self._last_t = None
         self.fill_updates = 0
         self.last_uncovered = -1
         self.g = s
@@ -241,13 +250,19 @@ class FieldController:
 
     # ------------------------------------------------------------------ schedule
     def weights(self, t: float) -> tuple[float, float, float]:
-        """``(fill, drive, damping)`` at time ``t``: full until hold, then fading (fill, drive) and rising (damping)."""
+        """``(fill, drive, damping)`` at time ``t``: full until hold, then fading (fill, drive) and rising (damping).
+
+        With ``hold_dense`` the hold's clock stands still while the colony is compressed (see
+        :meth:`watch_density`), so the fade waits for a colony that must still spread.
+        """
         s, p = self.g, self.plan
         hold = p.phase("hold")
         if t < hold.start:
             drive = 1.0 if p.phase_at(t) in ("branch", "extend", "converge") else 0.0
             return 1.0, drive, s.flow_damping
-        x = (t - hold.start) / max(hold.end - hold.start, 1e-9)
+        if self._waiting:
+            return WAIT_FILL, 0.0, s.flow_damping
+        x = max(0.0, t - hold.start - self._hold_wait) / max(hold.end - hold.start, 1e-9)
         fade = max(0.0, 1.0 - x / FADE)
         return fade, 0.0, s.flow_damping * (1.0 + (s.anneal - 1.0) * min(1.0, x / FADE))
 
@@ -264,6 +279,9 @@ class FieldController:
         covered = colour >= self.g.cover  # where the SPH colour function says the fluid is there
         want = self._want & self._palm_cells if self.plan.phase_at(t) == "gather" else self._want
         holes = want[rows, cols] & ~covered
+        if self._waiting and WAIT_OPEN > 0:
+            k = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * WAIT_OPEN + 1, 2 * WAIT_OPEN + 1))
+            holes = cv2.morphologyEx(holes.astype(np.uint8), cv2.MORPH_OPEN, k).astype(bool)
         dist = geodesic_distance(holes, self._inside[rows, cols], CELL)
         fx, fy = np.zeros(dist.shape), np.zeros(dist.shape)
         descent(dist, fx, fy)
@@ -302,8 +320,23 @@ class FieldController:
         h, w = self.grid.shape
         _continue_beyond(state.x, state.y, w * CELL, h * CELL, f, dist, nx, ny, sign)
 
+    def watch_density(self, state: ParticleState, t: float) -> None:
+        """``hold_dense``: in hold, while the median density is above ``hold_dense`` times the rest density (the
+        colony is packed into less than its area, as after losing a side: it has yet to spread), the time since
+        the last call is added to the hold's wait, so the fill drive and the low damping stay on."""
+        hold = self.plan.phase("hold").start
+        self._waiting = False
+        if t >= hold:
+            a = state.active
+            self._waiting = bool(a.any() and np.median(state.rho[a]) > self.g.hold_dense * self.plan.scene.rho0)
+            if self._waiting and self._last_t is not None:
+                self._hold_wait += t - max(self._last_t, hold)
+        self._last_t = t
+
     def body_force(self, state: ParticleState, t: float) -> np.ndarray:
         s = self.g
+        if s.hold_dense is not None:
+            self.watch_density(state, t)
         if self._wall is not None and t >= self._wall_start and self._backstop is not None:
             self._fields[..., _INSET] = self._backstop  # the kernel's wall is up: the field wall steps back
             self._backstop = None

@@ -66,12 +66,13 @@ _BOUNDS = {
     "accel_cap": (0.0, 1e6, False),
     "wall_boundary": (-5.0, 10.0, True),
     "shifting": (0.0, 10.0, True),
+    "hold_dense": (1.0, 10.0, False),
 }
 
 #: The phases ``wall_from`` may name, in the schedule's order (``extend`` also stands for ``converge``).
 WALL_FROM = ("gather", "branch", "extend", "hold")
 #: Robots' limits: None (no cap) or a positive number.
-_CAPS = ("speed_cap", "accel_cap", "wall_boundary")
+_CAPS = ("speed_cap", "accel_cap", "wall_boundary", "hold_dense")
 #: Settings that count things (a whole number is required, not 10.5) ...
 _INTEGERS = ("particles", "fill_every")
 #: ... and the schedule's times (numbers, checked for order below).
@@ -141,6 +142,11 @@ class MapperSettings:
     wall_from : {'gather', 'branch', 'extend', 'hold'}
         The phase from which that wall is there (``extend`` stands for ``converge`` too); before
         it the field wall alone holds the colony, as without ``wall_boundary``.
+    hold_dense : float or None
+        Field and local controllers: while the median particle density is above this many rest
+        densities in hold, the hold's fade waits (fill on, damping low): a colony packed into less
+        than its area, as after losing a side of it, spreads before it is annealed. None: the
+        fade follows the schedule alone.
     image_edge : bool
         Field and local controllers: the fields sampled past the image's edge are continued
         beyond it (the distance to the mask grows with how far out a particle is, the normal
@@ -188,6 +194,7 @@ class MapperSettings:
     wall_boundary: float | None = None
     wall_from: str = "gather"
     image_edge: bool = False
+    hold_dense: float | None = None
     shifting: float = 0.0
 
     def __post_init__(self) -> None:
@@ -247,10 +254,8 @@ class MapperSettings:
             terms = tuple(terms) + ("background_pressure",)
         if (self.speed_cap is not None or self.accel_cap is not None) and "robot_limits" not in terms:
             terms = tuple(terms) + ("robot_limits",)
-        if self.wall_boundary is not None and "pressure" in terms and "wall_boundary" not in terms:
-            if not hasattr(CONTROLLERS[self.control], "boundary"):
-                raise SettingsError(f"mapper setting 'wall_boundary' needs the field or local controller, "
-                                    f"not {self.control!r}")
+        if self.wall_boundary is not None and "pressure" in terms and "wall_boundary" not in terms \
+                and hasattr(CONTROLLERS[self.control], "boundary"):  # the targets controller pins every particle
             terms = ("wall_boundary",) + tuple(terms)
         if self.shifting > 0 and "shifting" not in terms:
             terms = tuple(terms) + ("shifting",)

@@ -78,7 +78,7 @@ def wall_tables(kid: int, alpha: float, h: float, n: int = TABLE, quad: int = 40
     return gamma, line, step
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _values_kernel(kid, q, alpha, h, out):
     for i in range(q.size):
         out[i] = kernel_wf(kid, q[i], alpha, h)[0]
