@@ -229,3 +229,40 @@ def test_the_wall_inset_is_the_thin_share_of_the_deepest_point_within_reach(inse
     got = wall_inset(phi, inset)
     assert np.array_equal(got, np.minimum(inset, THIN * local))
     assert (got == inset).any() and (got[phi < 0] < inset).any()  # full in the palm, less in the finger
+
+
+def test_image_edge_pushes_back_a_particle_past_the_image_edge():
+    # a bar cut by the image's bottom edge, as a wrist is: a particle below the image, off the bar
+    mask = np.zeros((80, 60), np.uint8)
+    mask[20:, 20:40] = 1
+    from pipeline.mapper.build import plan_for_mask
+
+    for edge in (False, True):
+        plan = plan_for_mask(mask, MapperSettings(particles=300, image_edge=edge), seed=0)
+        ctrl = FieldController(plan)
+        h, w = mask.shape
+        x, y = 5.0 / plan.dx, (h + 6.0) / plan.dx  # 6 px below the image, 15 px left of the bar
+        st = ParticleState.from_positions(np.array([[x, y], [30 / plan.dx, 50 / plan.dx]]), plan.scene.rho0)
+        f = ctrl.body_force(st, 0.0)
+        if edge:
+            assert f[0, 1] < -1.0  # pushed up, back into the image
+        else:
+            assert f[0, 1] > -1e-9  # clamped at the edge: nothing pushes it up
+
+
+def test_hold_dense_holds_the_fade_while_the_colony_is_packed(hand):
+    plan = build_plan(hand, replace(FIELD, hold_dense=1.2), seed=0)
+    ctrl = FieldController(plan)
+    hold = plan.phase("hold")
+    st = _scatter(plan, plan.n)
+    packed = replace(st, rho=np.full(st.n, 1.3 * plan.scene.rho0))
+    loose = replace(st, rho=np.full(st.n, 1.05 * plan.scene.rho0))
+    t = hold.start
+    for _ in range(10):  # one time unit of a packed colony in hold: the clock stands still
+        ctrl.body_force(packed, t)
+        t += 0.1
+    assert ctrl.weights(t)[0] == 2.0 and ctrl.weights(t)[2] == FIELD.flow_damping
+    ctrl.body_force(loose, t)  # spread: the fade starts from where the hold's clock stood
+    fill, _, damping = ctrl.weights(t + 0.5)
+    plain = FieldController(build_plan(hand, FIELD, seed=0)).weights(hold.start + 0.5 + 0.1)
+    assert fill == pytest.approx(plain[0], abs=1e-9) and damping == pytest.approx(plain[2], abs=1e-9)
