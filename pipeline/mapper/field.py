@@ -29,6 +29,8 @@ contact where thumb and index meet, pulls the particles within
 
 from __future__ import annotations
 
+import math
+
 import cv2
 import numba
 import numpy as np
@@ -54,6 +56,14 @@ DRIVE_NEAR_SKELETON = 0.9
 THIN = 0.35
 #: ... the half-width being the deepest point within the inset plus this many spacings.
 THIN_REACH = 1.5
+#: While the hold's fade waits for a compressed colony (``hold_dense``), the fill drive is this many times its own.
+WAIT_FILL = 2.0
+#: ... and it pulls only toward holes at least this many cells (half spacings) in radius: a morphological opening
+#: drops the specks the colour function leaves inside a colony still flowing, so the pull crosses the palm to the
+#: side that is really empty instead of stopping at the nearest speck.
+WAIT_OPEN = 1
+#: With a wall the kernel sees (``wall_boundary``), the field wall starts this many spacings beyond it.
+BACKSTOP = 0.5
 
 _PHI, _NX, _NY, _FX, _FY, _DX, _DY, _GC, _INSET = range(9)
 _OPSI, _ONX, _ONY = range(9, 12)  # with an obstacle only (:mod:`pipeline.mapper.obstacle`)
@@ -70,6 +80,21 @@ def _control(f, u, v, inward, fill, drive, damping, out):
         push = inward * min(max(f[i, _PHI] + f[i, _INSET], 0.0), 3.0)
         out[i, 0] = -push * f[i, _NX] + fill * f[i, _FX] + drive * f[i, _DX] - damping * u[i]
         out[i, 1] = -push * f[i, _NY] + fill * f[i, _FY] + drive * f[i, _DY] - damping * v[i]
+
+
+@numba.njit(cache=True, nogil=True)
+def _continue_beyond(x, y, width, height, f, dist, nx, ny, sign):
+    """For each point past the rectangle ``[0, width] x [0, height]``: ``f[i, dist] += sign r``, ``f[i, nx:ny]`` the
+    unit direction out of it, ``r`` its distance from the rectangle (see ``FieldController._beyond_image``)."""
+    for i in range(x.size):
+        ox = x[i] - min(max(x[i], 0.0), width)
+        oy = y[i] - min(max(y[i], 0.0), height)
+        if ox == 0.0 and oy == 0.0:
+            continue
+        r = math.sqrt(ox * ox + oy * oy)
+        f[i, dist] += sign * r
+        f[i, nx] = ox / r
+        f[i, ny] = oy / r
 
 
 def _bounds(mask: np.ndarray) -> tuple[slice, slice]:
@@ -158,6 +183,18 @@ class FieldController:
         self._box = _bounds(self._inside)
         inset = wall_inset(phi, s.field_inset)
         self._want = phi < -inset  # the cells the colony should cover
+        self._wall = None
+        if s.wall_boundary is not None:
+            # the wall the kernel sees sits wall_boundary spacings inside the edge (less where thin); the field
+            # wall becomes a backstop beyond it
+            kin = wall_inset(phi, s.wall_boundary)
+            self._wall = np.ascontiguousarray(np.stack([-(phi + kin), nx, ny], axis=-1))
+            self._wall_buf = np.zeros((0, 3))
+            phases = [p for p in plan.schedule if p.name == s.wall_from or (s.wall_from == "extend" and p.name == "converge")]
+            self._wall_start = phases[0].start if phases else 0.0
+            self._backstop = kin - BACKSTOP  # the field wall's inset once the kernel's wall is there
+            if self._wall_start <= 0.0:
+                inset = self._backstop
         gx, gy = grid.centres_px(1.0)
         self._palm_cells = np.hypot(gx - plan.palm_center[0], gy - plan.palm_center[1]) < GATHER_PALM * plan.palm_radius
         fields = np.zeros((9,) + grid.shape)
@@ -193,6 +230,9 @@ class FieldController:
         self._calls = 0
         self._fresh = False  # _buf holds this step's samples (set by body_force, used once by attractors)
         self._phase_of_fill = None
+        self._hold_wait = 0.0  # time the hold's fade has waited for a compressed colony to spread (hold_dense)
+        self._waiting = False
+        self._last_t = None
         self.fill_updates = 0
         self.last_uncovered = -1
         self.g = s
@@ -210,13 +250,19 @@ class FieldController:
 
     # ------------------------------------------------------------------ schedule
     def weights(self, t: float) -> tuple[float, float, float]:
-        """``(fill, drive, damping)`` at time ``t``: full until hold, then fading (fill, drive) and rising (damping)."""
+        """``(fill, drive, damping)`` at time ``t``: full until hold, then fading (fill, drive) and rising (damping).
+
+        With ``hold_dense`` the hold's clock stands still while the colony is compressed (see
+        :meth:`watch_density`), so the fade waits for a colony that must still spread.
+        """
         s, p = self.g, self.plan
         hold = p.phase("hold")
         if t < hold.start:
             drive = 1.0 if p.phase_at(t) in ("branch", "extend", "converge") else 0.0
             return 1.0, drive, s.flow_damping
-        x = (t - hold.start) / max(hold.end - hold.start, 1e-9)
+        if self._waiting:
+            return WAIT_FILL, 0.0, s.flow_damping
+        x = max(0.0, t - hold.start - self._hold_wait) / max(hold.end - hold.start, 1e-9)
         fade = max(0.0, 1.0 - x / FADE)
         return fade, 0.0, s.flow_damping * (1.0 + (s.anneal - 1.0) * min(1.0, x / FADE))
 
@@ -233,6 +279,9 @@ class FieldController:
         covered = colour >= self.g.cover  # where the SPH colour function says the fluid is there
         want = self._want & self._palm_cells if self.plan.phase_at(t) == "gather" else self._want
         holes = want[rows, cols] & ~covered
+        if self._waiting and WAIT_OPEN > 0:
+            k = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * WAIT_OPEN + 1, 2 * WAIT_OPEN + 1))
+            holes = cv2.morphologyEx(holes.astype(np.uint8), cv2.MORPH_OPEN, k).astype(bool)
         dist = geodesic_distance(holes, self._inside[rows, cols], CELL)
         fx, fy = np.zeros(dist.shape), np.zeros(dist.shape)
         descent(dist, fx, fy)
@@ -249,14 +298,56 @@ class FieldController:
         return self._buf
 
     # ------------------------------------------------------------------ controller inputs
+    def boundary(self, state: ParticleState, t: float) -> np.ndarray:
+        """The wall the kernel sees (``wall_boundary``): each particle's distance from it (spacings, positive
+        inside) and its outward unit normal, ``(n, 3)``."""
+        if self._wall is None:
+            raise ValueError("this controller's settings have no wall_boundary")
+        if self._wall_buf.shape[0] != state.n:
+            self._wall_buf = np.zeros((state.n, 3))
+        if t < self._wall_start:  # not yet: every particle out of the kernel's reach of it
+            if not self._wall_buf[0, 0] == np.inf:
+                self._wall_buf[:, 0] = np.inf
+                self._wall_buf[:, 1:] = 0.0
+            return self._wall_buf
+        sample(self._wall, state.x, state.y, CELL, self._wall_buf)
+        self._beyond_image(state, self._wall_buf, 0, 1, 2, -1.0)
+        return self._wall_buf
+
+    def _beyond_image(self, state: ParticleState, f: np.ndarray, dist: int, nx: int, ny: int, sign: float) -> None:
+        """Fields sampled past the image's edge (clamped there) continued beyond it: the distance grows by how
+        far the particle is out, along the direction out of the image (``sign`` -1: a distance inside)."""
+        h, w = self.grid.shape
+        _continue_beyond(state.x, state.y, w * CELL, h * CELL, f, dist, nx, ny, sign)
+
+    def watch_density(self, state: ParticleState, t: float) -> None:
+        """``hold_dense``: in hold, while the median density is above ``hold_dense`` times the rest density (the
+        colony is packed into less than its area, as after losing a side: it has yet to spread), the time since
+        the last call is added to the hold's wait, so the fill drive and the low damping stay on."""
+        hold = self.plan.phase("hold").start
+        self._waiting = False
+        if t >= hold:
+            a = state.active
+            self._waiting = bool(a.any() and np.median(state.rho[a]) > self.g.hold_dense * self.plan.scene.rho0)
+            if self._waiting and self._last_t is not None:
+                self._hold_wait += t - max(self._last_t, hold)
+        self._last_t = t
+
     def body_force(self, state: ParticleState, t: float) -> np.ndarray:
         s = self.g
+        if s.hold_dense is not None:
+            self.watch_density(state, t)
+        if self._wall is not None and t >= self._wall_start and self._backstop is not None:
+            self._fields[..., _INSET] = self._backstop  # the kernel's wall is up: the field wall steps back
+            self._backstop = None
         phase = self.plan.phase_at(t)
         if self._calls % s.fill_every == 0 or phase != self._phase_of_fill:
             self.update_fill(state, t)
             self._phase_of_fill = phase
         self._calls += 1
         f = self.sampled(state)
+        if s.image_edge:  # a particle past the image's edge is pushed back in
+            self._beyond_image(state, f, _PHI, _NX, _NY, 1.0)
         self._fresh = True
         return self._accelerations(state, t, f)
 

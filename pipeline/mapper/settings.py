@@ -65,10 +65,15 @@ _BOUNDS = {
     "speed_cap": (0.0, 1e4, False),
     "accel_cap": (0.0, 1e6, False),
     "min_separation": (0.0, 1.0, False),
+    "wall_boundary": (-5.0, 10.0, True),
+    "shifting": (0.0, 10.0, True),
+    "hold_dense": (1.0, 10.0, False),
 }
 
+#: The phases ``wall_from`` may name, in the schedule's order (``extend`` also stands for ``converge``).
+WALL_FROM = ("gather", "branch", "extend", "hold")
 #: Robots' limits: None (no cap) or a positive number.
-_CAPS = ("speed_cap", "accel_cap", "min_separation")
+_CAPS = ("speed_cap", "accel_cap", "min_separation", "wall_boundary", "hold_dense")
 #: Settings that count things (a whole number is required, not 10.5) ...
 _INTEGERS = ("particles", "fill_every")
 #: ... and the schedule's times (numbers, checked for order below).
@@ -131,6 +136,26 @@ class MapperSettings:
         Also switch on the scene's ``background_pressure`` term (a uniform pressure ``p_b = B`` added
         to the equation of state, which evens the colony; see :mod:`pipeline.sph.terms`) wherever
         ``pressure`` is on.
+    wall_boundary : float or None
+        Field and local controllers: a wall the SPH kernel sees (the scene's ``wall_boundary`` term),
+        this many spacings inside the mask's edge (less in thin parts, as the field wall); the
+        field wall then starts ``BACKSTOP`` spacings beyond it. None: the field wall alone.
+    wall_from : {'gather', 'branch', 'extend', 'hold'}
+        The phase from which that wall is there (``extend`` stands for ``converge`` too); before
+        it the field wall alone holds the colony, as without ``wall_boundary``.
+    hold_dense : float or None
+        Field and local controllers: while the median particle density is above this many rest
+        densities in hold, the hold's fade waits (fill on, damping low): a colony packed into less
+        than its area, as after losing a side of it, spreads before it is annealed. None: the
+        fade follows the schedule alone.
+    image_edge : bool
+        Field and local controllers: the fields sampled past the image's edge are continued
+        beyond it (the distance to the mask grows with how far out a particle is, the normal
+        points out of the image), so the wall brings back a particle that flowed out where the
+        hand is cut by the image's edge. False: clamped at the edge (there the wall may not push).
+    shifting : float
+        The scene's ``shifting`` term (particle shifting, Lind et al. 2012) with this coefficient
+        ``A``; 0 leaves it off.
     speed_cap, accel_cap : float or None
         A robot's top speed (spacings per time unit) and top acceleration: where either is
         set, the scene's ``robot_limits`` term caps every particle to it at every step
@@ -173,6 +198,11 @@ class MapperSettings:
     speed_cap: float | None = None
     accel_cap: float | None = None
     min_separation: float | None = None
+    wall_boundary: float | None = None
+    wall_from: str = "gather"
+    image_edge: bool = False
+    hold_dense: float | None = None
+    shifting: float = 0.0
 
     def __post_init__(self) -> None:
         if self.control not in controls():
@@ -180,6 +210,11 @@ class MapperSettings:
                                 f"got {self.control!r}")
         if self.kernel not in KERNELS:
             raise SettingsError(f"mapper setting 'kernel' must be one of {', '.join(KERNELS)}, got {self.kernel!r}")
+        if self.wall_from not in WALL_FROM:
+            raise SettingsError(f"mapper setting 'wall_from' must be one of {', '.join(WALL_FROM)}, "
+                                f"got {self.wall_from!r}")
+        if not isinstance(self.image_edge, bool):
+            raise SettingsError(f"mapper setting 'image_edge' must be true or false, got {self.image_edge!r}")
         if not isinstance(self.background_pressure, bool):
             raise SettingsError(f"mapper setting 'background_pressure' must be true or false, "
                                 f"got {self.background_pressure!r}")
@@ -220,7 +255,8 @@ class MapperSettings:
         and ``contact > 0``, so its ``attractors`` term is on exactly then. With
         ``background_pressure`` the term of that name joins ``pressure``; with a
         ``speed_cap`` or an ``accel_cap``, ``robot_limits`` joins, and with a ``min_separation``,
-        ``repulsive_core`` (a pair share, so before the added forces).
+        ``repulsive_core`` (a pair share, so before the added forces); with ``wall_boundary``
+        the term of that name (where ``pressure`` is on), with ``shifting > 0`` ``shifting``.
         """
         from .control import CONTROLLERS
 
@@ -231,6 +267,11 @@ class MapperSettings:
             terms = tuple(terms) + ("robot_limits",)
         if self.min_separation is not None and "repulsive_core" not in terms:
             terms = tuple(terms) + ("repulsive_core",)
+        if self.wall_boundary is not None and "pressure" in terms and "wall_boundary" not in terms \
+                and hasattr(CONTROLLERS[self.control], "boundary"):  # the targets controller pins every particle
+            terms = ("wall_boundary",) + tuple(terms)
+        if self.shifting > 0 and "shifting" not in terms:
+            terms = tuple(terms) + ("shifting",)
         return terms
 
 
