@@ -33,6 +33,30 @@ def summation_density(m, w0, index, w, count, rho):
         rho[i] = s
 
 
+@numba.njit(cache=True, nogil=True, fastmath=True)
+def pair_density(m, w0, rows, off, pj, w, rho):
+    """Eq. 4 over a pair list: each pair's ``W_ij`` once, ``m_j W_ij`` added to ``rho_i`` and ``m_i W_ij`` to ``rho_j``."""
+    for i in range(m.size):
+        rho[i] = m[i] * w0
+    for r in range(rows.size):
+        i = rows[r]
+        mi = m[i]
+        s = 0.0
+        for k in range(off[r], off[r + 1]):
+            j = pj[k]
+            s += m[j] * w[k]
+            rho[j] += mi * w[k]
+        rho[i] += s
+
+
+def density(m, w0, nl, rho):
+    """Eq. 4 (in place) over either neighbour layout: padded rows or a pair list."""
+    if hasattr(nl, "index"):
+        summation_density(m, w0, nl.index, nl.w, nl.count, rho)
+    else:
+        pair_density(m, w0, nl.rows, nl.off, nl.j, nl.w, rho)
+
+
 # The per-particle passes below are serial: each is a few operations a particle, so waking the
 # thread pool (50-100 us with a passive wait, on every call) costs more than it saves below ~10^5
 # particles. Only the passes over neighbour lists run in parallel.
@@ -147,7 +171,51 @@ def strain_rate(x, y, u, v, m, rho, nl, lx, ly, px, py, exx, exy, eyy):
     """
     with np.errstate(divide="ignore", invalid="ignore"):
         vol = m / rho
-    _strain_kernel(x, y, u, v, vol, nl.index, nl.f, nl.count, lx, ly, px, py, exx, exy, eyy)
+    if hasattr(nl, "index"):
+        _strain_kernel(x, y, u, v, vol, nl.index, nl.f, nl.count, lx, ly, px, py, exx, exy, eyy)
+    else:
+        _pair_strain_kernel(u, v, vol, nl.rows, nl.off, nl.j, nl.f, nl.dx, nl.dy, exx, exy, eyy)
+
+
+@numba.njit(cache=True, nogil=True, fastmath=True)
+def _pair_strain_kernel(u, v, vol, rows, off, pj, f, pdx, pdy, exx, exy, eyy):
+    """Eq. 8 over a pair list: a pair's share ``s`` enters ``eps_i`` as ``V_j s`` and ``eps_j`` as ``V_i s``.
+
+    Swapping ``i`` and ``j`` flips both ``v_ji`` and ``x_ij``, so the product ``v_ji grad W`` in each
+    component is the same for the two particles but for the neighbour's volume.
+    """
+    exx[:] = 0.0
+    exy[:] = 0.0
+    eyy[:] = 0.0
+    for r in range(rows.size):
+        i = rows[r]
+        ui = u[i]
+        vi = v[i]
+        voli = vol[i]
+        axx = 0.0
+        axy = 0.0
+        ayy = 0.0
+        for k in range(off[r], off[r + 1]):
+            j = pj[k]
+            gx = f[k] * pdx[k]
+            gy = f[k] * pdy[k]
+            uji = u[j] - ui
+            vji = v[j] - vi
+            sxx = 2.0 * uji * gx - vji * gy
+            sxy = vji * gx + uji * gy
+            syy = 2.0 * vji * gy - uji * gx
+            axx += vol[j] * sxx
+            axy += vol[j] * sxy
+            ayy += vol[j] * syy
+            exx[j] += voli * sxx
+            exy[j] += voli * sxy
+            eyy[j] += voli * syy
+        exx[i] += axx
+        exy[i] += axy
+        eyy[i] += ayy
+    for i in range(u.size):  # after every pair: across a periodic edge a row's j may come before it
+        exx[i] *= 2.0 / 3.0
+        eyy[i] *= 2.0 / 3.0
 
 
 # --------------------------------------------------------------------------- momentum
@@ -157,9 +225,55 @@ def strain_rate(x, y, u, v, m, rho, nl, lx, ly, px, py, exx, exy, eyy):
 PAIR_TERMS = ("pressure", "artificial_viscosity", "viscous_stress")
 
 
+@numba.njit(cache=True, nogil=True, inline="always")
+def viscous_share(mu, rhoi, rhoj, exx, exy, eyy, gx, gy):
+    """Eq. 6 viscous part per unit partner mass: ``mu (eps_i + eps_j) . grad_i W_ij / (rho_i rho_j)``."""
+    s = mu / (rhoi * rhoj)
+    return s * (exx * gx + exy * gy), s * (exy * gx + eyy * gy)
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def pair_accel(P, AV, VS, i, j, dx, dy, fij, u, v, rho, p, c, exx, exy, eyy, mu, h, alpha, beta):
+    """The acceleration of ``i`` by ``j`` per unit mass of ``j``, ``b_ij``: ``dv_i/dt += m_j b_ij``.
+
+    The sum of the switched-on pair shares (``P``, ``AV``, ``VS``: compile-time constants of the
+    caller, so a share that is off leaves no code). Every share is a factor symmetric in ``i, j``
+    times ``grad_i W_ij = F_ij x_ij``, so ``b_ji = -b_ij``: the pair list adds ``m_j b_ij`` to ``i``
+    and ``-m_i b_ij`` to ``j`` (Newton's third law). A new pair share is one more line here, and it
+    must keep that antisymmetry.
+    """
+    gx = fij * dx
+    gy = fij * dy
+    rhoi = rho[i]
+    rhoj = rho[j]
+    bx = 0.0
+    by = 0.0
+    coef = 0.0
+    if P:
+        coef += pressure_coef(p[i], p[j], rhoi, rhoj)
+    if AV:
+        vdotx = (u[i] - u[j]) * dx + (v[i] - v[j]) * dy
+        coef += artificial_viscosity(vdotx, dx * dx + dy * dy, h, rhoi, rhoj, c[i], c[j], alpha, beta)
+    if P or AV:
+        bx -= coef * gx
+        by -= coef * gy
+    if VS:
+        sx, sy = viscous_share(mu, rhoi, rhoj, exx[i] + exx[j], exy[i] + exy[j], eyy[i] + eyy[j], gx, gy)
+        bx += sx
+        by += sy
+    return bx, by
+
+
+def _pair_flags(terms: tuple[str, ...]) -> tuple[bool, bool, bool]:
+    unknown = sorted(set(terms) - set(PAIR_TERMS))
+    if unknown:
+        raise ValueError(f"no pair share for term(s) {', '.join(unknown)}; pair terms are {', '.join(PAIR_TERMS)}")
+    return "pressure" in terms, "artificial_viscosity" in terms, "viscous_stress" in terms
+
+
 @lru_cache(maxsize=None)
 def force_pass(terms: tuple[str, ...], px: bool, py: bool):
-    """Compile Eq. 6 with only the pair shares of ``terms``.
+    """Compile Eq. 6 with only the pair shares of ``terms``, over the padded neighbour rows.
 
     Parameters
     ----------
@@ -176,10 +290,7 @@ def force_pass(terms: tuple[str, ...], px: bool, py: bool):
         ``params = (mu, h, alpha_pi, beta_pi, lx, ly)``; it overwrites ``ax, ay``
         with the internal (particle-particle) acceleration.
     """
-    unknown = sorted(set(terms) - set(PAIR_TERMS))
-    if unknown:
-        raise ValueError(f"no pair share for term(s) {', '.join(unknown)}; pair terms are {', '.join(PAIR_TERMS)}")
-    P, AV, VS = "pressure" in terms, "artificial_viscosity" in terms, "viscous_stress" in terms
+    P, AV, VS = _pair_flags(terms)
     PX, PY = px, py
 
     @numba.njit(cache=True, nogil=True, parallel=True, fastmath=True)
@@ -190,31 +301,55 @@ def force_pass(terms: tuple[str, ...], px: bool, py: bool):
         for i in numba.prange(x.size):
             axi = 0.0
             ayi = 0.0
-            rhoi = rho[i]
             for k in range(count[i]):
                 j = index[i, k]
                 dx = min_image(x[i] - x[j], lx, PX)
                 dy = min_image(y[i] - y[j], ly, PY)
-                gx = f[i, k] * dx
-                gy = f[i, k] * dy
-                coef = 0.0
-                if P:
-                    coef += pressure_coef(p[i], p[j], rhoi, rho[j])
-                if AV:
-                    vdotx = (u[i] - u[j]) * dx + (v[i] - v[j]) * dy
-                    coef += artificial_viscosity(vdotx, dx * dx + dy * dy, h, rhoi, rho[j], c[i], c[j], alpha, beta)
-                if P or AV:
-                    axi -= m[j] * coef * gx
-                    ayi -= m[j] * coef * gy
-                if VS:
-                    s = m[j] * mu / (rhoi * rho[j])
-                    sxx = exx[i] + exx[j]
-                    sxy = exy[i] + exy[j]
-                    syy = eyy[i] + eyy[j]
-                    axi += s * (sxx * gx + sxy * gy)
-                    ayi += s * (sxy * gx + syy * gy)
+                bx, by = pair_accel(P, AV, VS, i, j, dx, dy, f[i, k], u, v, rho, p, c, exx, exy, eyy,
+                                    mu, h, alpha, beta)
+                axi += m[j] * bx
+                ayi += m[j] * by
             ax[i] = axi
             ay[i] = ayi
+
+    return forces
+
+
+@lru_cache(maxsize=None)
+def pair_force_pass(terms: tuple[str, ...]):
+    """Compile Eq. 6 with only the pair shares of ``terms``, over a :class:`~pipeline.sph.pairs.PairList`.
+
+    Each pair's :func:`pair_accel` once, added to both particles. Returns
+    ``forces(kin, fields, params, pairs, ax, ay)`` with ``kin = (u, v, m, rho)``,
+    ``fields`` as :func:`force_pass`'s, ``params = (mu, h, alpha_pi, beta_pi)`` and
+    ``pairs = (rows, off, j, f, dx, dy)`` of a :class:`~pipeline.sph.pairs.PairList` (the
+    separations are the list's); it overwrites ``ax, ay``.
+    """
+    P, AV, VS = _pair_flags(terms)
+
+    @numba.njit(cache=True, nogil=True, fastmath=True)
+    def forces(kin, fields, params, pairs, ax, ay):
+        u, v, m, rho = kin
+        p, c, exx, exy, eyy = fields
+        mu, h, alpha, beta = params
+        rows, off, pj, f, pdx, pdy = pairs
+        ax[:] = 0.0
+        ay[:] = 0.0
+        for r in range(rows.size):
+            i = rows[r]
+            mi = m[i]
+            axi = 0.0
+            ayi = 0.0
+            for k in range(off[r], off[r + 1]):
+                j = pj[k]
+                bx, by = pair_accel(P, AV, VS, i, j, pdx[k], pdy[k], f[k], u, v, rho, p, c, exx, exy, eyy,
+                                    mu, h, alpha, beta)
+                axi += m[j] * bx
+                ayi += m[j] * by
+                ax[j] -= mi * bx
+                ay[j] -= mi * by
+            ax[i] += axi
+            ay[i] += ayi
 
     return forces
 
@@ -276,6 +411,40 @@ def wall_velocity(u, v, mobile, index, w, count, ug, vg):
         else:
             ug[i] = u[i]
             vg[i] = v[i]
+
+
+@numba.njit(cache=True, nogil=True)
+def pair_wall_velocity(u, v, mobile, rows, off, pj, w, ug, vg):
+    """:func:`wall_velocity` over a pair list: a pair adds the mobile one's velocity to a kinematic one's average."""
+    sw = np.zeros(u.size)
+    su = np.zeros(u.size)
+    sv = np.zeros(u.size)
+    for r in range(rows.size):
+        for k in range(off[r], off[r + 1]):
+            i = rows[r]
+            j = pj[k]
+            if mobile[i] == mobile[j]:
+                continue
+            if mobile[i]:  # i is the kinematic one
+                i, j = j, i
+            sw[i] += w[k]
+            su[i] += w[k] * u[j]
+            sv[i] += w[k] * v[j]
+    for i in range(u.size):
+        if mobile[i] or not sw[i] > 0.0:
+            ug[i] = u[i]
+            vg[i] = v[i]
+        else:
+            ug[i] = 2.0 * u[i] - su[i] / sw[i]
+            vg[i] = 2.0 * v[i] - sv[i] / sw[i]
+
+
+def no_slip_velocity(u, v, mobile, nl, ug, vg):
+    """:func:`wall_velocity` (in place) over either neighbour layout: padded rows or a pair list."""
+    if hasattr(nl, "index"):
+        wall_velocity(u, v, mobile, nl.index, nl.w, nl.count, ug, vg)
+    else:
+        pair_wall_velocity(u, v, mobile, nl.rows, nl.off, nl.j, nl.w, ug, vg)
 
 
 @numba.njit(cache=True, nogil=True)

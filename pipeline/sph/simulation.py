@@ -27,6 +27,7 @@ from .integrator import apply_boundaries, drift, extremes, kick, stable_dt
 from .kernels import gradient_scale, kernel_alpha, kernel_id, kernel_wf
 from .neighbours import NeighbourSearch
 from .order import CellOrder
+from .pairs import PairSearch
 from .scene import Scene
 from .state import AttractorInput, Attractors, BodyForce, ParticleState
 from .terms import REGISTRY
@@ -115,6 +116,12 @@ class Simulation:
         pair = tuple(t.name for t in self.terms if t.pair)
         self._forces = eq.force_pass(pair, *self.periodic) if pair else None
         self._params = (s.mu, s.h, s.alpha_pi, s.beta_pi, *self.lengths)
+        #: the search of a step on one thread: each pair once (:mod:`.pairs`); None where it cannot serve
+        self.pair_search = None
+        if s.skin == 0 and PairSearch.usable(self.search.grid, self.periodic):
+            self.pair_search = PairSearch(self._kid, s.h, self._alpha, s.box, self.periodic,
+                                          gradient_scale(s.kernel, s.renormalise_kernel))
+        self._pair_forces = eq.pair_force_pass(pair) if pair else None
         n = self._st.n
         self.sort_every = int(SORT_EVERY if n >= SORT_ABOVE else 0) if sort_every is None else int(sort_every)
         self.order = CellOrder(self.search.grid)
@@ -197,9 +204,13 @@ class Simulation:
         """Density, then each switched-on term: its per-particle pass, the pair loop, the added forces."""
         st = self._st
         self.order.changed()  # densities, pressures, ... change: the public copy is refreshed when next read
-        nl = self.search.build(st.x, st.y, st.active)
+        # on one thread the passes walk each pair once; on several, each particle's padded row
+        if self.pair_search is not None and numba.get_num_threads() == 1:
+            nl = self.pair_search.build(st.x, st.y, st.active)
+        else:
+            nl = self.search.build(st.x, st.y, st.active)
         self.neighbours_mean = nl.mean
-        eq.summation_density(st.m, self._w0, nl.index, nl.w, nl.count, st.rho)
+        eq.density(st.m, self._w0, nl, st.rho)
         self.pair_velocity = (st.u, st.v)  # a term's pass may replace it (no-slip walls)
         self._stepping = True
         try:
@@ -217,8 +228,13 @@ class Simulation:
                 term.prepare(self, nl)
         if self._forces is not None:
             u, v = self.pair_velocity
-            self._forces((st.x, st.y, u, v, st.m, st.rho), (st.p, self.c, self.exx, self.exy, self.eyy),
-                         self._params, nl.index, nl.f, nl.count, self.ax, self.ay)
+            fields = (st.p, self.c, self.exx, self.exy, self.eyy)
+            if hasattr(nl, "index"):
+                self._forces((st.x, st.y, u, v, st.m, st.rho), fields, self._params, nl.index, nl.f, nl.count,
+                             self.ax, self.ay)
+            else:
+                self._pair_forces((u, v, st.m, st.rho), fields, self._params[:4],
+                                  (nl.rows, nl.off, nl.j, nl.f, nl.dx, nl.dy), self.ax, self.ay)
         else:
             self.ax.fill(0.0)
             self.ay.fill(0.0)

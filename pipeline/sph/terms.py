@@ -224,7 +224,7 @@ def _strain_rate(sim: TermSimulation, nl: NeighbourList) -> None:
     u, v = st.u, st.v
     if not st.mobile.all():  # walls: no-slip velocities for the viscous sums
         u, v = np.empty_like(st.u), np.empty_like(st.v)
-        eq.wall_velocity(st.u, st.v, st.mobile, nl.index, nl.w, nl.count, u, v)
+        eq.no_slip_velocity(st.u, st.v, st.mobile, nl, u, v)
         sim.pair_velocity = (u, v)
     eq.strain_rate(st.x, st.y, u, v, st.m, st.rho, nl, sim.lengths[0], sim.lengths[1], *sim.periodic,
                    sim.exx, sim.exy, sim.eyy)

@@ -1,0 +1,202 @@
+"""Neighbour search into a flat pair list, each pair once (``i`` and ``j`` in either order, never both).
+
+The padded :class:`~pipeline.sph.neighbours.NeighbourList` lists every pair twice, once in each
+particle's row, so every pass evaluates each pair twice. Every pair term of the scheme is symmetric
+(a kernel sum) or antisymmetric (a force, by Newton's third law): the share of a pair computed once
+can be added to both particles. This search emits each pair once, with the kernel value ``W_ij``,
+``F_ij = W'(r_ij)/r_ij`` and the separation ``x_ij = x_i - x_j`` (minimum image), and the passes of
+:mod:`.equations` named ``pair_*`` walk it.
+
+The cells are those of the padded search (side >= 2h, a counting sort). A particle scans half the
+3 x 3 stencil: the rest of its own cell and the cell to its right (one contiguous run of slots in cell
+order), and the three cells of the row above (another run). Each of the other four neighbouring cells
+sees this cell in its own half, so each pair of cells, and each pair of particles, is met once. A
+periodic axis needs at least three cells, as for the full stencil (two would meet one cell twice).
+
+Pairs are emitted cell by cell, in the cells' memory order, so a pass walking the list touches the
+particles of a few neighbouring cells at a time. Adding into particle ``j`` as well as ``i`` means
+the passes write to two particles a pair: that serialises them (two pairs may share a particle), so
+these passes run on one thread; the padded list stays the layout of a step on several threads.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numba
+import numpy as np
+
+from ..errors import NeighbourOverflow
+from .kernels import SUPPORT, kernel_wf_r2
+from . import neighbours
+from .neighbours import Grid, bin_particles, wrap_cell
+
+
+@dataclass
+class PairList:
+    """Each neighbouring pair once, in rows: a half neighbour list in compressed-row form.
+
+    Row ``r`` is particle ``rows[r]`` (the active particles in cell order); its pairs are the entries
+    ``off[r]:off[r + 1]``, each with the other particle ``j``, ``w = W_ij``, ``f = F_ij = W'(r_ij)/r_ij``
+    and ``dx, dy = x_i - x_j`` (the minimum image on a periodic axis), so ``grad_i W_ij = F_ij (dx, dy)``.
+    A pair sits in the row of the particle met first in cell order (but across a periodic edge,
+    where the cell to the right or above is the first of its row or column). ``n`` is the number of pairs, ``particles`` the number of particles
+    (active or not) the list is of.
+    """
+
+    rows: np.ndarray  # (active,) int64
+    off: np.ndarray  # (active + 1,) int64
+    j: np.ndarray  # (capacity,) int32
+    w: np.ndarray  # (capacity,) float64
+    f: np.ndarray  # (capacity,) float64
+    dx: np.ndarray  # (capacity,) float64
+    dy: np.ndarray  # (capacity,) float64
+    n: int
+    particles: int
+
+    @property
+    def mean(self) -> float:
+        """Mean number of neighbours per particle (self excluded), as :attr:`NeighbourList.mean`."""
+        return 2.0 * self.n / self.particles if self.particles else 0.0
+
+    def pairs(self) -> tuple[np.ndarray, np.ndarray]:
+        """The pairs as two index arrays ``(i, j)`` (for tests and inspection)."""
+        counts = np.diff(self.off)
+        return np.repeat(self.rows, counts).astype(np.int64), self.j[:self.n].astype(np.int64)
+
+
+@numba.njit(cache=True, nogil=True, inline="always", fastmath=True)
+def _emit(xi, yi, sx, sy, s0, s1, xs, ys, order, r2max, pj, pdx, pdy, pr2, c):
+    """Append particle ``i``'s pairs with sorted slots ``s0:s1`` (``r^2`` into ``pr2``); returns the new count.
+
+    Branch-free, as the padded search's scan: every candidate is written to the next free entry
+    and the count moves on only for a neighbour, so the next candidate overwrites a miss. Past the
+    capacity nothing is written but the count goes on, so the caller learns the size needed.
+    """
+    cap = pj.size
+    for s in range(s0, s1):
+        dx = xi - xs[s] + sx
+        dy = yi - ys[s] + sy
+        r2 = dx * dx + dy * dy
+        if c < cap:
+            pj[c] = order[s]
+            pdx[c] = dx
+            pdy[c] = dy
+            pr2[c] = r2
+        c += r2 < r2max
+    return c
+
+
+@lru_cache(maxsize=None)
+def _pair_search_pass(kid: int, px: bool, py: bool):
+    """Compile the half-stencil pair search for one kernel and periodicity (constants)."""
+    KID, PX, PY = kid, px, py
+
+    @numba.njit(cache=True, nogil=True, fastmath=True)
+    def search(xs, ys, h, alpha, gscale, start, order, nx, ny, lx, ly, off, pj, pdx, pdy, pw, pf):
+        r2max = (SUPPORT * h) ** 2
+        c = 0
+        for iy in range(ny):
+            # the row above (periodic shift of the whole row: no per-pair wrapping)
+            jy = iy + 1
+            sy = 0.0
+            up = True
+            if PY:
+                jy, sy = wrap_cell(jy, ny, ly)
+            elif jy >= ny:
+                up = False
+            for ix in range(nx):
+                cell = iy * nx + ix
+                wraps = PX and (ix == 0 or ix == nx - 1)
+                for p in range(start[cell], start[cell + 1]):
+                    off[p] = c
+                    xi = xs[p]
+                    yi = ys[p]
+                    # this row: the particles after p in its own cell, then the cell to the right
+                    if PX and ix == nx - 1:
+                        c = _emit(xi, yi, 0.0, 0.0, p + 1, start[cell + 1], xs, ys, order, r2max,
+                                  pj, pdx, pdy, pw, c)
+                        jx, sx = wrap_cell(ix + 1, nx, lx)
+                        right = iy * nx + jx
+                        c = _emit(xi, yi, sx, 0.0, start[right], start[right + 1], xs, ys, order, r2max,
+                                  pj, pdx, pdy, pw, c)
+                    else:  # contiguous in cell order (no cell to the right at an open edge)
+                        c = _emit(xi, yi, 0.0, 0.0, p + 1, start[iy * nx + min(ix + 1, nx - 1) + 1], xs, ys,
+                                  order, r2max, pj, pdx, pdy, pw, c)
+                    if not up:
+                        continue
+                    row = jy * nx
+                    if wraps:  # the row above wraps: its three cells one by one, each with its shift
+                        for d in range(-1, 2):
+                            jx, sx = wrap_cell(ix + d, nx, lx)
+                            c = _emit(xi, yi, sx, sy, start[row + jx], start[row + jx + 1], xs, ys, order,
+                                      r2max, pj, pdx, pdy, pw, c)
+                    else:
+                        c = _emit(xi, yi, 0.0, sy, start[row + max(ix - 1, 0)],
+                                  start[row + min(ix + 1, nx - 1) + 1], xs, ys, order, r2max,
+                                  pj, pdx, pdy, pw, c)
+        off[order.size] = c
+        # the kernel of each pair once, over the list (a loop without branches: vectorised)
+        inv_h = 1.0 / h
+        for k in range(min(c, pj.size)):
+            w, f = kernel_wf_r2(KID, pw[k], inv_h, alpha, h, gscale)
+            pw[k] = w
+            pf[k] = f
+        return c
+
+    return search
+
+
+class PairSearch:
+    """Reusable half-stencil search for one scene geometry: :meth:`build` returns a :class:`PairList`.
+
+    Parameters are those of :class:`~pipeline.sph.neighbours.NeighbourSearch` without a skin. The
+    list grows (and is kept) when a step has more pairs than it holds.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> x, y = np.meshgrid(np.arange(10.0), np.arange(10.0))
+    >>> pairs = PairSearch(0, 1.0, 1 / np.pi, (0, 10, 0, 10)).build(x.ravel(), y.ravel(), np.ones(100, bool))
+    >>> pairs.n   # lattice points closer than 2h: 9 x 10 across, 9 x 10 up, 2 x 81 diagonal, 2 x 80 knight's, 2 x 8 x 9 ... each once
+    1218
+    """
+
+    def __init__(self, kid: int, h: float, alpha: float, box, periodic=(False, False), gscale: float = 1.0):
+        self.h, self.alpha, self.gscale = float(h), float(alpha), float(gscale)
+        self.periodic = (bool(periodic[0]), bool(periodic[1]))
+        self.grid = Grid.for_box(box, h, periodic)
+        self.lx, self.ly = box[1] - box[0], box[3] - box[2]
+        self._search = _pair_search_pass(kid, *self.periodic)
+        self._capacity = 0
+        self._arrays: tuple[np.ndarray, ...] | None = None
+
+    @staticmethod
+    def usable(grid: Grid, periodic) -> bool:
+        """Whether the half stencil meets each pair once: a periodic axis needs three cells."""
+        return not any(p and n < 3 for p, n in zip(periodic, (grid.nx, grid.ny)))
+
+    def build(self, x: np.ndarray, y: np.ndarray, active: np.ndarray) -> PairList:
+        """The pairs of active particles at positions ``x, y`` closer than ``2h``."""
+        g = self.grid
+        start, order, _ = bin_particles(x, y, active, g.xmin, g.ymin, g.cx, g.cy, g.nx, g.ny)
+        xs, ys = x[order], y[order]
+        n = x.size
+        cap = self._capacity or max(16 * n, 64)
+        off = np.empty(order.size + 1, np.int64)
+        while True:
+            if self._arrays is None or self._arrays[0].size != cap:
+                self._arrays = (np.empty(cap, np.int32), np.empty(cap), np.empty(cap), np.empty(cap), np.empty(cap))
+            pj, pw, pf, pdx, pdy = self._arrays
+            found = self._search(xs, ys, self.h, self.alpha, self.gscale, start, order, g.nx, g.ny, self.lx, self.ly,
+                                 off, pj, pdx, pdy, pw, pf)
+            if found <= cap:
+                self._capacity = cap
+                return PairList(order, off, pj, pw, pf, pdx, pdy, int(found), n)
+            cap = found + found // 4
+            if 2 * cap > neighbours.MAX_ENTRIES:  # the padded rows' limit, counted as both particles' entries
+                raise NeighbourOverflow(
+                    f"particles collapsed: {found:,} pairs within {SUPPORT * self.h:.3g} would need "
+                    f"{2 * cap:,} entries (limit {neighbours.MAX_ENTRIES:,}); raise pressure stiffness, lower forces "
+                    "or reduce h")
