@@ -8,7 +8,7 @@ Imitates every photo of FOLDER (after one warm-up imitation) with timers wrapped
 of a step, and prints per checkout the median over the photos of each part's milliseconds per
 step and its share of the simulation (``simulate`` of ``imitate``'s timings):
 
-* *search*: the neighbour search (binning, the cell scan, the kernel rows);
+* *search*: the neighbour search (binning, the cell scan, the kernel rows or the pair list);
 * *density*: the summation density;
 * *pair forces*: the compiled pair loop and every other term's pass (equation of state, sound
   speed, the attractors' and the body force's additions excluded);
@@ -61,6 +61,12 @@ def timed(owner, name, key):
     setattr(owner, name, wrapper)
 
 timed(neighbours.NeighbourSearch, "build", "search")
+try:  # a checkout whose step on one thread walks a pair list (pipeline/sph/pairs.py)
+    from pipeline.sph import pairs
+    timed(pairs.PairSearch, "build", "search")
+    timed(simulation.eq, "pair_density", "density")
+except ImportError:
+    pass
 timed(simulation.eq, "summation_density", "density")
 timed(simulation.Simulation, "_terms_and_forces", "terms")
 timed(simulation.Simulation, "body_force_now", "body")

@@ -80,16 +80,19 @@ def bench_sph(particles: int = 40_000, steps: int = 20, threads: int | None = No
     threads = sim.threads
     sim.step()
     setup_s = time.perf_counter() - t0
-    build = sim.search.build
     search_s = [0.0]
 
-    def timed_build(*args):  # the neighbour search's share of the timed steps
-        t = time.perf_counter()
-        out = build(*args)
-        search_s[0] += time.perf_counter() - t
-        return out
+    def timed(build):  # the neighbour search's share of the timed steps
+        def timed_build(*args):
+            t = time.perf_counter()
+            out = build(*args)
+            search_s[0] += time.perf_counter() - t
+            return out
+        return timed_build
 
-    sim.search.build = timed_build
+    for search in (sim.search, sim.pair_search):  # padded rows on several threads, the pair list on one
+        if search is not None:
+            search.build = timed(search.build)
     rebuilds = sim.search.rebuilds
     times = []
     for _ in range(steps):

@@ -89,57 +89,60 @@ def _emit(xi, yi, sx, sy, s0, s1, xs, ys, order, r2max, pj, pdx, pdy, pr2, c):
 
 
 @lru_cache(maxsize=None)
-def _pair_search_pass(kid: int, px: bool, py: bool):
+def _pair_search_pass(kid: int, px: bool, py: bool, kernel: bool = True):
     """Compile the half-stencil pair search for one kernel and periodicity (constants)."""
-    KID, PX, PY = kid, px, py
+    KID, PX, PY, KERNEL = kid, px, py, kernel
 
     @numba.njit(cache=True, nogil=True, fastmath=True)
     def search(xs, ys, h, alpha, gscale, start, order, nx, ny, lx, ly, off, pj, pdx, pdy, pw, pf):
         r2max = (SUPPORT * h) ** 2
         c = 0
+        # a cell's other cells as runs of slots, each with the shift of a periodic image
+        s0 = np.empty(4, np.int64)
+        s1 = np.empty(4, np.int64)
+        shx = np.zeros(4)
+        shy = np.zeros(4)
         for iy in range(ny):
-            # the row above (periodic shift of the whole row: no per-pair wrapping)
-            jy = iy + 1
+            jy = iy + 1  # the row above (periodic shift of the whole row: no per-pair wrapping)
             sy = 0.0
             up = True
             if PY:
                 jy, sy = wrap_cell(jy, ny, ly)
             elif jy >= ny:
                 up = False
+            row = jy * nx
             for ix in range(nx):
                 cell = iy * nx + ix
-                wraps = PX and (ix == 0 or ix == nx - 1)
+                runs = 0
+                if PX and ix == nx - 1:  # the cell to the right is the first of the row, a box away
+                    jx, sx = wrap_cell(ix + 1, nx, lx)
+                    s0[0], s1[0], shx[0], shy[0] = start[iy * nx + jx], start[iy * nx + jx + 1], sx, 0.0
+                    runs = 1
+                    own_end = start[cell + 1]
+                else:  # its own cell and the one to the right are contiguous (none at an open edge)
+                    own_end = start[iy * nx + min(ix + 1, nx - 1) + 1]
+                if up:
+                    if PX and (ix == 0 or ix == nx - 1):  # the row above wraps: its three cells one by one
+                        for d in range(-1, 2):
+                            jx, sx = wrap_cell(ix + d, nx, lx)
+                            s0[runs], s1[runs], shx[runs], shy[runs] = start[row + jx], start[row + jx + 1], sx, sy
+                            runs += 1
+                    else:
+                        s0[runs], s1[runs] = start[row + max(ix - 1, 0)], start[row + min(ix + 1, nx - 1) + 1]
+                        shx[runs], shy[runs] = 0.0, sy
+                        runs += 1
                 for p in range(start[cell], start[cell + 1]):
                     off[p] = c
                     xi = xs[p]
                     yi = ys[p]
-                    # this row: the particles after p in its own cell, then the cell to the right
-                    if PX and ix == nx - 1:
-                        c = _emit(xi, yi, 0.0, 0.0, p + 1, start[cell + 1], xs, ys, order, r2max,
-                                  pj, pdx, pdy, pw, c)
-                        jx, sx = wrap_cell(ix + 1, nx, lx)
-                        right = iy * nx + jx
-                        c = _emit(xi, yi, sx, 0.0, start[right], start[right + 1], xs, ys, order, r2max,
-                                  pj, pdx, pdy, pw, c)
-                    else:  # contiguous in cell order (no cell to the right at an open edge)
-                        c = _emit(xi, yi, 0.0, 0.0, p + 1, start[iy * nx + min(ix + 1, nx - 1) + 1], xs, ys,
-                                  order, r2max, pj, pdx, pdy, pw, c)
-                    if not up:
-                        continue
-                    row = jy * nx
-                    if wraps:  # the row above wraps: its three cells one by one, each with its shift
-                        for d in range(-1, 2):
-                            jx, sx = wrap_cell(ix + d, nx, lx)
-                            c = _emit(xi, yi, sx, sy, start[row + jx], start[row + jx + 1], xs, ys, order,
-                                      r2max, pj, pdx, pdy, pw, c)
-                    else:
-                        c = _emit(xi, yi, 0.0, sy, start[row + max(ix - 1, 0)],
-                                  start[row + min(ix + 1, nx - 1) + 1], xs, ys, order, r2max,
-                                  pj, pdx, pdy, pw, c)
+                    # the particles after p in its own cell (and the cell to the right), then the other runs
+                    c = _emit(xi, yi, 0.0, 0.0, p + 1, own_end, xs, ys, order, r2max, pj, pdx, pdy, pw, c)
+                    for q in range(runs):
+                        c = _emit(xi, yi, shx[q], shy[q], s0[q], s1[q], xs, ys, order, r2max, pj, pdx, pdy, pw, c)
         off[order.size] = c
         # the kernel of each pair once, over the list (a loop without branches: vectorised)
         inv_h = 1.0 / h
-        for k in range(min(c, pj.size)):
+        for k in range(min(c, pj.size) if KERNEL else 0):
             w, f = kernel_wf_r2(KID, pw[k], inv_h, alpha, h, gscale)
             pw[k] = w
             pf[k] = f
