@@ -11,7 +11,8 @@ The cells are those of the padded search (side >= 2h, a counting sort). A partic
 3 x 3 stencil: the rest of its own cell and the cell to its right (one contiguous run of slots in cell
 order), and the three cells of the row above (another run). Each of the other four neighbouring cells
 sees this cell in its own half, so each pair of cells, and each pair of particles, is met once. A
-periodic axis needs at least three cells, as for the full stencil (two would meet one cell twice).
+periodic axis has at least three cells (a :class:`~pipeline.sph.scene.Scene` asks for 6h), as for
+the full stencil: with two, one cell would be met twice.
 
 Pairs are emitted cell by cell, in the cells' memory order, so a pass walking the list touches the
 particles of a few neighbouring cells at a time. Adding into particle ``j`` as well as ``i`` means
@@ -162,8 +163,10 @@ class PairSearch:
     >>> import numpy as np
     >>> x, y = np.meshgrid(np.arange(10.0), np.arange(10.0))
     >>> pairs = PairSearch(0, 1.0, 1 / np.pi, (0, 10, 0, 10)).build(x.ravel(), y.ravel(), np.ones(100, bool))
-    >>> pairs.n   # lattice points closer than 2h: 9 x 10 across, 9 x 10 up, 2 x 81 diagonal, 2 x 80 knight's, 2 x 8 x 9 ... each once
-    1218
+    >>> pairs.n   # closer than 2h: 90 pairs across, 90 up and 2 x 81 diagonal, each once
+    342
+    >>> pairs.mean   # neighbours a particle, as NeighbourList.mean counts them
+    6.84
     """
 
     def __init__(self, kid: int, h: float, alpha: float, box, periodic=(False, False), gscale: float = 1.0):
@@ -174,11 +177,6 @@ class PairSearch:
         self._search = _pair_search_pass(kid, *self.periodic)
         self._capacity = 0
         self._arrays: tuple[np.ndarray, ...] | None = None
-
-    @staticmethod
-    def usable(grid: Grid, periodic) -> bool:
-        """Whether the half stencil meets each pair once: a periodic axis needs three cells."""
-        return not any(p and n < 3 for p, n in zip(periodic, (grid.nx, grid.ny)))
 
     def build(self, x: np.ndarray, y: np.ndarray, active: np.ndarray) -> PairList:
         """The pairs of active particles at positions ``x, y`` closer than ``2h``."""

@@ -118,7 +118,7 @@ class Simulation:
         self._params = (s.mu, s.h, s.alpha_pi, s.beta_pi, *self.lengths)
         #: the search of a step on one thread: each pair once (:mod:`.pairs`); None where it cannot serve
         self.pair_search = None
-        if s.skin == 0 and PairSearch.usable(self.search.grid, self.periodic):
+        if s.skin == 0:  # with a skin, the kept candidates are padded rows
             self.pair_search = PairSearch(self._kid, s.h, self._alpha, s.box, self.periodic,
                                           gradient_scale(s.kernel, s.renormalise_kernel))
         self._pair_forces = eq.pair_force_pass(pair) if pair else None

@@ -1,0 +1,133 @@
+"""The pair list holds each brute-force pair once, and every pass over it equals the pass over the padded rows."""
+
+import numpy as np
+import pytest
+
+from pipeline.sph import ParticleState, Scene, Simulation, lattice
+from pipeline.sph import equations as eq
+from pipeline.sph.kernels import SUPPORT, gradient_scale, kernel_alpha, kernel_id, kernel_wf
+from pipeline.sph.neighbours import NeighbourSearch
+from pipeline.sph.pairs import PairSearch
+
+BOX = (0.0, 12.0, 0.0, 12.0)
+PERIODIC = [(False, False), (True, True), (True, False), (False, True)]
+
+
+def _colony(seed, n=400):
+    """Random particles with 30 coincident ones, 10 in a corner cell (beside the periodic images), 10 % inactive."""
+    rng = np.random.default_rng(seed)
+    x, y = rng.uniform(0, 12, n), rng.uniform(0, 12, n)
+    x[:30], y[:30] = 4.0, 4.0
+    x[30:40], y[30:40] = 0.01, 11.99
+    return x, y, rng.random(n) > 0.1, rng
+
+
+def _searches(h, periodic, kernel="gaussian"):
+    kid, a, g = kernel_id(kernel), kernel_alpha(kernel, h), gradient_scale(kernel)
+    return NeighbourSearch(kid, h, a, BOX, periodic, g), PairSearch(kid, h, a, BOX, periodic, g), (kid, a, g)
+
+
+@pytest.mark.parametrize("periodic", PERIODIC)
+@pytest.mark.parametrize("h, kernel", [(0.3, "gaussian"), (1.0, "wendland_c2"), (2.0, "gaussian")])
+def test_each_brute_force_pair_once_with_its_kernel_and_separation(periodic, h, kernel):
+    x, y, active, _ = _colony(int(10 * h) + 7 * periodic[0] + 3 * periodic[1])
+    _, search, (kid, a, g) = _searches(h, periodic, kernel)
+    pl = search.build(x, y, active)
+    dx = x[:, None] - x[None, :]
+    dy = y[:, None] - y[None, :]
+    if periodic[0]:
+        dx -= 12.0 * np.round(dx / 12.0)
+    if periodic[1]:
+        dy -= 12.0 * np.round(dy / 12.0)
+    near = (dx * dx + dy * dy < (SUPPORT * h) ** 2) & active[:, None] & active[None, :]
+    want = {(i, j) for i, j in zip(*np.nonzero(np.triu(near, 1)))}
+    i, j = pl.pairs()
+    got = [(min(p, q), max(p, q)) for p, q in zip(i.tolist(), j.tolist())]
+    assert len(got) == len(set(got)) == pl.n  # each pair once
+    assert set(got) == want
+    assert sum(1 for p, q in got if p < 30 and q < 30) == active[:30].sum() * (active[:30].sum() - 1) // 2  # coincident
+    np.testing.assert_allclose(pl.dx[:pl.n], dx[i, j], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(pl.dy[:pl.n], dy[i, j], rtol=0, atol=1e-12)
+    wf = np.array([kernel_wf(kid, r / h, a, h, g) for r in np.hypot(dx[i, j], dy[i, j])])
+    np.testing.assert_allclose(pl.w[:pl.n], wf[:, 0], rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(pl.f[:pl.n], wf[:, 1], rtol=1e-12, atol=1e-15)
+    assert pl.mean == pytest.approx(2 * len(want) / x.size)
+
+
+def test_a_crowd_beyond_the_first_capacity_grows_the_list():
+    x, y = np.random.default_rng(3).uniform(5.0, 5.5, (2, 300))  # 300 in one cell: 44 850 pairs > 16 per particle
+    pl = _searches(1.0, (False, False))[1].build(x, y, np.ones(300, bool))
+    assert pl.n == 300 * 299 // 2
+
+
+@pytest.mark.parametrize("periodic", PERIODIC)
+def test_every_pass_over_the_pair_list_equals_the_padded_pass(periodic):
+    """Density, no-slip wall velocity, strain rate and Eq. 6 with every pair share, walls among the particles."""
+    h = 1.0
+    x, y, active, rng = _colony(11 + 2 * periodic[0] + periodic[1])
+    n = x.size
+    padded, pairs, (kid, a, _) = _searches(h, periodic)
+    nl, pl = padded.build(x, y, active), pairs.build(x, y, active)
+    m = rng.uniform(0.5, 1.5, n)
+    w0 = kernel_wf(kid, 0.0, a, h)[0]
+    rho = [np.empty(n), np.empty(n)]
+    for lists, r in zip((nl, pl), rho):
+        eq.density(m, w0, lists, r)
+    np.testing.assert_allclose(rho[1], rho[0], rtol=1e-13)
+    rho = rho[0]
+    u, v = rng.normal(size=n), rng.normal(size=n)
+    mobile = rng.random(n) > 0.2  # a fifth kinematic: walls
+    p, c = rng.uniform(0, 2, n), rng.uniform(1, 2, n)
+    out = []
+    for lists in (nl, pl):
+        ug, vg = np.empty(n), np.empty(n)
+        eq.no_slip_velocity(u, v, mobile, lists, ug, vg)
+        strain = [np.empty(n) for _ in range(3)]
+        eq.strain_rate(x, y, ug, vg, m, rho, lists, 12.0, 12.0, *periodic, *strain)
+        ax, ay = np.empty(n), np.empty(n)
+        fields = (p, c, *strain)
+        if lists is nl:
+            eq.force_pass(eq.PAIR_TERMS, *periodic)((x, y, ug, vg, m, rho), fields, (0.1, h, 0.5, 1.0, 12.0, 12.0),
+                                                     nl.index, nl.f, nl.count, ax, ay)
+        else:
+            eq.pair_force_pass(eq.PAIR_TERMS)((ug, vg, m, rho), fields, (0.1, h, 0.5, 1.0),
+                                              (pl.rows, pl.off, pl.j, pl.f, pl.dx, pl.dy), ax, ay)
+        out.append((ug, vg, *strain, ax, ay))
+    assert not np.array_equal(out[0][0], u)  # the wall velocities were replaced
+    for name, want, got in zip(("ug", "vg", "exx", "exy", "eyy", "ax", "ay"), *out):
+        np.testing.assert_allclose(got, want, rtol=0, atol=1e-12 * np.abs(want).max(), err_msg=name)
+    np.testing.assert_array_equal(out[1][5][~active], 0.0)
+    # Newton's third law: the pair forces of the active particles sum to nothing
+    assert abs(np.sum(m * out[1][5])) < 1e-12 * np.abs(m * out[1][5]).sum()
+
+
+@pytest.mark.parametrize("boundary", [("wall", "wall"), ("periodic", "wall"), ("open", "periodic")])
+def test_a_run_on_the_pair_list_is_the_run_on_padded_rows(boundary):
+    """30 steps, every pair term on, kinematic wall particles and particles leaving an open edge."""
+    side = 16
+    pos = lattice((0, side, 0, side), 1.0) + np.random.default_rng(5).uniform(-0.2, 0.2, (side * side, 2))
+    scene = Scene(h=1.3, rho0=1.0, B=5.0, mu=0.1, box=(0, side, 0, side), boundary=boundary,
+                  terms=("pressure", "artificial_viscosity", "viscous_stress", "body_force"))
+    runs = []
+    for use_pairs in (True, False):
+        st = ParticleState.from_positions(pos % side, 1.0)
+        st.mobile[:side] = False  # the bottom row: a wall moving to the right
+        st.u[:side] = 0.5
+        sim = Simulation(scene, st, body_force=np.array([0.3, 0.8]), threads=1)
+        if not use_pairs:
+            sim.pair_search = None
+        sim.run(30)
+        runs.append(sim)
+    assert runs[0].pair_search is not None
+    np.testing.assert_allclose(runs[0].state.positions, runs[1].state.positions, rtol=0, atol=1e-10)
+    np.testing.assert_allclose(runs[0].state.rho, runs[1].state.rho, rtol=1e-10)
+    np.testing.assert_array_equal(runs[0].state.active, runs[1].state.active)
+    if boundary[0] == "open":
+        assert runs[0].escaped > 0  # particles left: inactive ones were in the sums' way
+
+
+def test_a_scene_with_a_skin_steps_on_padded_rows():
+    pos = lattice((0, 5, 0, 5), 1.0)
+    scene = Scene(h=1.0, terms=("pressure",), box=(0, 30, 0, 30), boundary="periodic")
+    assert Simulation(scene, ParticleState.from_positions(pos, 1.0)).pair_search is not None
+    assert Simulation(scene.replace(skin=0.3), ParticleState.from_positions(pos, 1.0)).pair_search is None
