@@ -121,18 +121,23 @@ def min_image(d, length, periodic):
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
-def pressure_coef(pi, pj, rhoi, rhoj):
-    """Eq. 6 pressure part: ``(p_i + p_j) / (rho_i rho_j)``."""
-    return (pi + pj) / (rhoi * rhoj)
+def pressure_coef(pi, pj, inv_rhoi, inv_rhoj):
+    """Eq. 6 pressure part: ``(p_i + p_j) / (rho_i rho_j)``, from the inverse densities (no division a pair)."""
+    return (pi + pj) * (inv_rhoi * inv_rhoj)
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
 def artificial_viscosity(vdotx, r2, h, rhoi, rhoj, ci, cj, alpha, beta):
-    """Eq. 7: ``Pi_ij = (-alpha c phi + beta phi**2) / rho_bar`` for approaching pairs."""
-    if vdotx >= 0.0:
-        return 0.0
-    phi = h * vdotx / (r2 + 0.01 * h * h)
-    return (-alpha * 0.5 * (ci + cj) * phi + beta * phi * phi) / (0.5 * (rhoi + rhoj))
+    """Eq. 7: ``Pi_ij = (-alpha c phi + beta phi**2) / rho_bar`` for approaching pairs, 0 for receding ones.
+
+    Here ``phi = h v_ij . x_ij / (r^2 + 0.01 h^2)`` and ``c, rho_bar`` are the pair's means. Without a
+    branch: ``phi`` is 0 for a receding pair (``v_ij . x_ij >= 0``), so ``Pi`` is (about half the pairs
+    of a moving colony recede, an even chance that a branch would mispredict). One division: with
+    ``phi = a / d``, ``Pi = a (beta a - alpha c d) / (d^2 rho_bar)``.
+    """
+    a = h * min(vdotx, 0.0)
+    d = r2 + 0.01 * h * h
+    return a * (beta * a - alpha * 0.5 * (ci + cj) * d) / (d * d * 0.5 * (rhoi + rhoj))
 
 
 @numba.njit(cache=True, nogil=True, parallel=True, fastmath=True)
@@ -226,21 +231,21 @@ PAIR_TERMS = ("pressure", "artificial_viscosity", "viscous_stress")
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
-def viscous_share(mu, rhoi, rhoj, exx, exy, eyy, gx, gy):
+def viscous_share(mu, inv_rhoi, inv_rhoj, exx, exy, eyy, gx, gy):
     """Eq. 6 viscous part per unit partner mass: ``mu (eps_i + eps_j) . grad_i W_ij / (rho_i rho_j)``."""
-    s = mu / (rhoi * rhoj)
+    s = mu * (inv_rhoi * inv_rhoj)
     return s * (exx * gx + exy * gy), s * (exy * gx + eyy * gy)
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
-def pair_accel(P, AV, VS, i, j, dx, dy, fij, u, v, rho, p, c, exx, exy, eyy, mu, h, alpha, beta):
+def pair_accel(P, AV, VS, i, j, dx, dy, fij, u, v, rho, inv_rho, p, c, exx, exy, eyy, mu, h, alpha, beta):
     """The acceleration of ``i`` by ``j`` per unit mass of ``j``, ``b_ij``: ``dv_i/dt += m_j b_ij``.
 
     The sum of the switched-on pair shares (``P``, ``AV``, ``VS``: compile-time constants of the
     caller, so a share that is off leaves no code). Every share is a factor symmetric in ``i, j``
     times ``grad_i W_ij = F_ij x_ij``, so ``b_ji = -b_ij``: the pair list adds ``m_j b_ij`` to ``i``
     and ``-m_i b_ij`` to ``j`` (Newton's third law). A new pair share is one more line here, and it
-    must keep that antisymmetry.
+    must keep that antisymmetry. ``inv_rho`` is ``1 / rho``, divided once a particle.
     """
     gx = fij * dx
     gy = fij * dy
@@ -250,7 +255,7 @@ def pair_accel(P, AV, VS, i, j, dx, dy, fij, u, v, rho, p, c, exx, exy, eyy, mu,
     by = 0.0
     coef = 0.0
     if P:
-        coef += pressure_coef(p[i], p[j], rhoi, rhoj)
+        coef += pressure_coef(p[i], p[j], inv_rho[i], inv_rho[j])
     if AV:
         vdotx = (u[i] - u[j]) * dx + (v[i] - v[j]) * dy
         coef += artificial_viscosity(vdotx, dx * dx + dy * dy, h, rhoi, rhoj, c[i], c[j], alpha, beta)
@@ -258,7 +263,7 @@ def pair_accel(P, AV, VS, i, j, dx, dy, fij, u, v, rho, p, c, exx, exy, eyy, mu,
         bx -= coef * gx
         by -= coef * gy
     if VS:
-        sx, sy = viscous_share(mu, rhoi, rhoj, exx[i] + exx[j], exy[i] + exy[j], eyy[i] + eyy[j], gx, gy)
+        sx, sy = viscous_share(mu, inv_rho[i], inv_rho[j], exx[i] + exx[j], exy[i] + exy[j], eyy[i] + eyy[j], gx, gy)
         bx += sx
         by += sy
     return bx, by
@@ -298,6 +303,7 @@ def force_pass(terms: tuple[str, ...], px: bool, py: bool):
         x, y, u, v, m, rho = kin
         p, c, exx, exy, eyy = fields
         mu, h, alpha, beta, lx, ly = params
+        inv_rho = 1.0 / rho
         for i in numba.prange(x.size):
             axi = 0.0
             ayi = 0.0
@@ -305,7 +311,7 @@ def force_pass(terms: tuple[str, ...], px: bool, py: bool):
                 j = index[i, k]
                 dx = min_image(x[i] - x[j], lx, PX)
                 dy = min_image(y[i] - y[j], ly, PY)
-                bx, by = pair_accel(P, AV, VS, i, j, dx, dy, f[i, k], u, v, rho, p, c, exx, exy, eyy,
+                bx, by = pair_accel(P, AV, VS, i, j, dx, dy, f[i, k], u, v, rho, inv_rho, p, c, exx, exy, eyy,
                                     mu, h, alpha, beta)
                 axi += m[j] * bx
                 ayi += m[j] * by
@@ -333,6 +339,7 @@ def pair_force_pass(terms: tuple[str, ...]):
         p, c, exx, exy, eyy = fields
         mu, h, alpha, beta = params
         rows, off, pj, f, pdx, pdy = pairs
+        inv_rho = 1.0 / rho
         ax[:] = 0.0
         ay[:] = 0.0
         for r in range(rows.size):
@@ -342,7 +349,7 @@ def pair_force_pass(terms: tuple[str, ...]):
             ayi = 0.0
             for k in range(off[r], off[r + 1]):
                 j = pj[k]
-                bx, by = pair_accel(P, AV, VS, i, j, pdx[k], pdy[k], f[k], u, v, rho, p, c, exx, exy, eyy,
+                bx, by = pair_accel(P, AV, VS, i, j, pdx[k], pdy[k], f[k], u, v, rho, inv_rho, p, c, exx, exy, eyy,
                                     mu, h, alpha, beta)
                 axi += m[j] * bx
                 ayi += m[j] * by
