@@ -114,6 +114,8 @@ def _pair_search_pass(kid: int, px: bool, py: bool, kernel: bool = True):
             row = jy * nx
             for ix in range(nx):
                 cell = iy * nx + ix
+                if start[cell] == start[cell + 1]:  # empty (most cells of a box round a hand)
+                    continue
                 runs = 0
                 if PX and ix == nx - 1:  # the cell to the right is the first of the row, a box away
                     jx, sx = wrap_cell(ix + 1, nx, lx)
