@@ -64,7 +64,7 @@ timed(neighbours.NeighbourSearch, "build", "search")
 try:  # a checkout whose step on one thread walks a pair list (pipeline/sph/pairs.py)
     from pipeline.sph import pairs
     timed(pairs.PairSearch, "build", "search")
-    timed(simulation.eq, "pair_density", "density")
+    timed(pairs, "pair_density", "density")
 except ImportError:
     pass
 timed(simulation.eq, "summation_density", "density")

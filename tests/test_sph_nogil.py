@@ -10,6 +10,7 @@ from numba.core.registry import CPUDispatcher
 import pipeline.sph
 from pipeline.sph import equations as eq
 from pipeline.sph import neighbours as nb
+from pipeline.sph import pairs
 
 
 def _dispatchers():
@@ -23,11 +24,14 @@ def _dispatchers():
     yield "search", nb._search_pass(0, True, True)
     yield "candidates", nb._search_pass(0, False, False, False)
     yield "refresh", nb._refresh_pass(0, True, False)
+    yield "pair_forces", pairs.pair_force_pass(eq.PAIR_TERMS)
+    yield "pair_search", pairs._pair_search_pass(0, True, False)
 
 
 def test_every_compiled_pass_is_nogil_and_cached():
     found = dict(_dispatchers())
-    assert {"equations.summation_density", "neighbours.bin_particles", "integrator.kick"} <= set(found)
+    assert {"equations.summation_density", "pairs.pair_density", "neighbours.bin_particles", "integrator.kick",
+            "pair_forces", "pair_search"} <= set(found)
     held = [name for name, d in found.items() if not d.targetoptions.get("nogil")]
     assert held == []
     uncached = [name for name, d in found.items() if not d._cache.__class__.__name__ == "FunctionCache"]

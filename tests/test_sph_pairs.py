@@ -5,6 +5,7 @@ import pytest
 
 from pipeline.sph import ParticleState, Scene, Simulation, lattice
 from pipeline.sph import equations as eq
+from pipeline.sph import pairs
 from pipeline.sph.kernels import SUPPORT, gradient_scale, kernel_alpha, kernel_id, kernel_wf
 from pipeline.sph.neighbours import NeighbourSearch
 from pipeline.sph.pairs import PairSearch
@@ -66,13 +67,13 @@ def test_every_pass_over_the_pair_list_equals_the_padded_pass(periodic):
     h = 1.0
     x, y, active, rng = _colony(11 + 2 * periodic[0] + periodic[1])
     n = x.size
-    padded, pairs, (kid, a, _) = _searches(h, periodic)
-    nl, pl = padded.build(x, y, active), pairs.build(x, y, active)
+    padded, half, (kid, a, _) = _searches(h, periodic)
+    nl, pl = padded.build(x, y, active), half.build(x, y, active)
     m = rng.uniform(0.5, 1.5, n)
     w0 = kernel_wf(kid, 0.0, a, h)[0]
     rho = [np.empty(n), np.empty(n)]
-    for lists, r in zip((nl, pl), rho):
-        eq.density(m, w0, lists, r)
+    eq.summation_density(m, w0, nl.index, nl.w, nl.count, rho[0])
+    pairs.density(m, w0, pl, rho[1])
     np.testing.assert_allclose(rho[1], rho[0], rtol=1e-13)
     rho = rho[0]
     u, v = rng.normal(size=n), rng.normal(size=n)
@@ -81,17 +82,18 @@ def test_every_pass_over_the_pair_list_equals_the_padded_pass(periodic):
     out = []
     for lists in (nl, pl):
         ug, vg = np.empty(n), np.empty(n)
-        eq.no_slip_velocity(u, v, mobile, lists, ug, vg)
         strain = [np.empty(n) for _ in range(3)]
-        eq.strain_rate(x, y, ug, vg, m, rho, lists, 12.0, 12.0, *periodic, *strain)
         ax, ay = np.empty(n), np.empty(n)
-        fields = (p, c, *strain)
         if lists is nl:
-            eq.force_pass(eq.PAIR_TERMS, *periodic)((x, y, ug, vg, m, rho), fields, (0.1, h, 0.5, 1.0, 12.0, 12.0),
-                                                     nl.index, nl.f, nl.count, ax, ay)
+            eq.wall_velocity(u, v, mobile, nl.index, nl.w, nl.count, ug, vg)
+            eq.strain_rate(x, y, ug, vg, m, rho, nl, 12.0, 12.0, *periodic, *strain)
+            eq.force_pass(eq.PAIR_TERMS, *periodic)((x, y, ug, vg, m, rho), (p, c, *strain),
+                                                     (0.1, h, 0.5, 1.0, 12.0, 12.0), nl.index, nl.f, nl.count, ax, ay)
         else:
-            eq.pair_force_pass(eq.PAIR_TERMS)((ug, vg, m, rho), fields, (0.1, h, 0.5, 1.0),
-                                              (pl.rows, pl.off, pl.j, pl.f, pl.dx, pl.dy), ax, ay)
+            pairs.no_slip_velocity(u, v, mobile, pl, ug, vg)
+            pairs.strain_rate(ug, vg, m, rho, pl, *strain)
+            pairs.pair_force_pass(eq.PAIR_TERMS)((ug, vg, m, rho), (p, c, *strain), (0.1, h, 0.5, 1.0),
+                                                 (pl.rows, pl.off, pl.j, pl.f, pl.dx, pl.dy), ax, ay)
         out.append((ug, vg, *strain, ax, ay))
     assert not np.array_equal(out[0][0], u)  # the wall velocities were replaced
     for name, want, got in zip(("ug", "vg", "exx", "exy", "eyy", "ax", "ay"), *out):

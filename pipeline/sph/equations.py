@@ -8,6 +8,11 @@ off term changes nothing, ``benchmarks/bench_sph.py`` that it costs nothing).
 Which pass each term runs, and what it asks of the time step, is declared
 once in :mod:`.terms`.
 
+The passes here walk the padded rows of a :class:`~pipeline.sph.neighbours.NeighbourList`
+(each pair seen from both sides, parallel over particles); :mod:`.pairs` has the same
+passes over a pair list (each pair once, its share added to both particles, on one
+thread), built from the same inline shares (:func:`pair_accel`).
+
 Notation: ``x_ij = x_i - x_j``, ``v_ij = v_i - v_j``, ``grad_i W_ij = F_ij x_ij``
 with ``F = W'(r)/r`` from the neighbour list.
 """
@@ -31,30 +36,6 @@ def summation_density(m, w0, index, w, count, rho):
         for k in range(count[i]):
             s += m[index[i, k]] * w[i, k]
         rho[i] = s
-
-
-@numba.njit(cache=True, nogil=True, fastmath=True)
-def pair_density(m, w0, rows, off, pj, w, rho):
-    """Eq. 4 over a pair list: each pair's ``W_ij`` once, ``m_j W_ij`` added to ``rho_i`` and ``m_i W_ij`` to ``rho_j``."""
-    for i in range(m.size):
-        rho[i] = m[i] * w0
-    for r in range(rows.size):
-        i = rows[r]
-        mi = m[i]
-        s = 0.0
-        for k in range(off[r], off[r + 1]):
-            j = pj[k]
-            s += m[j] * w[k]
-            rho[j] += mi * w[k]
-        rho[i] += s
-
-
-def density(m, w0, nl, rho):
-    """Eq. 4 (in place) over either neighbour layout: padded rows or a pair list."""
-    if hasattr(nl, "index"):
-        summation_density(m, w0, nl.index, nl.w, nl.count, rho)
-    else:
-        pair_density(m, w0, nl.rows, nl.off, nl.j, nl.w, rho)
 
 
 # The per-particle passes below are serial: each is a few operations a particle, so waking the
@@ -176,51 +157,7 @@ def strain_rate(x, y, u, v, m, rho, nl, lx, ly, px, py, exx, exy, eyy):
     """
     with np.errstate(divide="ignore", invalid="ignore"):
         vol = m / rho
-    if hasattr(nl, "index"):
-        _strain_kernel(x, y, u, v, vol, nl.index, nl.f, nl.count, lx, ly, px, py, exx, exy, eyy)
-    else:
-        _pair_strain_kernel(u, v, vol, nl.rows, nl.off, nl.j, nl.f, nl.dx, nl.dy, exx, exy, eyy)
-
-
-@numba.njit(cache=True, nogil=True, fastmath=True)
-def _pair_strain_kernel(u, v, vol, rows, off, pj, f, pdx, pdy, exx, exy, eyy):
-    """Eq. 8 over a pair list: a pair's share ``s`` enters ``eps_i`` as ``V_j s`` and ``eps_j`` as ``V_i s``.
-
-    Swapping ``i`` and ``j`` flips both ``v_ji`` and ``x_ij``, so the product ``v_ji grad W`` in each
-    component is the same for the two particles but for the neighbour's volume.
-    """
-    exx[:] = 0.0
-    exy[:] = 0.0
-    eyy[:] = 0.0
-    for r in range(rows.size):
-        i = rows[r]
-        ui = u[i]
-        vi = v[i]
-        voli = vol[i]
-        axx = 0.0
-        axy = 0.0
-        ayy = 0.0
-        for k in range(off[r], off[r + 1]):
-            j = pj[k]
-            gx = f[k] * pdx[k]
-            gy = f[k] * pdy[k]
-            uji = u[j] - ui
-            vji = v[j] - vi
-            sxx = 2.0 * uji * gx - vji * gy
-            sxy = vji * gx + uji * gy
-            syy = 2.0 * vji * gy - uji * gx
-            axx += vol[j] * sxx
-            axy += vol[j] * sxy
-            ayy += vol[j] * syy
-            exx[j] += voli * sxx
-            exy[j] += voli * sxy
-            eyy[j] += voli * syy
-        exx[i] += axx
-        exy[i] += axy
-        eyy[i] += ayy
-    for i in range(u.size):  # after every pair: across a periodic edge a row's j may come before it
-        exx[i] *= 2.0 / 3.0
-        eyy[i] *= 2.0 / 3.0
+    _strain_kernel(x, y, u, v, vol, nl.index, nl.f, nl.count, lx, ly, px, py, exx, exy, eyy)
 
 
 # --------------------------------------------------------------------------- momentum
@@ -269,7 +206,8 @@ def pair_accel(P, AV, VS, i, j, dx, dy, fij, u, v, rho, inv_rho, p, c, exx, exy,
     return bx, by
 
 
-def _pair_flags(terms: tuple[str, ...]) -> tuple[bool, bool, bool]:
+def pair_flags(terms: tuple[str, ...]) -> tuple[bool, bool, bool]:
+    """Which of :data:`PAIR_TERMS` are on (the constants of :func:`pair_accel`); an unknown term is refused."""
     unknown = sorted(set(terms) - set(PAIR_TERMS))
     if unknown:
         raise ValueError(f"no pair share for term(s) {', '.join(unknown)}; pair terms are {', '.join(PAIR_TERMS)}")
@@ -295,7 +233,7 @@ def force_pass(terms: tuple[str, ...], px: bool, py: bool):
         ``params = (mu, h, alpha_pi, beta_pi, lx, ly)``; it overwrites ``ax, ay``
         with the internal (particle-particle) acceleration.
     """
-    P, AV, VS = _pair_flags(terms)
+    P, AV, VS = pair_flags(terms)
     PX, PY = px, py
 
     @numba.njit(cache=True, nogil=True, parallel=True, fastmath=True)
@@ -317,46 +255,6 @@ def force_pass(terms: tuple[str, ...], px: bool, py: bool):
                 ayi += m[j] * by
             ax[i] = axi
             ay[i] = ayi
-
-    return forces
-
-
-@lru_cache(maxsize=None)
-def pair_force_pass(terms: tuple[str, ...]):
-    """Compile Eq. 6 with only the pair shares of ``terms``, over a :class:`~pipeline.sph.pairs.PairList`.
-
-    Each pair's :func:`pair_accel` once, added to both particles. Returns
-    ``forces(kin, fields, params, pairs, ax, ay)`` with ``kin = (u, v, m, rho)``,
-    ``fields`` as :func:`force_pass`'s, ``params = (mu, h, alpha_pi, beta_pi)`` and
-    ``pairs = (rows, off, j, f, dx, dy)`` of a :class:`~pipeline.sph.pairs.PairList` (the
-    separations are the list's); it overwrites ``ax, ay``.
-    """
-    P, AV, VS = _pair_flags(terms)
-
-    @numba.njit(cache=True, nogil=True, fastmath=True)
-    def forces(kin, fields, params, pairs, ax, ay):
-        u, v, m, rho = kin
-        p, c, exx, exy, eyy = fields
-        mu, h, alpha, beta = params
-        rows, off, pj, f, pdx, pdy = pairs
-        inv_rho = 1.0 / rho
-        ax[:] = 0.0
-        ay[:] = 0.0
-        for r in range(rows.size):
-            i = rows[r]
-            mi = m[i]
-            axi = 0.0
-            ayi = 0.0
-            for k in range(off[r], off[r + 1]):
-                j = pj[k]
-                bx, by = pair_accel(P, AV, VS, i, j, pdx[k], pdy[k], f[k], u, v, rho, inv_rho, p, c, exx, exy, eyy,
-                                    mu, h, alpha, beta)
-                axi += m[j] * bx
-                ayi += m[j] * by
-                ax[j] -= mi * bx
-                ay[j] -= mi * by
-            ax[i] += axi
-            ay[i] += ayi
 
     return forces
 
@@ -418,40 +316,6 @@ def wall_velocity(u, v, mobile, index, w, count, ug, vg):
         else:
             ug[i] = u[i]
             vg[i] = v[i]
-
-
-@numba.njit(cache=True, nogil=True)
-def pair_wall_velocity(u, v, mobile, rows, off, pj, w, ug, vg):
-    """:func:`wall_velocity` over a pair list: a pair adds the mobile one's velocity to a kinematic one's average."""
-    sw = np.zeros(u.size)
-    su = np.zeros(u.size)
-    sv = np.zeros(u.size)
-    for r in range(rows.size):
-        for k in range(off[r], off[r + 1]):
-            i = rows[r]
-            j = pj[k]
-            if mobile[i] == mobile[j]:
-                continue
-            if mobile[i]:  # i is the kinematic one
-                i, j = j, i
-            sw[i] += w[k]
-            su[i] += w[k] * u[j]
-            sv[i] += w[k] * v[j]
-    for i in range(u.size):
-        if mobile[i] or not sw[i] > 0.0:
-            ug[i] = u[i]
-            vg[i] = v[i]
-        else:
-            ug[i] = 2.0 * u[i] - su[i] / sw[i]
-            vg[i] = 2.0 * v[i] - sv[i] / sw[i]
-
-
-def no_slip_velocity(u, v, mobile, nl, ug, vg):
-    """:func:`wall_velocity` (in place) over either neighbour layout: padded rows or a pair list."""
-    if hasattr(nl, "index"):
-        wall_velocity(u, v, mobile, nl.index, nl.w, nl.count, ug, vg)
-    else:
-        pair_wall_velocity(u, v, mobile, nl.rows, nl.off, nl.j, nl.w, ug, vg)
 
 
 @numba.njit(cache=True, nogil=True)

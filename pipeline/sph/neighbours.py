@@ -7,6 +7,8 @@ entries of row ``i`` hold the neighbour index ``j`` (self excluded), the kernel
 value ``W_ij`` and ``F_ij = W'(r_ij)/r_ij``. Every equation reuses it, so the
 kernel is evaluated once per pair and step.
 
+A step on one thread uses :mod:`.pairs` instead: the same cells, half the stencil, each pair once.
+
 The search knows nothing of the equations; it only needs positions, ``h``,
 the kernel and the domain (for periodic wrapping).
 """

@@ -4,8 +4,9 @@ The padded :class:`~pipeline.sph.neighbours.NeighbourList` lists every pair twic
 particle's row, so every pass evaluates each pair twice. Every pair term of the scheme is symmetric
 (a kernel sum) or antisymmetric (a force, by Newton's third law): the share of a pair computed once
 can be added to both particles. This search emits each pair once, with the kernel value ``W_ij``,
-``F_ij = W'(r_ij)/r_ij`` and the separation ``x_ij = x_i - x_j`` (minimum image), and the passes of
-:mod:`.equations` named ``pair_*`` walk it.
+``F_ij = W'(r_ij)/r_ij`` and the separation ``x_ij = x_i - x_j`` (minimum image), and the passes at the
+end of this module walk it (the same equations as :mod:`.equations`' passes over padded rows, built
+from the same inline shares).
 
 The cells are those of the padded search (side >= 2h, a counting sort). A particle scans half the
 3 x 3 stencil: the rest of its own cell and the cell to its right (one contiguous run of slots in cell
@@ -29,8 +30,9 @@ import numba
 import numpy as np
 
 from ..errors import NeighbourOverflow
-from .kernels import SUPPORT, kernel_wf_r2
+from . import equations as eq
 from . import neighbours
+from .kernels import SUPPORT, kernel_wf_r2
 from .neighbours import Grid, bin_particles, wrap_cell
 
 
@@ -203,3 +205,147 @@ class PairSearch:
                     f"particles collapsed: {found:,} pairs within {SUPPORT * self.h:.3g} would need "
                     f"{2 * cap:,} entries (limit {neighbours.MAX_ENTRIES:,}); raise pressure stiffness, lower forces "
                     "or reduce h")
+
+
+# --------------------------------------------------------------------------- the passes over a pair list
+# Serial: two pairs may share a particle, and each pair adds into both of its particles.
+
+
+@numba.njit(cache=True, nogil=True, fastmath=True)
+def pair_density(m, w0, rows, off, pj, w, rho):
+    """Eq. 4 over a pair list: each pair's ``W_ij`` once, ``m_j W_ij`` added to ``rho_i`` and ``m_i W_ij`` to ``rho_j``."""
+    for i in range(m.size):
+        rho[i] = m[i] * w0
+    for r in range(rows.size):
+        i = rows[r]
+        mi = m[i]
+        s = 0.0
+        for k in range(off[r], off[r + 1]):
+            j = pj[k]
+            s += m[j] * w[k]
+            rho[j] += mi * w[k]
+        rho[i] += s
+
+
+def density(m: np.ndarray, w0: float, pl: PairList, rho: np.ndarray) -> None:
+    """Eq. 4 (in place) over ``pl``: :func:`pair_density`."""
+    pair_density(m, w0, pl.rows, pl.off, pl.j, pl.w, rho)
+
+
+@numba.njit(cache=True, nogil=True, fastmath=True)
+def _pair_strain_kernel(u, v, vol, rows, off, pj, f, pdx, pdy, exx, exy, eyy):
+    """Eq. 8 over a pair list: a pair's share ``s`` enters ``eps_i`` as ``V_j s`` and ``eps_j`` as ``V_i s``.
+
+    Swapping ``i`` and ``j`` flips both ``v_ji`` and ``x_ij``, so the product ``v_ji grad W`` in each
+    component is the same for the two particles but for the neighbour's volume.
+    """
+    exx[:] = 0.0
+    exy[:] = 0.0
+    eyy[:] = 0.0
+    for r in range(rows.size):
+        i = rows[r]
+        ui = u[i]
+        vi = v[i]
+        voli = vol[i]
+        axx = 0.0
+        axy = 0.0
+        ayy = 0.0
+        for k in range(off[r], off[r + 1]):
+            j = pj[k]
+            gx = f[k] * pdx[k]
+            gy = f[k] * pdy[k]
+            uji = u[j] - ui
+            vji = v[j] - vi
+            sxx = 2.0 * uji * gx - vji * gy
+            sxy = vji * gx + uji * gy
+            syy = 2.0 * vji * gy - uji * gx
+            axx += vol[j] * sxx
+            axy += vol[j] * sxy
+            ayy += vol[j] * syy
+            exx[j] += voli * sxx
+            exy[j] += voli * sxy
+            eyy[j] += voli * syy
+        exx[i] += axx
+        exy[i] += axy
+        eyy[i] += ayy
+    for i in range(u.size):  # after every pair: across a periodic edge a row's j may come before it
+        exx[i] *= 2.0 / 3.0
+        eyy[i] *= 2.0 / 3.0
+
+
+def strain_rate(u, v, m, rho, pl: PairList, exx, exy, eyy) -> None:
+    """Eq. 8 (in place) over ``pl``, as :func:`~pipeline.sph.equations.strain_rate` (volumes divided once a particle)."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        vol = m / rho
+    _pair_strain_kernel(u, v, vol, pl.rows, pl.off, pl.j, pl.f, pl.dx, pl.dy, exx, exy, eyy)
+
+
+@numba.njit(cache=True, nogil=True)
+def pair_wall_velocity(u, v, mobile, rows, off, pj, w, ug, vg):
+    """:func:`~pipeline.sph.equations.wall_velocity` over a pair list: a pair adds the mobile one's velocity to a kinematic one's average."""
+    sw = np.zeros(u.size)
+    su = np.zeros(u.size)
+    sv = np.zeros(u.size)
+    for r in range(rows.size):
+        for k in range(off[r], off[r + 1]):
+            i = rows[r]
+            j = pj[k]
+            if mobile[i] == mobile[j]:
+                continue
+            if mobile[i]:  # i is the kinematic one
+                i, j = j, i
+            sw[i] += w[k]
+            su[i] += w[k] * u[j]
+            sv[i] += w[k] * v[j]
+    for i in range(u.size):
+        if mobile[i] or not sw[i] > 0.0:
+            ug[i] = u[i]
+            vg[i] = v[i]
+        else:
+            ug[i] = 2.0 * u[i] - su[i] / sw[i]
+            vg[i] = 2.0 * v[i] - sv[i] / sw[i]
+
+
+def no_slip_velocity(u, v, mobile, pl: PairList, ug, vg) -> None:
+    """:func:`~pipeline.sph.equations.wall_velocity` (in place) over ``pl``."""
+    pair_wall_velocity(u, v, mobile, pl.rows, pl.off, pl.j, pl.w, ug, vg)
+
+
+@lru_cache(maxsize=None)
+def pair_force_pass(terms: tuple[str, ...]):
+    """Compile Eq. 6 with only the pair shares of ``terms``, over a :class:`PairList`.
+
+    Each pair's :func:`~pipeline.sph.equations.pair_accel` once, added to both particles. Returns
+    ``forces(kin, fields, params, pairs, ax, ay)`` with ``kin = (u, v, m, rho)``,
+    ``fields`` as :func:`~pipeline.sph.equations.force_pass`'s, ``params = (mu, h, alpha_pi, beta_pi)`` and
+    ``pairs = (rows, off, j, f, dx, dy)`` of a :class:`PairList` (the
+    separations are the list's); it overwrites ``ax, ay``.
+    """
+    P, AV, VS = eq.pair_flags(terms)
+
+    @numba.njit(cache=True, nogil=True, fastmath=True)
+    def forces(kin, fields, params, pairs, ax, ay):
+        u, v, m, rho = kin
+        p, c, exx, exy, eyy = fields
+        mu, h, alpha, beta = params
+        rows, off, pj, f, pdx, pdy = pairs
+        inv_rho = 1.0 / rho
+        ax[:] = 0.0
+        ay[:] = 0.0
+        for r in range(rows.size):
+            i = rows[r]
+            mi = m[i]
+            axi = 0.0
+            ayi = 0.0
+            for k in range(off[r], off[r + 1]):
+                j = pj[k]
+                bx, by = eq.pair_accel(P, AV, VS, i, j, pdx[k], pdy[k], f[k], u, v, rho, inv_rho, p, c, exx, exy, eyy,
+                                    mu, h, alpha, beta)
+                axi += m[j] * bx
+                ayi += m[j] * by
+                ax[j] -= mi * bx
+                ay[j] -= mi * by
+            ax[i] += axi
+            ay[i] += ayi
+
+    return forces

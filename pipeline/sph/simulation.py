@@ -27,7 +27,8 @@ from .integrator import apply_boundaries, drift, extremes, kick, stable_dt
 from .kernels import gradient_scale, kernel_alpha, kernel_id, kernel_wf
 from .neighbours import NeighbourSearch
 from .order import CellOrder
-from .pairs import PairSearch
+from . import pairs
+from .pairs import PairList, PairSearch
 from .scene import Scene
 from .state import AttractorInput, Attractors, BodyForce, ParticleState
 from .terms import REGISTRY
@@ -121,7 +122,7 @@ class Simulation:
         if s.skin == 0:  # with a skin, the kept candidates are padded rows
             self.pair_search = PairSearch(self._kid, s.h, self._alpha, s.box, self.periodic,
                                           gradient_scale(s.kernel, s.renormalise_kernel))
-        self._pair_forces = eq.pair_force_pass(pair) if pair else None
+        self._pair_forces = pairs.pair_force_pass(pair) if pair else None
         n = self._st.n
         self.sort_every = int(SORT_EVERY if n >= SORT_ABOVE else 0) if sort_every is None else int(sort_every)
         self.order = CellOrder(self.search.grid)
@@ -210,7 +211,10 @@ class Simulation:
         else:
             nl = self.search.build(st.x, st.y, st.active)
         self.neighbours_mean = nl.mean
-        eq.density(st.m, self._w0, nl, st.rho)
+        if isinstance(nl, PairList):
+            pairs.density(st.m, self._w0, nl, st.rho)
+        else:
+            eq.summation_density(st.m, self._w0, nl.index, nl.w, nl.count, st.rho)
         self.pair_velocity = (st.u, st.v)  # a term's pass may replace it (no-slip walls)
         self._stepping = True
         try:
@@ -229,12 +233,12 @@ class Simulation:
         if self._forces is not None:
             u, v = self.pair_velocity
             fields = (st.p, self.c, self.exx, self.exy, self.eyy)
-            if hasattr(nl, "index"):
-                self._forces((st.x, st.y, u, v, st.m, st.rho), fields, self._params, nl.index, nl.f, nl.count,
-                             self.ax, self.ay)
-            else:
+            if isinstance(nl, PairList):
                 self._pair_forces((u, v, st.m, st.rho), fields, self._params[:4],
                                   (nl.rows, nl.off, nl.j, nl.f, nl.dx, nl.dy), self.ax, self.ay)
+            else:
+                self._forces((st.x, st.y, u, v, st.m, st.rho), fields, self._params, nl.index, nl.f, nl.count,
+                             self.ax, self.ay)
         else:
             self.ax.fill(0.0)
             self.ay.fill(0.0)

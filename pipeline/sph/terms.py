@@ -11,8 +11,8 @@ checks and its step bound are all read from it, so a term that is off is never
 computed and costs nothing.
 
 Adding a term touches two files: its equation in :mod:`.equations` (a pair share
-is one inline function and one line of :func:`~pipeline.sph.equations.force_pass`)
-and its :class:`Term` here.
+is one inline function and one line of :func:`~pipeline.sph.equations.pair_accel`,
+which both the padded and the pair-list force passes call) and its :class:`Term` here.
 
 Examples
 --------
@@ -31,9 +31,11 @@ from typing import TYPE_CHECKING, Callable, Protocol
 import numpy as np
 
 from . import equations as eq
+from . import pairs
 
 if TYPE_CHECKING:  # pragma: no cover
     from .neighbours import NeighbourList
+    from .pairs import PairList
     from .state import Attractors, ParticleState
 
 
@@ -148,7 +150,9 @@ class Term:
     pair : bool
         It adds a share to the compiled pair loop.
     prepare : callable ``(sim, neighbours)`` or None
-        A per-particle pass run before the pair loop.
+        A per-particle pass run before the pair loop; ``neighbours`` is the step's padded
+        :class:`~pipeline.sph.neighbours.NeighbourList` (on several threads) or its
+        :class:`~pipeline.sph.pairs.PairList` (on one), so a pass over neighbours takes both.
     add : callable ``(sim)`` or None
         Adds an acceleration to ``sim.ax, sim.ay`` after the pair loop.
     input : str or None
@@ -170,7 +174,7 @@ class Term:
     name: str
     equation: str
     pair: bool = False
-    prepare: Callable[[TermSimulation, NeighbourList], None] | None = None
+    prepare: Callable[[TermSimulation, NeighbourList | PairList], None] | None = None
     add: Callable[[TermSimulation], None] | None = None
     input: str | None = None
     uses_sound_speed: Callable[[TermScene], bool] = _never
@@ -219,15 +223,22 @@ def _sound_speed(sim: TermSimulation, nl: NeighbourList) -> None:
         sim.c.fill(math.sqrt(s.RT))
 
 
-def _strain_rate(sim: TermSimulation, nl: NeighbourList) -> None:
+def _strain_rate(sim: TermSimulation, nl: NeighbourList | PairList) -> None:
     s, st = sim.scene, sim.state
     u, v = st.u, st.v
+    on_pairs = isinstance(nl, pairs.PairList)
     if not st.mobile.all():  # walls: no-slip velocities for the viscous sums
         u, v = np.empty_like(st.u), np.empty_like(st.v)
-        eq.no_slip_velocity(st.u, st.v, st.mobile, nl, u, v)
+        if on_pairs:
+            pairs.no_slip_velocity(st.u, st.v, st.mobile, nl, u, v)
+        else:
+            eq.wall_velocity(st.u, st.v, st.mobile, nl.index, nl.w, nl.count, u, v)
         sim.pair_velocity = (u, v)
-    eq.strain_rate(st.x, st.y, u, v, st.m, st.rho, nl, sim.lengths[0], sim.lengths[1], *sim.periodic,
-                   sim.exx, sim.exy, sim.eyy)
+    if on_pairs:
+        pairs.strain_rate(u, v, st.m, st.rho, nl, sim.exx, sim.exy, sim.eyy)
+    else:
+        eq.strain_rate(st.x, st.y, u, v, st.m, st.rho, nl, sim.lengths[0], sim.lengths[1], *sim.periodic,
+                       sim.exx, sim.exy, sim.eyy)
 
 
 def _add_body_force(sim: TermSimulation) -> None:
