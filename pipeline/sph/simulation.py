@@ -66,7 +66,9 @@ class Simulation:
         Required when the ``attractors`` term is on, refused otherwise.
     threads : int, optional
         Threads of the compiled passes (capped at numba's); by default one below
-        :data:`SERIAL_BELOW` particles and numba's current number above.
+        :data:`SERIAL_BELOW` particles and numba's current number above. A step on one thread
+        walks each neighbouring pair once (:mod:`.pairs`; not with a Verlet skin), a step on
+        several each particle's padded row (:mod:`.neighbours`): the same sums to round-off.
     sort_every : int, optional
         Re-sort the particles by cell in memory every this many steps (0: never); by default
         :data:`SORT_EVERY` from :data:`SORT_ABOVE` particles on, else never.
