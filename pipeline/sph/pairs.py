@@ -1,4 +1,4 @@
-"""Neighbour search into a flat pair list, each pair once (``i`` and ``j`` in either order, never both).
+"""Neighbour search into a pair list, each pair once (``i, j`` or ``j, i``, never both), and the passes over it.
 
 The padded :class:`~pipeline.sph.neighbours.NeighbourList` lists every pair twice, once in each
 particle's row, so every pass evaluates each pair twice. Every pair term of the scheme is symmetric
@@ -44,8 +44,8 @@ class PairList:
     ``off[r]:off[r + 1]``, each with the other particle ``j``, ``w = W_ij``, ``f = F_ij = W'(r_ij)/r_ij``
     and ``dx, dy = x_i - x_j`` (the minimum image on a periodic axis), so ``grad_i W_ij = F_ij (dx, dy)``.
     A pair sits in the row of the particle met first in cell order (but across a periodic edge,
-    where the cell to the right or above is the first of its row or column). ``n`` is the number of pairs, ``particles`` the number of particles
-    (active or not) the list is of.
+    where the cell to the right or above is the first of its row or column). ``n`` is the number
+    of pairs, ``particles`` the number of particles (active or not) the list is of.
     """
 
     rows: np.ndarray  # (active,) int64
@@ -92,9 +92,9 @@ def _emit(xi, yi, sx, sy, s0, s1, xs, ys, order, r2max, pj, pdx, pdy, pr2, c):
 
 
 @lru_cache(maxsize=None)
-def _pair_search_pass(kid: int, px: bool, py: bool, kernel: bool = True):
+def _pair_search_pass(kid: int, px: bool, py: bool):
     """Compile the half-stencil pair search for one kernel and periodicity (constants)."""
-    KID, PX, PY, KERNEL = kid, px, py, kernel
+    KID, PX, PY = kid, px, py
 
     @numba.njit(cache=True, nogil=True, fastmath=True)
     def search(xs, ys, h, alpha, gscale, start, order, nx, ny, lx, ly, off, pj, pdx, pdy, pw, pf):
@@ -147,7 +147,7 @@ def _pair_search_pass(kid: int, px: bool, py: bool, kernel: bool = True):
         off[order.size] = c
         # the kernel of each pair once, over the list (a loop without branches: vectorised)
         inv_h = 1.0 / h
-        for k in range(min(c, pj.size) if KERNEL else 0):
+        for k in range(min(c, pj.size)):
             w, f = kernel_wf_r2(KID, pw[k], inv_h, alpha, h, gscale)
             pw[k] = w
             pf[k] = f
@@ -213,7 +213,7 @@ class PairSearch:
 
 @numba.njit(cache=True, nogil=True, fastmath=True)
 def pair_density(m, w0, rows, off, pj, w, rho):
-    """Eq. 4 over a pair list: each pair's ``W_ij`` once, ``m_j W_ij`` added to ``rho_i`` and ``m_i W_ij`` to ``rho_j``."""
+    """Eq. 4 over a pair list: each pair's ``W_ij`` once, ``m_j W_ij`` added to ``rho_i``, ``m_i W_ij`` to ``rho_j``."""
     for i in range(m.size):
         rho[i] = m[i] * w0
     for r in range(rows.size):
@@ -274,7 +274,7 @@ def _pair_strain_kernel(u, v, vol, rows, off, pj, f, pdx, pdy, exx, exy, eyy):
 
 
 def strain_rate(u, v, m, rho, pl: PairList, exx, exy, eyy) -> None:
-    """Eq. 8 (in place) over ``pl``, as :func:`~pipeline.sph.equations.strain_rate` (volumes divided once a particle)."""
+    """Eq. 8 (in place) over ``pl``, as :func:`~pipeline.sph.equations.strain_rate` (volumes divided once)."""
     with np.errstate(divide="ignore", invalid="ignore"):
         vol = m / rho
     _pair_strain_kernel(u, v, vol, pl.rows, pl.off, pl.j, pl.f, pl.dx, pl.dy, exx, exy, eyy)
@@ -282,7 +282,11 @@ def strain_rate(u, v, m, rho, pl: PairList, exx, exy, eyy) -> None:
 
 @numba.njit(cache=True, nogil=True)
 def pair_wall_velocity(u, v, mobile, rows, off, pj, w, ug, vg):
-    """:func:`~pipeline.sph.equations.wall_velocity` over a pair list: a pair adds the mobile one's velocity to a kinematic one's average."""
+    """:func:`~pipeline.sph.equations.wall_velocity` over a pair list.
+
+    A pair of a mobile and a kinematic particle adds the mobile one's velocity to the kinematic
+    one's Shepard average; the other pairs add nothing.
+    """
     sw = np.zeros(u.size)
     su = np.zeros(u.size)
     sv = np.zeros(u.size)
@@ -315,11 +319,11 @@ def no_slip_velocity(u, v, mobile, pl: PairList, ug, vg) -> None:
 def pair_force_pass(terms: tuple[str, ...]):
     """Compile Eq. 6 with only the pair shares of ``terms``, over a :class:`PairList`.
 
-    Each pair's :func:`~pipeline.sph.equations.pair_accel` once, added to both particles. Returns
-    ``forces(kin, fields, params, pairs, ax, ay)`` with ``kin = (u, v, m, rho)``,
-    ``fields`` as :func:`~pipeline.sph.equations.force_pass`'s, ``params = (mu, h, alpha_pi, beta_pi)`` and
-    ``pairs = (rows, off, j, f, dx, dy)`` of a :class:`PairList` (the
-    separations are the list's); it overwrites ``ax, ay``.
+    Each pair's :func:`~pipeline.sph.equations.pair_accel` ``b_ij`` once: ``m_j b_ij`` added to
+    ``i``, ``-m_i b_ij`` to ``j``. Returns ``forces(kin, fields, params, pairs, ax, ay)`` with
+    ``kin = (u, v, m, rho)``, ``fields`` as :func:`~pipeline.sph.equations.force_pass`'s,
+    ``params = (mu, h, alpha_pi, beta_pi)`` and ``pairs = (rows, off, j, f, dx, dy)`` of a
+    :class:`PairList` (the separations are the list's); it overwrites ``ax, ay``.
     """
     P, AV, VS = eq.pair_flags(terms)
 
@@ -339,8 +343,8 @@ def pair_force_pass(terms: tuple[str, ...]):
             ayi = 0.0
             for k in range(off[r], off[r + 1]):
                 j = pj[k]
-                bx, by = eq.pair_accel(P, AV, VS, i, j, pdx[k], pdy[k], f[k], u, v, rho, inv_rho, p, c, exx, exy, eyy,
-                                    mu, h, alpha, beta)
+                bx, by = eq.pair_accel(P, AV, VS, i, j, pdx[k], pdy[k], f[k], u, v, rho, inv_rho, p, c,
+                                       exx, exy, eyy, mu, h, alpha, beta)
                 axi += m[j] * bx
                 ayi += m[j] * by
                 ax[j] -= mi * bx
