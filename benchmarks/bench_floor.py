@@ -22,7 +22,9 @@ in this layout (a padded neighbour list, one array per field) can be faster:
 *rest* is the step less those four passes (equation of state, sound speed, kick, drift, checks),
 taken as it is on both sides. The floor step is the floors plus the rest. With PySPH installed
 (``make bench-pysph``), its step on the same scene is timed in the same run (``bench_pysph.py``),
-and ``PySPH / floor`` is the most any code of this layout could gain over it here. Each entry is
+and ``PySPH / floor`` is the most any code of this layout could gain over it here. The floors are
+those of the padded rows, so every step here runs on them, on one thread too (where a
+``Simulation`` walks a pair list instead, ``pipeline/sph/pairs.py``, which has no floor here). Each entry is
 the median over ``--rounds`` rounds of the median of 5 calls, in ms; in each round our four passes run
 in sequence five times, as a step runs them, then the four floors the same way, then five steps.
 """
@@ -161,6 +163,7 @@ def measure(particles: int, threads: int, rounds: int, layout: str = "lattice") 
     shuffled, every = LAYOUTS[layout]
     sim = bench_simulation(particles, threads, shuffled=shuffled,
                            sort_every=every if every is not None else max(SORT_EVERY, 1))
+    sim.pair_search = None  # the padded rows on any number of threads: the layout of these floors
     sim.step()
     jobs = passes(sim)
     for ours, floor in jobs.values():  # compile and warm outside the timings
