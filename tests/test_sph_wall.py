@@ -92,3 +92,28 @@ def test_shifting_evens_a_perturbed_lattice():
     assert after.std() / after.mean() < 0.5 * before.std() / before.mean()
     with pytest.raises(SceneError, match="shift = 0"):
         Scene(h=1.1, terms=("shifting",))
+
+
+def test_concentration_over_the_pair_list_equals_the_padded_rows():
+    """Shifting's concentration and its gradient, each pair once, equal the padded rows' to round-off."""
+    from pipeline.sph import boundary as bd
+    from pipeline.sph.neighbours import NeighbourSearch
+    from pipeline.sph.pairs import PairSearch
+
+    rng = np.random.default_rng(3)
+    n = 400
+    x, y = rng.uniform(0, 20, n), rng.uniform(0, 20, n)
+    active = np.ones(n, bool)
+    vol = rng.uniform(0.8, 1.2, n)
+    kid, h, box = kernel_id("wendland_c2"), 1.1, (0.0, 20.0, 0.0, 20.0)
+    alpha = kernel_alpha("wendland_c2", h)
+    nl = NeighbourSearch(kid, h, alpha, box).build(x, y, active)
+    pl = PairSearch(kid, h, alpha, box, (False, False), 1.0).build(x, y, active)
+    w0 = 0.7
+    c1, gx1, gy1 = np.empty(n), np.empty(n), np.empty(n)
+    bd.concentration(x, y, vol, w0, nl.index, nl.w, nl.f, nl.count, 20.0, 20.0, False, False, c1, gx1, gy1)
+    c2, gx2, gy2 = np.empty(n), np.empty(n), np.empty(n)
+    bd.pair_concentration(vol, w0, pl.rows, pl.off, pl.j, pl.w, pl.f, pl.dx, pl.dy, c2, gx2, gy2)
+    assert nl.count.sum() == 2 * pl.n > 0
+    np.testing.assert_allclose(c2, c1, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(np.c_[gx2, gy2], np.c_[gx1, gy1], rtol=1e-10, atol=1e-12)

@@ -173,6 +173,27 @@ def concentration(x, y, vol, w0, index, w, f, count, lx, ly, px, py, c, gx, gy):
         gy[i] = sy
 
 
+@numba.njit(cache=True, nogil=True, fastmath=True)
+def pair_concentration(vol, w0, rows, off, pj, w, f, pdx, pdy, c, gx, gy):
+    """:func:`concentration` over a pair list (each pair once): ``V_j W_ij`` to ``C_i`` and ``V_i W_ij`` to
+    ``C_j``; ``V_j F_ij x_ij`` to ``grad C_i`` and ``-V_i F_ij x_ij`` to ``grad C_j`` (``x_ji = -x_ij``)."""
+    for i in range(vol.size):
+        c[i] = vol[i] * w0
+        gx[i] = 0.0
+        gy[i] = 0.0
+    for r in range(rows.size):
+        i = rows[r]
+        vi = vol[i]
+        for k in range(off[r], off[r + 1]):
+            j = pj[k]
+            c[i] += vol[j] * w[k]
+            c[j] += vi * w[k]
+            gx[i] += vol[j] * f[k] * pdx[k]
+            gy[i] += vol[j] * f[k] * pdy[k]
+            gx[j] -= vi * f[k] * pdx[k]
+            gy[j] -= vi * f[k] * pdy[k]
+
+
 @numba.njit(cache=True, nogil=True)
 def shift_vectors(c, gx, gy, coef, surface, limit, active, sx, sy):
     """``dr_i = -coef grad C_i``, only its part tangent to the surface where ``C_i < surface``, at most ``limit`` long."""

@@ -8,6 +8,11 @@ off term changes nothing, ``benchmarks/bench_sph.py`` that it costs nothing).
 Which pass each term runs, and what it asks of the time step, is declared
 once in :mod:`.terms`.
 
+The passes here walk the padded rows of a :class:`~pipeline.sph.neighbours.NeighbourList`
+(each pair seen from both sides, parallel over particles); :mod:`.pairs` has the same
+passes over a pair list (each pair once, its share added to both particles, on one
+thread), built from the same inline shares (:func:`pair_accel`).
+
 Notation: ``x_ij = x_i - x_j``, ``v_ij = v_i - v_j``, ``grad_i W_ij = F_ij x_ij``
 with ``F = W'(r)/r`` from the neighbour list.
 """
@@ -97,18 +102,27 @@ def min_image(d, length, periodic):
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
-def pressure_coef(pi, pj, rhoi, rhoj):
-    """Eq. 6 pressure part: ``(p_i + p_j) / (rho_i rho_j)``."""
-    return (pi + pj) / (rhoi * rhoj)
+def pressure_coef(pi, pj, inv_rhoi, inv_rhoj):
+    """Eq. 6 pressure part: ``(p_i + p_j) / (rho_i rho_j)``, from the inverse densities (no division a pair)."""
+    return (pi + pj) * (inv_rhoi * inv_rhoj)
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
 def artificial_viscosity(vdotx, r2, h, rhoi, rhoj, ci, cj, alpha, beta):
-    """Eq. 7: ``Pi_ij = (-alpha c phi + beta phi**2) / rho_bar`` for approaching pairs."""
-    if vdotx >= 0.0:
-        return 0.0
-    phi = h * vdotx / (r2 + 0.01 * h * h)
-    return (-alpha * 0.5 * (ci + cj) * phi + beta * phi * phi) / (0.5 * (rhoi + rhoj))
+    """Eq. 7: ``Pi_ij = (-alpha c phi + beta phi**2) / rho_bar`` for approaching pairs, 0 for receding ones.
+
+    Here ``phi = h v_ij . x_ij / (r^2 + 0.01 h^2)`` and ``c, rho_bar`` are the pair's means. Without a
+    branch: ``phi`` is 0 for a receding pair (``v_ij . x_ij >= 0``), so ``Pi`` is (about half the pairs
+    of a moving colony recede, an even chance that a branch would mispredict). One division: with
+    ``phi = a / d``, ``Pi = a (beta a - alpha c d) / (d^2 rho_bar)``.
+    """
+    a = h * min(vdotx, 0.0)
+    d = r2 + 0.01 * h * h
+    return a * (beta * a - alpha * 0.5 * (ci + cj) * d) / (d * d * 0.5 * (rhoi + rhoj))
+
+
+#: The repulsive core's push is held at its value at this share of ``r0`` below it (finite, not ``inf``).
+CORE_FLOOR = 1e-3
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
@@ -120,15 +134,19 @@ def repulsive_core(r2, r0, strength):
     exert, here between every pair. It is zero at ``r0``, grows as ``r**-13`` below it and
     without bound as the pair closes; its potential (per unit mass)
     ``D ((r0/r)**12 / 12 - (r0/r)**4 / 4 + 1/6)`` is what a pair's kinetic energy must exceed
-    to come within ``r``. Written in ``r**2`` (no square root) and pairwise antisymmetric.
+    to come within ``r``. Written in ``r**2`` (no square root) and pairwise antisymmetric; the passes
+    weigh it by ``2 m_j / (m_i + m_j)`` (1 for equal masses), so that momentum is kept.
+    Coincident particles (``r = 0``) have no direction to be pushed along and get 0; below
+    ``CORE_FLOOR r0`` the push is the push at that distance, so it stays finite.
 
     >>> round(repulsive_core(0.25, 1.0, 1.0), 6)   # r = 0.5: (2**12 - 2**4) / 0.25
     16320.0
-    >>> repulsive_core(1.0, 1.0, 5.0), repulsive_core(1.5, 1.0, 5.0)
-    (0.0, 0.0)
+    >>> repulsive_core(1.0, 1.0, 5.0), repulsive_core(1.5, 1.0, 5.0), repulsive_core(0.0, 1.0, 5.0)
+    (0.0, 0.0, 0.0)
     """
-    if r2 >= r0 * r0:
+    if r2 >= r0 * r0 or r2 <= 0.0:
         return 0.0
+    r2 = max(r2, (CORE_FLOOR * r0) ** 2)
     q2 = r0 * r0 / r2  # (r0/r)**2
     q4 = q2 * q2
     return strength * (q4 * q4 * q4 - q4) / r2
@@ -180,9 +198,59 @@ def strain_rate(x, y, u, v, m, rho, nl, lx, ly, px, py, exx, exy, eyy):
 PAIR_TERMS = ("pressure", "artificial_viscosity", "viscous_stress", "repulsive_core")
 
 
+@numba.njit(cache=True, nogil=True, inline="always")
+def viscous_share(mu, inv_rhoi, inv_rhoj, exx, exy, eyy, gx, gy):
+    """Eq. 6 viscous part per unit partner mass: ``mu (eps_i + eps_j) . grad_i W_ij / (rho_i rho_j)``."""
+    s = mu * (inv_rhoi * inv_rhoj)
+    return s * (exx * gx + exy * gy), s * (exy * gx + eyy * gy)
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def pair_accel(P, AV, VS, i, j, dx, dy, fij, u, v, rho, inv_rho, p, c, exx, exy, eyy, mu, h, alpha, beta):
+    """The acceleration of ``i`` by ``j`` per unit mass of ``j``, ``b_ij``: ``dv_i/dt += m_j b_ij``.
+
+    The sum of the switched-on pair shares (``P``, ``AV``, ``VS``: compile-time constants of the
+    caller, so a share that is off leaves no code). Every share is a factor symmetric in ``i, j``
+    times ``grad_i W_ij = F_ij x_ij``, so ``b_ji = -b_ij``: the pair list adds ``m_j b_ij`` to ``i``
+    and ``-m_i b_ij`` to ``j`` (Newton's third law). A new pair share is one more line here, and it
+    must keep that antisymmetry. ``inv_rho`` is ``1 / rho``, divided once a particle.
+    """
+    gx = fij * dx
+    gy = fij * dy
+    rhoi = rho[i]
+    rhoj = rho[j]
+    bx = 0.0
+    by = 0.0
+    coef = 0.0
+    if P:
+        coef += pressure_coef(p[i], p[j], inv_rho[i], inv_rho[j])
+    if AV:
+        vdotx = (u[i] - u[j]) * dx + (v[i] - v[j]) * dy
+        coef += artificial_viscosity(vdotx, dx * dx + dy * dy, h, rhoi, rhoj, c[i], c[j], alpha, beta)
+    if P or AV:
+        bx -= coef * gx
+        by -= coef * gy
+    if VS:
+        sx, sy = viscous_share(mu, inv_rho[i], inv_rho[j], exx[i] + exx[j], exy[i] + exy[j], eyy[i] + eyy[j], gx, gy)
+        bx += sx
+        by += sy
+    return bx, by
+
+
+def pair_flags(terms: tuple[str, ...]) -> tuple[bool, bool, bool, bool]:
+    """Which of :data:`PAIR_TERMS` are on: the constants of :func:`pair_accel` (pressure, artificial
+    viscosity, viscous stress) and the repulsive core's (a push of its own, weighed by the reduced mass);
+    an unknown term is refused."""
+    unknown = sorted(set(terms) - set(PAIR_TERMS))
+    if unknown:
+        raise ValueError(f"no pair share for term(s) {', '.join(unknown)}; pair terms are {', '.join(PAIR_TERMS)}")
+    return ("pressure" in terms, "artificial_viscosity" in terms, "viscous_stress" in terms,
+            "repulsive_core" in terms)
+
+
 @lru_cache(maxsize=None)
 def force_pass(terms: tuple[str, ...], px: bool, py: bool):
-    """Compile Eq. 6 with only the pair shares of ``terms``.
+    """Compile Eq. 6 with only the pair shares of ``terms``, over the padded neighbour rows.
 
     Parameters
     ----------
@@ -199,11 +267,7 @@ def force_pass(terms: tuple[str, ...], px: bool, py: bool):
         ``params = (mu, h, alpha_pi, beta_pi, lx, ly, core_r0, core_strength)``; it overwrites ``ax, ay``
         with the internal (particle-particle) acceleration.
     """
-    unknown = sorted(set(terms) - set(PAIR_TERMS))
-    if unknown:
-        raise ValueError(f"no pair share for term(s) {', '.join(unknown)}; pair terms are {', '.join(PAIR_TERMS)}")
-    P, AV, VS = "pressure" in terms, "artificial_viscosity" in terms, "viscous_stress" in terms
-    RC = "repulsive_core" in terms
+    P, AV, VS, RC = pair_flags(terms)
     PX, PY = px, py
 
     @numba.njit(cache=True, nogil=True, parallel=True, fastmath=True)
@@ -211,34 +275,20 @@ def force_pass(terms: tuple[str, ...], px: bool, py: bool):
         x, y, u, v, m, rho = kin
         p, c, exx, exy, eyy = fields
         mu, h, alpha, beta, lx, ly, r0, core = params
+        inv_rho = 1.0 / rho
         for i in numba.prange(x.size):
             axi = 0.0
             ayi = 0.0
-            rhoi = rho[i]
             for k in range(count[i]):
                 j = index[i, k]
                 dx = min_image(x[i] - x[j], lx, PX)
                 dy = min_image(y[i] - y[j], ly, PY)
-                gx = f[i, k] * dx
-                gy = f[i, k] * dy
-                coef = 0.0
-                if P:
-                    coef += pressure_coef(p[i], p[j], rhoi, rho[j])
-                if AV:
-                    vdotx = (u[i] - u[j]) * dx + (v[i] - v[j]) * dy
-                    coef += artificial_viscosity(vdotx, dx * dx + dy * dy, h, rhoi, rho[j], c[i], c[j], alpha, beta)
-                if P or AV:
-                    axi -= m[j] * coef * gx
-                    ayi -= m[j] * coef * gy
-                if VS:
-                    s = m[j] * mu / (rhoi * rho[j])
-                    sxx = exx[i] + exx[j]
-                    sxy = exy[i] + exy[j]
-                    syy = eyy[i] + eyy[j]
-                    axi += s * (sxx * gx + sxy * gy)
-                    ayi += s * (sxy * gx + syy * gy)
-                if RC:
-                    s = repulsive_core(dx * dx + dy * dy, r0, core)
+                bx, by = pair_accel(P, AV, VS, i, j, dx, dy, f[i, k], u, v, rho, inv_rho, p, c, exx, exy, eyy,
+                                    mu, h, alpha, beta)
+                axi += m[j] * bx
+                ayi += m[j] * by
+                if RC:  # the pair's reduced mass: momentum is kept, equal masses get the push as it is
+                    s = repulsive_core(dx * dx + dy * dy, r0, core) * 2.0 * m[j] / (m[i] + m[j])
                     axi += s * dx
                     ayi += s * dy
             ax[i] = axi

@@ -28,6 +28,8 @@ from .kernels import gradient_scale, kernel_alpha, kernel_id, kernel_wf
 from .boundary import wall_tables
 from .neighbours import NeighbourSearch
 from .order import CellOrder
+from . import pairs
+from .pairs import PairList, PairSearch
 from .scene import Scene
 from .state import AttractorInput, Attractors, BodyForce, ParticleState
 from .terms import REGISTRY, core_parameters
@@ -69,7 +71,9 @@ class Simulation:
         ``wall_boundary`` term is on, refused otherwise (see :mod:`.boundary`).
     threads : int, optional
         Threads of the compiled passes (capped at numba's); by default one below
-        :data:`SERIAL_BELOW` particles and numba's current number above.
+        :data:`SERIAL_BELOW` particles and numba's current number above. A step on one thread
+        walks each neighbouring pair once (:mod:`.pairs`; not with a Verlet skin), a step on
+        several each particle's padded row (:mod:`.neighbours`): the same sums to round-off.
     sort_every : int, optional
         Re-sort the particles by cell in memory every this many steps (0: never); by default
         :data:`SORT_EVERY` from :data:`SORT_ABOVE` particles on, else never.
@@ -127,6 +131,12 @@ class Simulation:
         self._forces = eq.force_pass(pair, *self.periodic) if pair else None
         core = core_parameters(s) if s.has("repulsive_core") else (0.0, 0.0)
         self._params = (s.mu, s.h, s.alpha_pi, s.beta_pi, *self.lengths, *core)
+        #: the search of a step on one thread: each pair once (:mod:`.pairs`); None where it cannot serve
+        self.pair_search = None
+        if s.skin == 0:  # with a skin, the kept candidates are padded rows
+            self.pair_search = PairSearch(self._kid, s.h, self._alpha, s.box, self.periodic,
+                                          gradient_scale(s.kernel, s.renormalise_kernel))
+        self._pair_forces = pairs.pair_force_pass(pair) if pair else None
         n = self._st.n
         self.sort_every = int(SORT_EVERY if n >= SORT_ABOVE else 0) if sort_every is None else int(sort_every)
         self.order = CellOrder(self.search.grid)
@@ -212,9 +222,16 @@ class Simulation:
         """Density, then each switched-on term: its per-particle pass, the pair loop, the added forces."""
         st = self._st
         self.order.changed()  # densities, pressures, ... change: the public copy is refreshed when next read
-        nl = self.search.build(st.x, st.y, st.active)
+        # on one thread the passes walk each pair once; on several, each particle's padded row
+        if self.pair_search is not None and numba.get_num_threads() == 1:
+            nl = self.pair_search.build(st.x, st.y, st.active)
+        else:
+            nl = self.search.build(st.x, st.y, st.active)
         self.neighbours_mean = nl.mean
-        eq.summation_density(st.m, self._w0, nl.index, nl.w, nl.count, st.rho)
+        if isinstance(nl, PairList):
+            pairs.density(st.m, self._w0, nl, st.rho)
+        else:
+            eq.summation_density(st.m, self._w0, nl.index, nl.w, nl.count, st.rho)
         self.pair_velocity = (st.u, st.v)  # a term's pass may replace it (no-slip walls)
         self._stepping = True
         try:
@@ -232,8 +249,13 @@ class Simulation:
                 term.prepare(self, nl)
         if self._forces is not None:
             u, v = self.pair_velocity
-            self._forces((st.x, st.y, u, v, st.m, st.rho), (st.p, self.c, self.exx, self.exy, self.eyy),
-                         self._params, nl.index, nl.f, nl.count, self.ax, self.ay)
+            fields = (st.p, self.c, self.exx, self.exy, self.eyy)
+            if isinstance(nl, PairList):
+                self._pair_forces((u, v, st.m, st.rho), fields, self._params[:4] + self._params[6:],
+                                  (nl.rows, nl.off, nl.j, nl.f, nl.dx, nl.dy), self.ax, self.ay)
+            else:
+                self._forces((st.x, st.y, u, v, st.m, st.rho), fields, self._params, nl.index, nl.f, nl.count,
+                             self.ax, self.ay)
         else:
             self.ax.fill(0.0)
             self.ay.fill(0.0)
