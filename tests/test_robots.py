@@ -53,6 +53,20 @@ def test_local_controller_forms_the_shape_without_the_global_colour_function(mon
         run(plan_for_mask(mask, RunSpec.of("balanced", particles=150, control="field").settings))
 
 
+def test_the_kernels_wall_costs_a_small_colony_no_footprint():
+    """balanced's wall the kernel sees, at the edge, on a star of 150 particles: no lower IoU than the field
+    wall alone (the wall a quarter spacing inside the edge lost 0.04 here); the local controller goes without it."""
+    mask = star()
+    preset = RunSpec.of("balanced", particles=150, control="field").settings
+    assert preset.wall_boundary is not None
+    with_wall = run(plan_for_mask(mask, preset))
+    without = run(plan_for_mask(mask, replace(preset, wall_boundary=None)))
+    assert with_wall[0].scene.has("wall_boundary") and not without[0].scene.has("wall_boundary")
+    assert with_wall[1]["iou"] >= without[1]["iou"] - 0.01
+    local = RunSpec.of("balanced", particles=150, control="local").settings
+    assert "wall_boundary" not in local.scene_terms(False)
+
+
 def _random_state(plan, n, seed=0):
     rng = np.random.default_rng(seed)
     ys, xs = np.nonzero(plan.mask)

@@ -164,6 +164,8 @@ class FieldController:
 
     #: The SPH terms a scene under this controller switches on (``attractors`` only where it converges).
     TERMS = ("pressure", "artificial_viscosity", "body_force", "attractors")
+    #: Whether the scene's ``wall_boundary`` term may hold this controller's colony (settings ``wall_boundary``).
+    KERNEL_WALL = True
 
     @classmethod
     def scene_terms(cls, settings, converge: bool, terms: tuple[str, ...] | None = None) -> tuple[str, ...]:

@@ -181,6 +181,10 @@ class LocalController(FieldController):
     unoccupied target cells within ``settings.sense`` spacings (module docstring).
     """
 
+    #: The kernel's wall is left to the field controller: held by it, the colony's front senses fewer empty
+    #: cells and the mean shift's push stalls short of the edge (docs/colony.md, the wall on drawn shapes).
+    KERNEL_WALL = False
+
     def __init__(self, plan: ControlPlan):
         super().__init__(plan)
         self.sense = float(plan.settings.sense)

@@ -137,7 +137,7 @@ class MapperSettings:
         to the equation of state, which evens the colony; see :mod:`pipeline.sph.terms`) wherever
         ``pressure`` is on.
     wall_boundary : float or None
-        Field and local controllers: a wall the SPH kernel sees (the scene's ``wall_boundary`` term),
+        Field controller: a wall the SPH kernel sees (the scene's ``wall_boundary`` term),
         this many spacings inside the mask's edge (less in thin parts, as the field wall); the
         field wall then starts ``BACKSTOP`` spacings beyond it. None: the field wall alone.
     wall_from : {'gather', 'branch', 'extend', 'hold'}
@@ -268,7 +268,7 @@ class MapperSettings:
         if self.min_separation is not None and "repulsive_core" not in terms:
             terms = tuple(terms) + ("repulsive_core",)
         if self.wall_boundary is not None and "pressure" in terms and "wall_boundary" not in terms \
-                and hasattr(CONTROLLERS[self.control], "boundary"):  # the targets controller pins every particle
+                and getattr(CONTROLLERS[self.control], "KERNEL_WALL", False):  # field only (see the controllers)
             terms = ("wall_boundary",) + tuple(terms)
         if self.shifting > 0 and "shifting" not in terms:
             terms = tuple(terms) + ("shifting",)

@@ -19,10 +19,10 @@ from ..mapper import MapperSettings
 
 #: The even colony (docs/colony.md, ``benchmarks/evenness.py``): Wendland C2 at 1.1 spacings, free of the pairing the
 #: paper's Gaussian shows, a background pressure that keeps the thin free-surface fluid stiff and, from the hold
-#: phase on, a wall the kernel sees a quarter spacing inside the edge, so that the edge particles have a full
+#: phase on, a wall the kernel sees at the mask's edge (field controller), so that the edge particles have a full
 #: neighbourhood; particles that flowed past the image's edge are brought back. ``hold_dense``: a colony still packed
 #: into less than its area in hold (after losing a side of it) spreads before it is annealed.
-EVEN = dict(kernel="wendland_c2", hfac=1.1, background_pressure=True, image_edge=True, wall_boundary=0.25,
+EVEN = dict(kernel="wendland_c2", hfac=1.1, background_pressure=True, image_edge=True, wall_boundary=0.0,
             wall_from="hold", hold_dense=1.2)
 
 PRESETS: dict[str, MapperSettings] = {
