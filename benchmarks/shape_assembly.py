@@ -4,7 +4,7 @@ Usage::
 
     python benchmarks/shape_assembly.py [--n 50,200,2000] [--big] [--controls field,targets]
                                         [--shapes R,B,star,snowflake,annulus,spiral,hand] [--preset balanced]
-                                        [--seed 0] [--seeds 1] [--out DIR]
+                                        [--seed 0] [--seeds 1] [--travel none,7] [--out DIR]
 
 The shapes are drawn here (letters with ``cv2.putText``, a five-pointed star, a
 six-armed snowflake with side branches, an annulus, a thin spiral), plus the
@@ -24,7 +24,11 @@ the seconds of the run (plan and simulation, numba compiled beforehand) and the
 plan's notes (a thin part narrower than a spacing is one), each the median over
 ``--seeds`` seeds; then, per N and controller, how many shapes meet the
 goals of issue 44 (IoU >= ceiling - 0.01, coverage rate >= 0.99, entering rate
->= 0.99). With ``--out`` it also writes ``shape_assembly.csv``.
+>= 0.99). ``--travel`` runs each case at each ``MapperSettings.travel_speed`` given
+(``none``: the preset's schedule as set, no stretch for the travel; a number: the
+schedule stretched where the fluid must travel farther than that speed covers,
+:mod:`pipeline.mapper.travel`), side by side; default the settings' own.
+With ``--out`` it also writes ``shape_assembly.csv``.
 """
 
 from __future__ import annotations
@@ -118,9 +122,12 @@ COLUMNS = ("iou", "iou_ceiling", "uniformity", "close_pairs_median", "min_separa
            "entering_rate", "distribution_variance")
 
 
-def run(mask: np.ndarray, n: int, control: str, preset: str, seed: int) -> dict:
-    """One bare-shape run: its scores, the particles placed and the seconds it took."""
-    settings = replace(RunSpec.of(preset, particles=n, control=control).settings)
+def run(mask: np.ndarray, n: int, control: str, preset: str, seed: int, travel="default") -> dict:
+    """One bare-shape run: its scores, the particles placed and the seconds it took (``travel``: the
+    ``travel_speed`` to run at, ``"default"`` the settings' own)."""
+    settings = RunSpec.of(preset, particles=n, control=control).settings
+    if travel != "default":
+        settings = replace(settings, travel_speed=travel)
     t0 = time.perf_counter()
     plan = plan_for_mask(mask, settings, seed)
     sim, _ = simulate(plan)
@@ -128,7 +135,7 @@ def run(mask: np.ndarray, n: int, control: str, preset: str, seed: int) -> dict:
     colony = Colony(st.positions, st.velocities, st.rho.copy(), st.m.copy(), plan.scene.h, plan.dx, plan.scene.kernel)
     wall = time.perf_counter() - t0
     s = score(HandShape.from_mask(mask), colony)
-    s.update(wall_s=wall, steps=sim.steps, notes=len(plan.notes))
+    s.update(wall_s=wall, steps=sim.steps, notes=len(plan.notes), t_end=plan.t_end)
     return s
 
 
@@ -145,8 +152,16 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--preset", default="balanced")
     ap.add_argument("--seed", type=int, default=0, help="first seed")
     ap.add_argument("--seeds", type=int, default=1, help="seeds per case; the table shows their medians")
+    ap.add_argument("--travel", default="default",
+                    help="travel speeds to run at, comma-separated ('none': no stretch for the travel)")
     ap.add_argument("--out", type=Path)
     a = ap.parse_args(argv)
+    travels = ["default" if v == "default" else None if v == "none" else float(v) for v in a.travel.split(",")]
+    cases = [(c, tv) for c in a.controls.split(",") for tv in travels]
+
+    def label(control, tv):
+        return control if len(travels) == 1 else f"{control}/{'none' if tv is None else f'{tv:g}'}"
+
     ns = [int(v) for v in a.n.split(",") if v] + ([20000] if a.big else [])
     shapes = [s for s in a.shapes.split(",") if s]
     bad = [s for s in shapes if s not in SHAPES]
@@ -157,42 +172,43 @@ def main(argv: list[str] | None = None) -> int:
     for control in a.controls.split(","):  # compile the numba kernels once, outside the timings
         run(star(), 50, control, a.preset, a.seed)
     rows = []
-    head = (f"{'shape':<10} {'N':>6} {'control':<8} {'placed':>6} {'IoU':>6} {'ceil':>6} {'gap':>7} {'NN CV':>6} "
-            f"{'pairs':>6} {'minsep':>6} {'cover':>6} {'enter':>6} {'dvar':>7} {'s':>7} notes")
+    head = (f"{'shape':<10} {'N':>6} {'control':<12} {'placed':>6} {'IoU':>6} {'ceil':>6} {'gap':>7} {'NN CV':>6} "
+            f"{'pairs':>6} {'minsep':>6} {'cover':>6} {'enter':>6} {'dvar':>7} {'t_end':>6} {'s':>7} notes")
     print(head)
     for n in ns:
-        for control in a.controls.split(","):
+        for control, tv in cases:
             for name in shapes:
                 runs = []
                 for seed in range(a.seed, a.seed + a.seeds):
                     try:
-                        runs.append(run(masks[name], n, control, a.preset, seed))
+                        runs.append(run(masks[name], n, control, a.preset, seed, tv))
                     except FluidhandError as e:
-                        print(f"{name:<10} {n:>6} {control:<8} seed {seed} failed: {e}")
+                        print(f"{name:<10} {n:>6} {label(control, tv):<12} seed {seed} failed: {e}")
                 if not runs:
                     continue
                 r = {k: float(np.median([q[k] for q in runs])) for k in (*COLUMNS, "particles", "coverage",
-                                                                           "precision", "steps", "wall_s", "notes")}
-                r.update(shape=name, n=n, control=control, seeds=len(runs))
+                                                                           "precision", "steps", "wall_s", "notes",
+                                                                           "t_end")}
+                r.update(shape=name, n=n, control=label(control, tv), seeds=len(runs))
                 rows.append(r)
-                print(f"{name:<10} {n:>6} {control:<8} {r['particles']:>6.0f} {r['iou']:6.3f} {r['iou_ceiling']:6.3f} "
+                print(f"{name:<10} {n:>6} {label(control, tv):<12} {r['particles']:>6.0f} {r['iou']:6.3f} {r['iou_ceiling']:6.3f} "
                       f"{r['iou'] - r['iou_ceiling']:+7.3f} {r['uniformity']:6.3f} {r['close_pairs_median']:6.3f} "
                       f"{r['min_separation']:6.3f} {r['coverage_rate']:6.3f} {r['entering_rate']:6.3f} "
-                      f"{r['distribution_variance']:7.4f} {r['wall_s']:7.1f} {r['notes']:.0f}", flush=True)
+                      f"{r['distribution_variance']:7.4f} {r['t_end']:6.1f} {r['wall_s']:7.1f} {r['notes']:.0f}", flush=True)
     print("\ngoals (IoU >= ceiling - 0.01, coverage rate >= 0.99, entering rate >= 0.99): shapes meeting them")
     for n in ns:
-        for control in a.controls.split(","):
+        for control in (label(c, tv) for c, tv in cases):
             sel = [r for r in rows if r["n"] == n and r["control"] == control]
             if sel:
                 med = {k: float(np.median([r[k] for r in sel])) for k in ("iou", "uniformity", "wall_s")}
                 gap = float(np.median([r["iou"] - r["iou_ceiling"] for r in sel]))
-                print(f"  N = {n:>6} {control:<8} {sum(goals(r) for r in sel)} of {len(sel)}   median IoU "
+                print(f"  N = {n:>6} {control:<12} {sum(goals(r) for r in sel)} of {len(sel)}   median IoU "
                       f"{med['iou']:.3f}, gap to ceiling {gap:+.3f}, NN CV {med['uniformity']:.3f}, "
                       f"{med['wall_s']:.1f} s")
     if a.out:
         a.out.mkdir(parents=True, exist_ok=True)
-        keys = ("shape", "n", "control", "seeds", "particles", *COLUMNS, "coverage", "precision", "steps", "wall_s",
-                "notes")
+        keys = ("shape", "n", "control", "seeds", "particles", *COLUMNS, "coverage", "precision", "steps", "t_end",
+                "wall_s", "notes")
         with open(a.out / "shape_assembly.csv", "w", newline="") as f:
             w = csv.DictWriter(f, fieldnames=keys, extrasaction="ignore")
             w.writeheader()

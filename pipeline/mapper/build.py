@@ -10,7 +10,9 @@
    ``min_separation`` a hexagonal lattice on the same disc instead (:mod:`.start`).
 3. **Converge** (:func:`ring_contact`): for the OK/O shapes, the point where
    thumb and index meet (the ring's far side from the palm) and the ring.
-4. **Schedule** (:func:`schedule`): gather -> branch -> extend (or converge) -> hold.
+4. **Schedule** (:func:`schedule`): gather -> branch -> extend (or converge) -> hold, every
+   phase stretched where the fluid must travel farther than the settings' times allow
+   (:func:`travel_note`, :mod:`.travel`).
 5. **Scene** (:func:`scene_for`): the SPH scene with only the terms the
    controller needs, walls a few spacings outside the image.
 6. **Targets** (:func:`assign_targets`, targets controller only): an ideal
@@ -34,6 +36,7 @@ from .obstacle import subtract as subtract_obstacle
 from .plan import ControlPlan, Phase, finger_width, ideal_lattice, rest_density, signed_distance
 from .settings import _BOUNDS, MapperSettings
 from .start import START_SPREAD, start_clear_of, start_disc, start_for, start_lattice  # noqa: F401  (re-exported)
+from .travel import stretch, travel
 
 #: The largest budget the settings accept.
 _BUDGET_LIMIT = int(_BOUNDS["particles"][1])
@@ -102,6 +105,30 @@ def thin_note(mask: np.ndarray, dx: float) -> str | None:
             f"lies in {'them' if len(parts) > 1 else 'it'}, and the colony may leave {'them' if len(parts) > 1 else 'it'} "
             f"empty; "
             f"the narrowest is {narrow.width:.1f} px wide, {narrow.length:.0f} px long, at x, y = {where}; {fill}")
+
+
+def travel_note(s: MapperSettings, mask: np.ndarray, dx: float, start: np.ndarray,
+                obstacle: np.ndarray | None = None, outside: bool = False) -> tuple[MapperSettings, str | None]:
+    """``s`` with its schedule stretched for the distance the fluid must travel, and a note saying so (or None).
+
+    The travel is :func:`~.travel.travel` from ``start`` (world) over ``mask`` (the way in from an
+    ``outside`` start included, round ``obstacle``); the factor :func:`~.travel.stretch` makes the
+    branch and extend phases long enough to cover it at ``min(travel_speed, speed_cap)``.
+    """
+    if s.travel_speed is None:
+        return s, None
+    far = travel(mask, dx, start, obstacle, outside)
+    k = stretch(far, s.t_gather, s.t_extend, s.travel_speed, s.speed_cap)
+    if k <= 1.0:
+        return s, None
+    capped = s.speed_cap is not None and s.speed_cap < s.travel_speed
+    speed = s.speed_cap if capped else s.travel_speed
+    grown = dataclasses.replace(s, **{t: getattr(s, t) * k for t in ("t_gather", "t_branch", "t_extend", "t_end")})
+    return grown, (f"the schedule is stretched {k:.2f} times (to t_end = {grown.t_end:.1f}): the fluid must travel "
+                   f"{far:.0f} spacings from its start to the farthest part of the shape"
+                   f"{' (the way in included)' if outside else ''}, more than the branch and extend phases "
+                   f"({s.t_extend - s.t_gather:g} time units) cover at {speed:g} spacings per time unit"
+                   f"{' (the speed cap)' if capped else ''}")
 
 
 def ring_contact(hand: HandShape, dx: float) -> tuple[np.ndarray | None, np.ndarray | None]:
@@ -223,6 +250,9 @@ def build_plan(hand: HandShape, settings: MapperSettings = MapperSettings(), see
     if centre.shape != (2,) or not np.isfinite(centre).all():
         raise SettingsError(f"the start must be a point (x, y) in pixels, got {start!r}")
     start = start_for(s, n, centre / dx, hand.mask.shape, dx, seed, obstacle)
+    s, note = travel_note(s, hand.mask, dx, start, obstacle, outside=told)
+    if note:
+        notes.append(note)
     contact, ring = ring_contact(hand, dx)
     converge = contact is not None
     targets = region = None

@@ -65,10 +65,11 @@ _BOUNDS = {
     "speed_cap": (0.0, 1e4, False),
     "accel_cap": (0.0, 1e6, False),
     "min_separation": (0.0, 1.0, False),
+    "travel_speed": (0.0, 1e4, False),
 }
 
 #: Robots' limits: None (no cap) or a positive number.
-_CAPS = ("speed_cap", "accel_cap", "min_separation")
+_CAPS = ("speed_cap", "accel_cap", "min_separation", "travel_speed")
 #: Settings that count things (a whole number is required, not 10.5) ...
 _INTEGERS = ("particles", "fill_every")
 #: ... and the schedule's times (numbers, checked for order below).
@@ -140,6 +141,13 @@ class MapperSettings:
         ``repulsive_core`` term keeps every pair at least this far apart at every step, its
         strength sized by ``speed_cap`` (required with it), and the colony starts on a hexagonal
         lattice instead of a random disc (:func:`pipeline.mapper.start.start_lattice`). None: no core.
+    travel_speed : float or None
+        The speed, in spacings per time unit, that the schedule's branch and extend phases are
+        long enough for: a plan whose fluid must travel farther than ``min(travel_speed,
+        speed_cap) * (t_extend - t_gather)`` spacings from its start to the farthest part of
+        the shape has every phase stretched to fit, with a note (:mod:`pipeline.mapper.travel`).
+        The default is set where no bundled hand photo is stretched at any budget and a thin
+        spiral's reach saturates. None: the schedule is kept as set.
     """
 
     control: str = "field"
@@ -173,6 +181,7 @@ class MapperSettings:
     speed_cap: float | None = None
     accel_cap: float | None = None
     min_separation: float | None = None
+    travel_speed: float | None = 7.0
 
     def __post_init__(self) -> None:
         if self.control not in controls():
