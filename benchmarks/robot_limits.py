@@ -23,7 +23,11 @@ With ``--shapes`` the drawn shapes of ``benchmarks/shape_assembly.py`` are run i
 each on the right of a wider canvas with the colony started on its left, outside the
 shape (the canvas of ``benchmarks/robots.py obstacles``, no obstacle), at each ``--n``
 and seed; the time to 95 % coverage then includes the way in. ``--stretch K``
-multiplies the schedule's times (a slow colony from far away needs longer).
+multiplies the schedule's times (a slow colony from far away needs longer); the plan
+itself stretches them where the fluid must travel farther, way in included, than the
+branch and extend phases cover at the cap (:mod:`pipeline.mapper.travel`).
+``--before`` also runs each case as before that (``travel_speed=None, thin_cover=0``),
+side by side; the ``t_end`` column is the schedule's end the plan ran to.
 """
 
 from __future__ import annotations
@@ -64,10 +68,14 @@ def diameter(mask: np.ndarray, dx: float) -> float:
     return float(d.max()) / dx
 
 
-def settings_for(preset: str, cap, accel, min_sep, n=None, stretch: float = 1.0):
+#: ``--before``: the settings before the schedule grew with the travel.
+BEFORE = dict(travel_speed=None, thin_cover=0.0)
+
+
+def settings_for(preset: str, cap, accel, min_sep, n=None, stretch: float = 1.0, before: bool = False):
     base = RunSpec.of(preset, particles=n).settings if n else PRESETS[preset]
     s = replace(base, speed_cap=cap, accel_cap=accel if cap is not None else None,
-                min_separation=min_sep if cap is not None else None)
+                min_separation=min_sep if cap is not None else None, **(BEFORE if before else {}))
     if stretch != 1.0:
         s = replace(s, **{t: getattr(s, t) * stretch for t in TIMES})
     return s
@@ -102,28 +110,30 @@ def one(run: ColonyRun, shape: HandShape, cap: float | None) -> dict:
     return {"cap": cap, "iou": s["iou"], "ceiling": s["iou_ceiling"], "vmax": rec["vmax"], "minsep": rec["minsep"],
             "minsep_after": rec["minsep_after"], "t95": rec["t95"],
             "t95_unit": (rec["t95"] / unit) if (unit and rec["t95"] is not None) else None,
-            "D": D, "n": plan.n, "wall": wall, "coverage_rate": s.get("coverage_rate"), "steps": run.sim.steps}
+            "D": D, "n": plan.n, "wall": wall, "coverage_rate": s.get("coverage_rate"), "steps": run.sim.steps,
+            "t_end": plan.t_end}
 
 
-def cases(caps, seps):
+def cases(caps, seps, modes=(False,)):
     for cap in caps:
         for sep in (seps if cap is not None else [None]):
-            yield cap, sep
+            for before in modes:
+                yield cap, sep, before
 
 
 def _fmt(v, spec, none="-"):
     return none if v is None else format(v, spec)
 
 
-HEADER = (f"{'cap':>5} {'min sep':>7} {'n':>5} {'IoU':>6} {'ceil':>6} {'v max':>7} {'sep: all':>8} "
-          f"{'after gather':>12} {'t(cov 0.95)':>11} {'in D/vmax':>9} {'cover':>6} {'steps':>6} {'s':>6}")
+HEADER = (f"{'sched':>6} {'cap':>5} {'min sep':>7} {'n':>5} {'IoU':>6} {'ceil':>6} {'v max':>7} {'sep: all':>8} "
+          f"{'after gather':>12} {'t(cov 0.95)':>11} {'in D/vmax':>9} {'cover':>6} {'t_end':>6} {'steps':>6} {'s':>6}")
 
 
-def row(cap, sep, r) -> str:
-    return (f"{('off' if cap is None else f'{cap:g}'):>5} {_fmt(sep, 'g', 'none'):>7} {r['n']:>5} {r['iou']:>6.3f} "
+def row(cap, sep, r, before=False) -> str:
+    return (f"{('before' if before else 'now'):>6} {('off' if cap is None else f'{cap:g}'):>5} {_fmt(sep, 'g', 'none'):>7} {r['n']:>5} {r['iou']:>6.3f} "
             f"{r['ceiling']:>6.3f} {r['vmax']:>7.3f} {r['minsep']:>8.3f} {r['minsep_after']:>12.3f} "
             f"{_fmt(r['t95'], '.1f', 'never'):>11} {_fmt(r['t95_unit'], '.2f'):>9} {r['coverage_rate']:>6.3f} "
-            f"{r['steps']:>6} {r['wall']:>6.2f}")
+            f"{r['t_end']:>6.1f} {r['steps']:>6} {r['wall']:>6.2f}")
 
 
 def images(a, caps, seps) -> None:
@@ -132,11 +142,11 @@ def images(a, caps, seps) -> None:
     print(f"{'image':<22} " + HEADER)
     for path in a.images:
         hand = perceive(load_image(path))
-        for cap, sep in cases(caps, seps):
-            spec = RunSpec.of(a.preset, settings=settings_for(a.preset, cap, a.accel, sep, stretch=a.stretch),
-                              settle_tol=0.0)
+        for cap, sep, before in cases(caps, seps, a.modes):
+            spec = RunSpec.of(a.preset, settings=settings_for(a.preset, cap, a.accel, sep, stretch=a.stretch,
+                                                              before=before), settle_tol=0.0)
             r = one(ColonyRun.for_hand(hand, spec), hand, cap)
-            print(f"{path.name[:22]:<22} " + row(cap, sep, r), flush=True)
+            print(f"{path.name[:22]:<22} " + row(cap, sep, r, before), flush=True)
         print(f"  (shape diameter D = {r['D']:.1f} spacings)")
 
 
@@ -150,15 +160,15 @@ def shapes(a, caps, seps) -> None:
         target, _, _, start = scene(name)
         shape = HandShape.from_mask(target)
         for n in [int(v) for v in a.n.split(",")]:
-            for cap, sep in cases(caps, seps):
+            for cap, sep, before in cases(caps, seps, a.modes):
                 rs = []
                 for seed in range(a.seed, a.seed + a.seeds):
-                    settings = settings_for(a.preset, cap, a.accel, sep, n=n, stretch=a.stretch)
+                    settings = settings_for(a.preset, cap, a.accel, sep, n=n, stretch=a.stretch, before=before)
                     plan = plan_for_mask(target, settings, seed, start=start)
                     rs.append(one(ColonyRun(plan, RunSpec.of(a.preset, settings=settings, seed=seed,
                                                               settle_tol=0.0)), shape, cap))
                 med = {k: statistics.median(r[k] for r in rs) for k in ("iou", "ceiling", "vmax", "coverage_rate",
-                                                                         "wall", "steps", "n", "D")}
+                                                                         "wall", "steps", "n", "D", "t_end")}
                 med["vmax"] = max(r["vmax"] for r in rs)
                 med["minsep"] = min(r["minsep"] for r in rs)
                 med["minsep_after"] = min(r["minsep_after"] for r in rs)
@@ -168,7 +178,7 @@ def shapes(a, caps, seps) -> None:
                 med["t95_unit"] = None if None in u else statistics.median(u)
                 med["n"] = int(med["n"])
                 med["steps"] = int(med["steps"])
-                print(f"{name:<9} " + row(cap, sep, med), flush=True)
+                print(f"{name:<9} " + row(cap, sep, med, before), flush=True)
         print(f"  ({name}: D = {med['D']:.1f} spacings at n = {med['n']})")
 
 
@@ -180,11 +190,14 @@ def main() -> None:
     ap.add_argument("--min-sep", default="none", help="least separations, spacings ('none': no repulsive core)")
     ap.add_argument("--preset", default="balanced")
     ap.add_argument("--stretch", type=float, default=1.0, help="multiply the schedule's times by this")
+    ap.add_argument("--before", action="store_true",
+                    help="also run as before the schedule grew with the travel (side by side)")
     ap.add_argument("--shapes", default=None, help="drawn shapes (benchmarks/shape_assembly.py), started outside")
     ap.add_argument("--n", default="50,200", help="with --shapes: particle budgets")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--seeds", type=int, default=3, help="with --shapes: seeds per case")
     a = ap.parse_args()
+    a.modes = (True, False) if a.before else (False,)
     caps = [None if c.strip() == "none" else float(c) for c in a.caps.split(",")]
     seps = [None if c.strip() == "none" else float(c) for c in a.min_sep.split(",")]
     if a.shapes:

@@ -4,7 +4,7 @@ Usage::
 
     python benchmarks/shape_assembly.py [--n 50,200,2000] [--big] [--controls field,targets]
                                         [--shapes R,B,star,snowflake,annulus,spiral,hand] [--preset balanced]
-                                        [--seed 0] [--seeds 1] [--travel none,7] [--out DIR]
+                                        [--seed 0] [--seeds 1] [--before] [--out DIR]
 
 The shapes are drawn here (letters with ``cv2.putText``, a five-pointed star, a
 six-armed snowflake with side branches, an annulus, a thin spiral), plus the
@@ -24,10 +24,11 @@ the seconds of the run (plan and simulation, numba compiled beforehand) and the
 plan's notes (a thin part narrower than a spacing is one), each the median over
 ``--seeds`` seeds; then, per N and controller, how many shapes meet the
 goals of issue 44 (IoU >= ceiling - 0.01, coverage rate >= 0.99, entering rate
->= 0.99). ``--travel`` runs each case at each ``MapperSettings.travel_speed`` given
-(``none``: the preset's schedule as set, no stretch for the travel; a number: the
-schedule stretched where the fluid must travel farther than that speed covers,
-:mod:`pipeline.mapper.travel`), side by side; default the settings' own.
+>= 0.99). ``--before`` also runs each case as the controller was before the schedule grew
+with the travel (``travel_speed=None``: the preset's times as set, no stretch for the
+distance the fluid must travel, :mod:`pipeline.mapper.travel`; ``thin_cover=0``: one
+cover level in thin parts too), side by side (``.../before`` against ``.../now``);
+the ``t_end`` column is the schedule's end the plan ran to.
 With ``--out`` it also writes ``shape_assembly.csv``.
 """
 
@@ -122,12 +123,16 @@ COLUMNS = ("iou", "iou_ceiling", "uniformity", "close_pairs_median", "min_separa
            "entering_rate", "distribution_variance")
 
 
-def run(mask: np.ndarray, n: int, control: str, preset: str, seed: int, travel="default") -> dict:
-    """One bare-shape run: its scores, the particles placed and the seconds it took (``travel``: the
-    ``travel_speed`` to run at, ``"default"`` the settings' own)."""
+#: ``--before``: the settings of the controller before its schedule grew with the travel.
+BEFORE = dict(travel_speed=None, thin_cover=0.0)
+
+
+def run(mask: np.ndarray, n: int, control: str, preset: str, seed: int, before: bool = False) -> dict:
+    """One bare-shape run: its scores, the particles placed and the seconds it took (``before``: with
+    :data:`BEFORE`)."""
     settings = RunSpec.of(preset, particles=n, control=control).settings
-    if travel != "default":
-        settings = replace(settings, travel_speed=travel)
+    if before:
+        settings = replace(settings, **BEFORE)
     t0 = time.perf_counter()
     plan = plan_for_mask(mask, settings, seed)
     sim, _ = simulate(plan)
@@ -152,15 +157,15 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--preset", default="balanced")
     ap.add_argument("--seed", type=int, default=0, help="first seed")
     ap.add_argument("--seeds", type=int, default=1, help="seeds per case; the table shows their medians")
-    ap.add_argument("--travel", default="default",
-                    help="travel speeds to run at, comma-separated ('none': no stretch for the travel)")
+    ap.add_argument("--before", action="store_true",
+                    help="also run as before the schedule grew with the travel (side by side)")
     ap.add_argument("--out", type=Path)
     a = ap.parse_args(argv)
-    travels = ["default" if v == "default" else None if v == "none" else float(v) for v in a.travel.split(",")]
-    cases = [(c, tv) for c in a.controls.split(",") for tv in travels]
+    modes = [True, False] if a.before else [False]
+    cases = [(c, b) for c in a.controls.split(",") for b in modes]
 
-    def label(control, tv):
-        return control if len(travels) == 1 else f"{control}/{'none' if tv is None else f'{tv:g}'}"
+    def label(control, before):
+        return control if not a.before else f"{control}/{'before' if before else 'now'}"
 
     ns = [int(v) for v in a.n.split(",") if v] + ([20000] if a.big else [])
     shapes = [s for s in a.shapes.split(",") if s]

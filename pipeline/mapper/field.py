@@ -11,7 +11,7 @@ fields in one compiled pass):
   fluid's free surface bulges past it), less in thin fingers (:func:`wall_inset`);
 * **fill** — an acceleration ``fill`` down the geodesic distance (inside the
   mask) to the nearest part of the mask the colony does not cover yet (where
-  the SPH colour function is below ``cover``), rebuilt every ``fill_every`` steps. In *gather*
+  the SPH colour function is below ``cover``; in thin parts below 0.5, :func:`cover_levels`), rebuilt every ``fill_every`` steps. In *gather*
   only the palm counts, so the colony first settles there; from *branch* on,
   the whole hand, so the fluid flows out into the fingers;
 * **drive** (off unless ``drive > 0``) — an acceleration along each finger's
@@ -54,6 +54,10 @@ DRIVE_NEAR_SKELETON = 0.9
 THIN = 0.35
 #: ... the half-width being the deepest point within the inset plus this many spacings.
 THIN_REACH = 1.5
+#: Where that half-width is below ``MapperSettings.thin_cover`` spacings, a cell counts as covered from
+#: this colour (or ``cover`` where lower): a channel a few spacings wide holds one or two files of
+#: particles, between which the colour dips below ``cover`` although no particle is missing there.
+THIN_COVER = 0.5
 
 _PHI, _NX, _NY, _FX, _FY, _DX, _DY, _GC, _INSET = range(9)
 _OPSI, _ONX, _ONY = range(9, 12)  # with an obstacle only (:mod:`pipeline.mapper.obstacle`)
@@ -80,21 +84,48 @@ def _bounds(mask: np.ndarray) -> tuple[slice, slice]:
     return slice(int(rows[0]), int(rows[-1]) + 1), slice(int(cols[0]), int(cols[-1]) + 1)
 
 
-def wall_inset(phi: np.ndarray, inset: float) -> np.ndarray:
-    """The wall's inset per cell: ``inset`` spacings, less where the hand is thin.
-
-    Where the largest inscribed half-width nearby is ``w``, the wall sits at
-    most ``THIN * w`` inside the edge, so a finger a few spacings wide keeps
-    room for more than one file of particles.
-    """
+def half_width(phi: np.ndarray, inset: float) -> np.ndarray:
+    """Per cell, the largest inscribed half-width nearby (spacings): the deepest point within
+    ``inset + THIN_REACH`` spacings (``phi`` the signed distance in spacings, negative inside)."""
     depth = np.maximum(-phi, 0.0)
     r = int(np.ceil((inset + THIN_REACH) / CELL))
     yy, xx = np.mgrid[-r:r + 1, -r:r + 1]
     # the largest depth within the disc: a grey dilation, cells beyond the grid's edge counting for nothing
     disc = ((xx**2 + yy**2) <= r * r).astype(np.uint8)
-    local = cv2.dilate(np.ascontiguousarray(depth, np.float64), disc, borderType=cv2.BORDER_CONSTANT,
-                       borderValue=-np.inf)
-    return np.minimum(inset, THIN * local)
+    return cv2.dilate(np.ascontiguousarray(depth, np.float64), disc, borderType=cv2.BORDER_CONSTANT,
+                      borderValue=-np.inf)
+
+
+def wall_inset(phi: np.ndarray, inset: float) -> np.ndarray:
+    """The wall's inset per cell: ``inset`` spacings, less where the hand is thin.
+
+    Where the largest inscribed half-width nearby is ``w`` (:func:`half_width`), the wall sits at
+    most ``THIN * w`` inside the edge, so a finger a few spacings wide keeps
+    room for more than one file of particles.
+    """
+    return np.minimum(inset, THIN * half_width(phi, inset))
+
+
+def cover_levels(phi: np.ndarray, inset: float, cover: float, thin_width: float) -> np.ndarray | float:
+    """The colour at which each cell counts as covered: ``cover``, lowered to :data:`THIN_COVER` where the
+    half-width nearby (:func:`half_width`) is below ``thin_width`` spacings inside the shape; the plain
+    number ``cover`` where no cell inside is that thin.
+
+    Examples
+    --------
+    >>> from scipy import ndimage
+    >>> inside = np.zeros((60, 40), bool); inside[8:12] = True; inside[30:] = True  # 2 and 15 spacings wide
+    >>> phi = np.where(inside, -0.5 * ndimage.distance_transform_edt(inside), 1.0)  # cells of 0.5 spacings
+    >>> levels = cover_levels(phi, 1.3, 0.8, 2.5)
+    >>> float(levels[10, 20]), float(levels[45, 20]), float(levels[0, 0])  # channel, wide part, outside
+    (0.5, 0.8, 0.8)
+    >>> cover_levels(phi, 1.3, 0.8, 0.0)
+    0.8
+    """
+    thin = (half_width(phi, inset) < thin_width) & (phi < 0)
+    if not thin.any() or cover <= THIN_COVER:
+        return cover
+    return np.where(thin, THIN_COVER, cover)
 
 
 def _finger_tangents(grid: FieldGrid, paths: list[np.ndarray], palm_c: np.ndarray, palm_r: float,
@@ -158,6 +189,8 @@ class FieldController:
         self._box = _bounds(self._inside)
         inset = wall_inset(phi, s.field_inset)
         self._want = phi < -inset  # the cells the colony should cover
+        cover = cover_levels(phi, s.field_inset, s.cover, s.thin_cover)
+        self._cover = cover if np.isscalar(cover) else np.ascontiguousarray(cover[self._box])
         gx, gy = grid.centres_px(1.0)
         self._palm_cells = np.hypot(gx - plan.palm_center[0], gy - plan.palm_center[1]) < GATHER_PALM * plan.palm_radius
         fields = np.zeros((9,) + grid.shape)
@@ -230,7 +263,7 @@ class FieldController:
                                 (rows.stop - rows.start, cols.stop - cols.start),
                                 origin=((cols.start + 0.5) * CELL, (rows.start + 0.5) * CELL), step=CELL,
                                 kernel=self.plan.scene.kernel)
-        covered = colour >= self.g.cover  # where the SPH colour function says the fluid is there
+        covered = colour >= self._cover  # where the SPH colour function says the fluid is there
         want = self._want & self._palm_cells if self.plan.phase_at(t) == "gather" else self._want
         holes = want[rows, cols] & ~covered
         dist = geodesic_distance(holes, self._inside[rows, cols], CELL)

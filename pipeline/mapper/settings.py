@@ -66,6 +66,7 @@ _BOUNDS = {
     "accel_cap": (0.0, 1e6, False),
     "min_separation": (0.0, 1.0, False),
     "travel_speed": (0.0, 1e4, False),
+    "thin_cover": (0.0, 100.0, True),
 }
 
 #: Robots' limits: None (no cap) or a positive number.
@@ -141,6 +142,11 @@ class MapperSettings:
         ``repulsive_core`` term keeps every pair at least this far apart at every step, its
         strength sized by ``speed_cap`` (required with it), and the colony starts on a hexagonal
         lattice instead of a random disc (:func:`pipeline.mapper.start.start_lattice`). None: no core.
+    thin_cover : float
+        Field controller: where the shape's half-width nearby is under this many spacings (a
+        channel of one or two files of particles), a cell counts as covered from a colour of
+        ``field.THIN_COVER`` (0.5) instead of ``cover``, so the fill drive does not chase the dips
+        between the files' particles (:func:`pipeline.mapper.field.cover_levels`). 0: off.
     travel_speed : float or None
         The speed, in spacings per time unit, that the schedule's branch and extend phases are
         long enough for: a plan whose fluid must travel farther than ``min(travel_speed,
@@ -181,6 +187,7 @@ class MapperSettings:
     speed_cap: float | None = None
     accel_cap: float | None = None
     min_separation: float | None = None
+    thin_cover: float = 2.5
     travel_speed: float | None = 7.0
 
     def __post_init__(self) -> None:
