@@ -26,7 +26,7 @@ and seed; the time to 95 % coverage then includes the way in. ``--stretch K``
 multiplies the schedule's times (a slow colony from far away needs longer); the plan
 itself stretches them where the fluid must travel farther, way in included, than the
 branch and extend phases cover at the cap (:mod:`pipeline.mapper.travel`).
-``--before`` also runs each case as before that (``travel_speed=None, thin_cover=0``),
+``--before`` also runs each case as before that (``travel_speed=None, thin_cover=0, channel_inset=0.35``),
 side by side; the ``t_end`` column is the schedule's end the plan ran to.
 """
 
@@ -69,7 +69,7 @@ def diameter(mask: np.ndarray, dx: float) -> float:
 
 
 #: ``--before``: the settings before the schedule grew with the travel.
-BEFORE = dict(travel_speed=None, thin_cover=0.0)
+BEFORE = dict(travel_speed=None, thin_cover=0.0, channel_inset=0.35)
 
 
 def settings_for(preset: str, cap, accel, min_sep, n=None, stretch: float = 1.0, before: bool = False):

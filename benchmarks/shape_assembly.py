@@ -27,7 +27,8 @@ goals of issue 44 (IoU >= ceiling - 0.01, coverage rate >= 0.99, entering rate
 >= 0.99). ``--before`` also runs each case as the controller was before the schedule grew
 with the travel (``travel_speed=None``: the preset's times as set, no stretch for the
 distance the fluid must travel, :mod:`pipeline.mapper.travel`; ``thin_cover=0``: one
-cover level in thin parts too), side by side (``.../before`` against ``.../now``);
+cover level in thin parts too; ``channel_inset=0.35``: the wall of thin fingers in a
+one-file channel too), side by side (``.../before`` against ``.../now``);
 the ``t_end`` column is the schedule's end the plan ran to.
 With ``--out`` it also writes ``shape_assembly.csv``.
 """
@@ -124,7 +125,7 @@ COLUMNS = ("iou", "iou_ceiling", "uniformity", "close_pairs_median", "min_separa
 
 
 #: ``--before``: the settings of the controller before its schedule grew with the travel.
-BEFORE = dict(travel_speed=None, thin_cover=0.0)
+BEFORE = dict(travel_speed=None, thin_cover=0.0, channel_inset=0.35)
 
 
 def run(mask: np.ndarray, n: int, control: str, preset: str, seed: int, before: bool = False) -> dict:

@@ -124,10 +124,31 @@ def _coverage(mask: np.ndarray, s: MapperSettings) -> float:
     return score(HandShape.from_mask(mask), colony, ceiling=False)["coverage_rate"]
 
 
-def test_with_the_thin_cover_the_fluid_fills_a_spiral_one_file_wide():
+def test_with_the_thin_cover_and_the_channel_wall_the_fluid_fills_a_spiral_one_file_wide():
     # at 200 particles the spiral is 1.5 spacings wide: with one cover level the fill drive chases the dips in
-    # colour between the particles of the file and the fluid stalls with a third of the spiral empty
+    # colour between the particles of the file, and with the thin-finger wall the file splits into two
+    # half-empty files along the edges; the fluid stalls with a third of the spiral empty
     s = replace(PRESETS["balanced"], particles=200)
-    before, now = _coverage(spiral(), replace(s, thin_cover=0.0)), _coverage(spiral(), s)
-    assert before < 0.75 and now > before + 0.15, (before, now)
-    assert math.isfinite(now)
+    before = _coverage(spiral(), replace(s, thin_cover=0.0, channel_inset=0.35))
+    cover_only = _coverage(spiral(), replace(s, channel_inset=0.35))
+    now = _coverage(spiral(), s)
+    assert before < 0.75 and cover_only > before + 0.1 and now > cover_only + 0.03 and now > 0.95, \
+        (before, cover_only, now)
+
+
+def test_the_wall_of_a_one_file_channel_holds_the_file_round_its_centre_line():
+    from scipy import ndimage
+
+    from pipeline.mapper.field import CHANNEL, THIN, half_width, wall_inset
+
+    inside = np.zeros((60, 40), bool)
+    inside[8:12] = True  # a channel 4 cells (2 spacings) wide
+    inside[30:] = True  # a wide part
+    phi = np.where(inside, -0.5 * ndimage.distance_transform_edt(inside), 1.0)
+    w = half_width(phi, 1.3)
+    channel = (w < CHANNEL) & (phi < 0)
+    assert channel[8:12, 5:35].all() and not channel[40:].any()
+    got = wall_inset(phi, 1.3, 0.6)
+    assert np.array_equal(got[channel], 0.6 * w[channel])
+    assert np.array_equal(got[~channel], wall_inset(phi, 1.3)[~channel])  # elsewhere the thin-finger rule
+    assert np.array_equal(wall_inset(phi, 1.3), np.minimum(1.3, THIN * w))

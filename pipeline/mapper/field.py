@@ -8,7 +8,8 @@ fields in one compiled pass):
 * **wall** — an inward push ``inward * clip(phi + inset, 0, 3)`` along the
   mask's inward normal, where ``phi`` is the signed distance to the mask in
   spacings and the wall sits ``field_inset`` spacings inside the edge (the
-  fluid's free surface bulges past it), less in thin fingers (:func:`wall_inset`);
+  fluid's free surface bulges past it), less in thin fingers, and in a channel
+  one file wide round its centre line (:func:`wall_inset`);
 * **fill** — an acceleration ``fill`` down the geodesic distance (inside the
   mask) to the nearest part of the mask the colony does not cover yet (where
   the SPH colour function is below ``cover``; in thin parts below 0.5, :func:`cover_levels`), rebuilt every ``fill_every`` steps. In *gather*
@@ -54,6 +55,9 @@ DRIVE_NEAR_SKELETON = 0.9
 THIN = 0.35
 #: ... the half-width being the deepest point within the inset plus this many spacings.
 THIN_REACH = 1.5
+#: A channel with a half-width nearby under this many spacings (under 2.5 spacings wide) holds one file
+#: of particles: its wall sits ``MapperSettings.channel_inset`` of the half-width inside the edge.
+CHANNEL = 1.25
 #: Where that half-width is below ``MapperSettings.thin_cover`` spacings, a cell counts as covered from
 #: this colour (or ``cover`` where lower): a channel a few spacings wide holds one or two files of
 #: particles, between which the colour dips below ``cover`` although no particle is missing there.
@@ -96,14 +100,20 @@ def half_width(phi: np.ndarray, inset: float) -> np.ndarray:
                       borderValue=-np.inf)
 
 
-def wall_inset(phi: np.ndarray, inset: float) -> np.ndarray:
+def wall_inset(phi: np.ndarray, inset: float, channel: float = THIN) -> np.ndarray:
     """The wall's inset per cell: ``inset`` spacings, less where the hand is thin.
 
     Where the largest inscribed half-width nearby is ``w`` (:func:`half_width`), the wall sits at
     most ``THIN * w`` inside the edge, so a finger a few spacings wide keeps
-    room for more than one file of particles.
+    room for more than one file of particles. Inside a channel too narrow for two files
+    (``w`` under :data:`CHANNEL` spacings) it sits at ``channel * w`` instead: with
+    ``channel`` above ``THIN`` the walls leave the file a band round the centre line, where
+    its footprint covers the channel, rather than two half-empty files along the edges.
     """
-    return np.minimum(inset, THIN * half_width(phi, inset))
+    w = half_width(phi, inset)
+    if channel == THIN:
+        return np.minimum(inset, THIN * w)
+    return np.minimum(inset, np.where((w < CHANNEL) & (phi < 0), channel, THIN) * w)
 
 
 def cover_levels(phi: np.ndarray, inset: float, cover: float, thin_width: float) -> np.ndarray | float:
@@ -187,7 +197,7 @@ class FieldController:
         # the fill field is rebuilt only over the box round the hand: outside it the geodesic distance is
         # infinite and the fill direction 0, and the colour there is never asked for
         self._box = _bounds(self._inside)
-        inset = wall_inset(phi, s.field_inset)
+        inset = wall_inset(phi, s.field_inset, s.channel_inset)
         self._want = phi < -inset  # the cells the colony should cover
         cover = cover_levels(phi, s.field_inset, s.cover, s.thin_cover)
         self._cover = cover if np.isscalar(cover) else np.ascontiguousarray(cover[self._box])

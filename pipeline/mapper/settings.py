@@ -67,6 +67,7 @@ _BOUNDS = {
     "min_separation": (0.0, 1.0, False),
     "travel_speed": (0.0, 1e4, False),
     "thin_cover": (0.0, 100.0, True),
+    "channel_inset": (0.0, 1.0, True),
 }
 
 #: Robots' limits: None (no cap) or a positive number.
@@ -147,6 +148,11 @@ class MapperSettings:
         channel of one or two files of particles), a cell counts as covered from a colour of
         ``field.THIN_COVER`` (0.5) instead of ``cover``, so the fill drive does not chase the dips
         between the files' particles (:func:`pipeline.mapper.field.cover_levels`). 0: off.
+    channel_inset : float
+        Field controller: in a channel too narrow for two files of particles (half-width nearby
+        under ``field.CHANNEL``, 1.25 spacings), the wall sits this share of the half-width inside
+        the edge, holding the file round the centre line (elsewhere at most ``field.THIN``, 0.35,
+        of it; 0.35 here too gives one rule everywhere). See :func:`pipeline.mapper.field.wall_inset`.
     travel_speed : float or None
         The speed, in spacings per time unit, that the schedule's branch and extend phases are
         long enough for: a plan whose fluid must travel farther than ``min(travel_speed,
@@ -188,6 +194,7 @@ class MapperSettings:
     accel_cap: float | None = None
     min_separation: float | None = None
     thin_cover: float = 2.5
+    channel_inset: float = 0.6
     travel_speed: float | None = 7.0
 
     def __post_init__(self) -> None:
