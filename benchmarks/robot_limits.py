@@ -130,7 +130,8 @@ HEADER = (f"{'sched':>6} {'cap':>5} {'min sep':>7} {'n':>5} {'IoU':>6} {'ceil':>
 
 
 def row(cap, sep, r, before=False) -> str:
-    return (f"{('before' if before else 'now'):>6} {('off' if cap is None else f'{cap:g}'):>5} {_fmt(sep, 'g', 'none'):>7} {r['n']:>5} {r['iou']:>6.3f} "
+    return (f"{('before' if before else 'now'):>6} {('off' if cap is None else f'{cap:g}'):>5} "
+            f"{_fmt(sep, 'g', 'none'):>7} {r['n']:>5} {r['iou']:>6.3f} "
             f"{r['ceiling']:>6.3f} {r['vmax']:>7.3f} {r['minsep']:>8.3f} {r['minsep_after']:>12.3f} "
             f"{_fmt(r['t95'], '.1f', 'never'):>11} {_fmt(r['t95_unit'], '.2f'):>9} {r['coverage_rate']:>6.3f} "
             f"{r['t_end']:>6.1f} {r['steps']:>6} {r['wall']:>6.2f}")

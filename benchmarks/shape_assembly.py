@@ -182,28 +182,30 @@ def main(argv: list[str] | None = None) -> int:
             f"{'pairs':>6} {'minsep':>6} {'cover':>6} {'enter':>6} {'dvar':>7} {'t_end':>6} {'s':>7} notes")
     print(head)
     for n in ns:
-        for control, tv in cases:
+        for control, before in cases:
+            case = label(control, before)
             for name in shapes:
                 runs = []
                 for seed in range(a.seed, a.seed + a.seeds):
                     try:
-                        runs.append(run(masks[name], n, control, a.preset, seed, tv))
+                        runs.append(run(masks[name], n, control, a.preset, seed, before))
                     except FluidhandError as e:
-                        print(f"{name:<10} {n:>6} {label(control, tv):<12} seed {seed} failed: {e}")
+                        print(f"{name:<10} {n:>6} {case:<12} seed {seed} failed: {e}")
                 if not runs:
                     continue
                 r = {k: float(np.median([q[k] for q in runs])) for k in (*COLUMNS, "particles", "coverage",
                                                                            "precision", "steps", "wall_s", "notes",
                                                                            "t_end")}
-                r.update(shape=name, n=n, control=label(control, tv), seeds=len(runs))
+                r.update(shape=name, n=n, control=case, seeds=len(runs))
                 rows.append(r)
-                print(f"{name:<10} {n:>6} {label(control, tv):<12} {r['particles']:>6.0f} {r['iou']:6.3f} {r['iou_ceiling']:6.3f} "
+                print(f"{name:<10} {n:>6} {case:<12} {r['particles']:>6.0f} {r['iou']:6.3f} {r['iou_ceiling']:6.3f} "
                       f"{r['iou'] - r['iou_ceiling']:+7.3f} {r['uniformity']:6.3f} {r['close_pairs_median']:6.3f} "
                       f"{r['min_separation']:6.3f} {r['coverage_rate']:6.3f} {r['entering_rate']:6.3f} "
-                      f"{r['distribution_variance']:7.4f} {r['t_end']:6.1f} {r['wall_s']:7.1f} {r['notes']:.0f}", flush=True)
+                      f"{r['distribution_variance']:7.4f} {r['t_end']:6.1f} {r['wall_s']:7.1f} {r['notes']:.0f}",
+                      flush=True)
     print("\ngoals (IoU >= ceiling - 0.01, coverage rate >= 0.99, entering rate >= 0.99): shapes meeting them")
     for n in ns:
-        for control in (label(c, tv) for c, tv in cases):
+        for control in (label(c, b) for c, b in cases):
             sel = [r for r in rows if r["n"] == n and r["control"] == control]
             if sel:
                 med = {k: float(np.median([r[k] for r in sel])) for k in ("iou", "uniformity", "wall_s")}

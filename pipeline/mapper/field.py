@@ -12,7 +12,8 @@ fields in one compiled pass):
   one file wide round its centre line (:func:`wall_inset`);
 * **fill** — an acceleration ``fill`` down the geodesic distance (inside the
   mask) to the nearest part of the mask the colony does not cover yet (where
-  the SPH colour function is below ``cover``; in thin parts below 0.5, :func:`cover_levels`), rebuilt every ``fill_every`` steps. In *gather*
+  the SPH colour function is below ``cover``; in thin parts below 0.5, :func:`cover_levels`),
+  rebuilt every ``fill_every`` steps. In *gather*
   only the palm counts, so the colony first settles there; from *branch* on,
   the whole hand, so the fluid flows out into the fingers;
 * **drive** (off unless ``drive > 0``) — an acceleration along each finger's

@@ -12,11 +12,12 @@ then gives the factor by which the schedule's times must grow so that its branch
 and extend phases, ``t_extend - t_gather`` time units, cover that travel at
 ``min(travel_speed, speed_cap)`` spacings per time unit.
 
-A colony of ``n`` unit-area particles has ``sqrt(n)`` times its shape's
-reach ratio (geodesic reach over the square root of the area) to travel, so
-for one shape this is the ``sqrt(n)`` law of
+A colony of ``n`` unit-area particles has about ``sqrt(n)`` times its shape's
+reach ratio (geodesic reach beyond the start disc over the square root of the
+area) to travel, so for one shape this is the ``sqrt(n)`` law of
 :func:`~pipeline.mapper.settings.grow_schedule`; across shapes it tells a hand
-started at its palm (reach ratio about 1) from a thin spiral (about 5).
+started at its palm (0.1 to 0.9 ``sqrt(n)`` spacings on the bundled photos) from
+a thin spiral (3.6 to 6.6 ``sqrt(n)``).
 
 Examples
 --------
@@ -42,11 +43,11 @@ def travel(mask: np.ndarray, dx: float, start: np.ndarray, obstacle: np.ndarray 
 
     Inside the mask it is the geodesic distance (8-neighbour chamfer on the pixels) from the
     start region (:func:`start_region`: the disc the start particles fill) to the farthest
-    reachable mask pixel. With ``outside`` (a start the
-    caller named, maybe off the shape) the way in is added: the shortest path from the start to
-    the mask through any pixel not in ``obstacle``, and inside the mask the distance is measured
-    from where that path first meets it. Parts of the mask the start cannot reach do not count.
-    0 where no start particle reaches the mask at all.
+    reachable mask pixel. With ``outside`` (a start the caller named, maybe off the shape) the
+    way in is added: the shortest path from the start to the mask through any pixel not in
+    ``obstacle``, and inside the mask the distance is measured from where that path first meets it
+    (a start disc that already overlaps the mask is measured from the overlap). Parts of the mask
+    the start cannot reach do not count; 0 where it reaches none.
     """
     inside = np.asarray(mask) > 0
     h, w = inside.shape
