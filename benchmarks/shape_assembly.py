@@ -4,7 +4,7 @@ Usage::
 
     python benchmarks/shape_assembly.py [--n 50,200,2000] [--big] [--controls field,targets]
                                         [--shapes R,B,star,snowflake,annulus,spiral,hand] [--preset balanced]
-                                        [--seed 0] [--seeds 1] [--out DIR]
+                                        [--seed 0] [--seeds 1] [--before] [--out DIR]
 
 The shapes are drawn here (letters with ``cv2.putText``, a five-pointed star, a
 six-armed snowflake with side branches, an annulus, a thin spiral), plus the
@@ -24,7 +24,13 @@ the seconds of the run (plan and simulation, numba compiled beforehand) and the
 plan's notes (a thin part narrower than a spacing is one), each the median over
 ``--seeds`` seeds; then, per N and controller, how many shapes meet the
 goals of issue 44 (IoU >= ceiling - 0.01, coverage rate >= 0.99, entering rate
->= 0.99). With ``--out`` it also writes ``shape_assembly.csv``.
+>= 0.99). ``--before`` also runs each case as the controller was before the schedule grew
+with the travel (``travel_speed=None``: the preset's times as set, no stretch for the
+distance the fluid must travel, :mod:`pipeline.mapper.travel`; ``thin_cover=0``: one
+cover level in thin parts too; ``channel_inset=0.35``: the wall of thin fingers in a
+one-file channel too), side by side (``.../before`` against ``.../now``);
+the ``t_end`` column is the schedule's end the plan ran to.
+With ``--out`` it also writes ``shape_assembly.csv``.
 """
 
 from __future__ import annotations
@@ -118,9 +124,16 @@ COLUMNS = ("iou", "iou_ceiling", "uniformity", "close_pairs_median", "min_separa
            "entering_rate", "distribution_variance")
 
 
-def run(mask: np.ndarray, n: int, control: str, preset: str, seed: int) -> dict:
-    """One bare-shape run: its scores, the particles placed and the seconds it took."""
-    settings = replace(RunSpec.of(preset, particles=n, control=control).settings)
+#: ``--before``: the settings of the controller before its schedule grew with the travel.
+BEFORE = dict(travel_speed=None, thin_cover=0.0, channel_inset=0.35)
+
+
+def run(mask: np.ndarray, n: int, control: str, preset: str, seed: int, before: bool = False) -> dict:
+    """One bare-shape run: its scores, the particles placed and the seconds it took (``before``: with
+    :data:`BEFORE`)."""
+    settings = RunSpec.of(preset, particles=n, control=control).settings
+    if before:
+        settings = replace(settings, **BEFORE)
     t0 = time.perf_counter()
     plan = plan_for_mask(mask, settings, seed)
     sim, _ = simulate(plan)
@@ -128,7 +141,7 @@ def run(mask: np.ndarray, n: int, control: str, preset: str, seed: int) -> dict:
     colony = Colony(st.positions, st.velocities, st.rho.copy(), st.m.copy(), plan.scene.h, plan.dx, plan.scene.kernel)
     wall = time.perf_counter() - t0
     s = score(HandShape.from_mask(mask), colony)
-    s.update(wall_s=wall, steps=sim.steps, notes=len(plan.notes))
+    s.update(wall_s=wall, steps=sim.steps, notes=len(plan.notes), t_end=plan.t_end)
     return s
 
 
@@ -145,8 +158,16 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--preset", default="balanced")
     ap.add_argument("--seed", type=int, default=0, help="first seed")
     ap.add_argument("--seeds", type=int, default=1, help="seeds per case; the table shows their medians")
+    ap.add_argument("--before", action="store_true",
+                    help="also run as before the schedule grew with the travel (side by side)")
     ap.add_argument("--out", type=Path)
     a = ap.parse_args(argv)
+    modes = [True, False] if a.before else [False]
+    cases = [(c, b) for c in a.controls.split(",") for b in modes]
+
+    def label(control, before):
+        return control if not a.before else f"{control}/{'before' if before else 'now'}"
+
     ns = [int(v) for v in a.n.split(",") if v] + ([20000] if a.big else [])
     shapes = [s for s in a.shapes.split(",") if s]
     bad = [s for s in shapes if s not in SHAPES]
@@ -157,42 +178,45 @@ def main(argv: list[str] | None = None) -> int:
     for control in a.controls.split(","):  # compile the numba kernels once, outside the timings
         run(star(), 50, control, a.preset, a.seed)
     rows = []
-    head = (f"{'shape':<10} {'N':>6} {'control':<8} {'placed':>6} {'IoU':>6} {'ceil':>6} {'gap':>7} {'NN CV':>6} "
-            f"{'pairs':>6} {'minsep':>6} {'cover':>6} {'enter':>6} {'dvar':>7} {'s':>7} notes")
+    head = (f"{'shape':<10} {'N':>6} {'control':<12} {'placed':>6} {'IoU':>6} {'ceil':>6} {'gap':>7} {'NN CV':>6} "
+            f"{'pairs':>6} {'minsep':>6} {'cover':>6} {'enter':>6} {'dvar':>7} {'t_end':>6} {'s':>7} notes")
     print(head)
     for n in ns:
-        for control in a.controls.split(","):
+        for control, before in cases:
+            case = label(control, before)
             for name in shapes:
                 runs = []
                 for seed in range(a.seed, a.seed + a.seeds):
                     try:
-                        runs.append(run(masks[name], n, control, a.preset, seed))
+                        runs.append(run(masks[name], n, control, a.preset, seed, before))
                     except FluidhandError as e:
-                        print(f"{name:<10} {n:>6} {control:<8} seed {seed} failed: {e}")
+                        print(f"{name:<10} {n:>6} {case:<12} seed {seed} failed: {e}")
                 if not runs:
                     continue
                 r = {k: float(np.median([q[k] for q in runs])) for k in (*COLUMNS, "particles", "coverage",
-                                                                           "precision", "steps", "wall_s", "notes")}
-                r.update(shape=name, n=n, control=control, seeds=len(runs))
+                                                                           "precision", "steps", "wall_s", "notes",
+                                                                           "t_end")}
+                r.update(shape=name, n=n, control=case, seeds=len(runs))
                 rows.append(r)
-                print(f"{name:<10} {n:>6} {control:<8} {r['particles']:>6.0f} {r['iou']:6.3f} {r['iou_ceiling']:6.3f} "
+                print(f"{name:<10} {n:>6} {case:<12} {r['particles']:>6.0f} {r['iou']:6.3f} {r['iou_ceiling']:6.3f} "
                       f"{r['iou'] - r['iou_ceiling']:+7.3f} {r['uniformity']:6.3f} {r['close_pairs_median']:6.3f} "
                       f"{r['min_separation']:6.3f} {r['coverage_rate']:6.3f} {r['entering_rate']:6.3f} "
-                      f"{r['distribution_variance']:7.4f} {r['wall_s']:7.1f} {r['notes']:.0f}", flush=True)
+                      f"{r['distribution_variance']:7.4f} {r['t_end']:6.1f} {r['wall_s']:7.1f} {r['notes']:.0f}",
+                      flush=True)
     print("\ngoals (IoU >= ceiling - 0.01, coverage rate >= 0.99, entering rate >= 0.99): shapes meeting them")
     for n in ns:
-        for control in a.controls.split(","):
+        for control in (label(c, b) for c, b in cases):
             sel = [r for r in rows if r["n"] == n and r["control"] == control]
             if sel:
                 med = {k: float(np.median([r[k] for r in sel])) for k in ("iou", "uniformity", "wall_s")}
                 gap = float(np.median([r["iou"] - r["iou_ceiling"] for r in sel]))
-                print(f"  N = {n:>6} {control:<8} {sum(goals(r) for r in sel)} of {len(sel)}   median IoU "
+                print(f"  N = {n:>6} {control:<12} {sum(goals(r) for r in sel)} of {len(sel)}   median IoU "
                       f"{med['iou']:.3f}, gap to ceiling {gap:+.3f}, NN CV {med['uniformity']:.3f}, "
                       f"{med['wall_s']:.1f} s")
     if a.out:
         a.out.mkdir(parents=True, exist_ok=True)
-        keys = ("shape", "n", "control", "seeds", "particles", *COLUMNS, "coverage", "precision", "steps", "wall_s",
-                "notes")
+        keys = ("shape", "n", "control", "seeds", "particles", *COLUMNS, "coverage", "precision", "steps", "t_end",
+                "wall_s", "notes")
         with open(a.out / "shape_assembly.csv", "w", newline="") as f:
             w = csv.DictWriter(f, fieldnames=keys, extrasaction="ignore")
             w.writeheader()

@@ -8,10 +8,12 @@ fields in one compiled pass):
 * **wall** — an inward push ``inward * clip(phi + inset, 0, 3)`` along the
   mask's inward normal, where ``phi`` is the signed distance to the mask in
   spacings and the wall sits ``field_inset`` spacings inside the edge (the
-  fluid's free surface bulges past it), less in thin fingers (:func:`wall_inset`);
+  fluid's free surface bulges past it), less in thin fingers, and in a channel
+  one file wide round its centre line (:func:`wall_inset`);
 * **fill** — an acceleration ``fill`` down the geodesic distance (inside the
   mask) to the nearest part of the mask the colony does not cover yet (where
-  the SPH colour function is below ``cover``), rebuilt every ``fill_every`` steps. In *gather*
+  the SPH colour function is below ``cover``; in thin parts below 0.5, :func:`cover_levels`),
+  rebuilt every ``fill_every`` steps. In *gather*
   only the palm counts, so the colony first settles there; from *branch* on,
   the whole hand, so the fluid flows out into the fingers;
 * **drive** (off unless ``drive > 0``) — an acceleration along each finger's
@@ -64,6 +66,13 @@ WAIT_FILL = 2.0
 WAIT_OPEN = 1
 #: With a wall the kernel sees (``wall_boundary``), the field wall starts this many spacings beyond it.
 BACKSTOP = 0.5
+#: A channel with a half-width nearby under this many spacings (under 2.5 spacings wide) holds one file
+#: of particles: its wall sits ``MapperSettings.channel_inset`` of the half-width inside the edge.
+CHANNEL = 1.25
+#: Where that half-width is below ``MapperSettings.thin_cover`` spacings, a cell counts as covered from
+#: this colour (or ``cover`` where lower): a channel a few spacings wide holds one or two files of
+#: particles, between which the colour dips below ``cover`` although no particle is missing there.
+THIN_COVER = 0.5
 
 _PHI, _NX, _NY, _FX, _FY, _DX, _DY, _GC, _INSET = range(9)
 _OPSI, _ONX, _ONY = range(9, 12)  # with an obstacle only (:mod:`pipeline.mapper.obstacle`)
@@ -105,21 +114,54 @@ def _bounds(mask: np.ndarray) -> tuple[slice, slice]:
     return slice(int(rows[0]), int(rows[-1]) + 1), slice(int(cols[0]), int(cols[-1]) + 1)
 
 
-def wall_inset(phi: np.ndarray, inset: float) -> np.ndarray:
-    """The wall's inset per cell: ``inset`` spacings, less where the hand is thin.
-
-    Where the largest inscribed half-width nearby is ``w``, the wall sits at
-    most ``THIN * w`` inside the edge, so a finger a few spacings wide keeps
-    room for more than one file of particles.
-    """
+def half_width(phi: np.ndarray, inset: float) -> np.ndarray:
+    """Per cell, the largest inscribed half-width nearby (spacings): the deepest point within
+    ``inset + THIN_REACH`` spacings (``phi`` the signed distance in spacings, negative inside)."""
     depth = np.maximum(-phi, 0.0)
     r = int(np.ceil((inset + THIN_REACH) / CELL))
     yy, xx = np.mgrid[-r:r + 1, -r:r + 1]
     # the largest depth within the disc: a grey dilation, cells beyond the grid's edge counting for nothing
     disc = ((xx**2 + yy**2) <= r * r).astype(np.uint8)
-    local = cv2.dilate(np.ascontiguousarray(depth, np.float64), disc, borderType=cv2.BORDER_CONSTANT,
-                       borderValue=-np.inf)
-    return np.minimum(inset, THIN * local)
+    return cv2.dilate(np.ascontiguousarray(depth, np.float64), disc, borderType=cv2.BORDER_CONSTANT,
+                      borderValue=-np.inf)
+
+
+def wall_inset(phi: np.ndarray, inset: float, channel: float = THIN) -> np.ndarray:
+    """The wall's inset per cell: ``inset`` spacings, less where the hand is thin.
+
+    Where the largest inscribed half-width nearby is ``w`` (:func:`half_width`), the wall sits at
+    most ``THIN * w`` inside the edge, so a finger a few spacings wide keeps
+    room for more than one file of particles. Inside a channel too narrow for two files
+    (``w`` under :data:`CHANNEL` spacings) it sits at ``channel * w`` instead: with
+    ``channel`` above ``THIN`` the walls leave the file a band round the centre line, where
+    its footprint covers the channel, rather than two half-empty files along the edges.
+    """
+    w = half_width(phi, inset)
+    if channel == THIN:
+        return np.minimum(inset, THIN * w)
+    return np.minimum(inset, np.where((w < CHANNEL) & (phi < 0), channel, THIN) * w)
+
+
+def cover_levels(phi: np.ndarray, inset: float, cover: float, thin_width: float) -> np.ndarray | float:
+    """The colour at which each cell counts as covered: ``cover``, lowered to :data:`THIN_COVER` where the
+    half-width nearby (:func:`half_width`) is below ``thin_width`` spacings inside the shape; the plain
+    number ``cover`` where no cell inside is that thin.
+
+    Examples
+    --------
+    >>> from scipy import ndimage
+    >>> inside = np.zeros((60, 40), bool); inside[8:12] = True; inside[30:] = True  # 2 and 15 spacings wide
+    >>> phi = np.where(inside, -0.5 * ndimage.distance_transform_edt(inside), 1.0)  # cells of 0.5 spacings
+    >>> levels = cover_levels(phi, 1.3, 0.8, 2.5)
+    >>> float(levels[10, 20]), float(levels[45, 20]), float(levels[0, 0])  # channel, wide part, outside
+    (0.5, 0.8, 0.8)
+    >>> cover_levels(phi, 1.3, 0.8, 0.0)
+    0.8
+    """
+    thin = (half_width(phi, inset) < thin_width) & (phi < 0)
+    if not thin.any() or cover <= THIN_COVER:
+        return cover
+    return np.where(thin, THIN_COVER, cover)
 
 
 def _finger_tangents(grid: FieldGrid, paths: list[np.ndarray], palm_c: np.ndarray, palm_r: float,
@@ -183,13 +225,13 @@ class FieldController:
         # the fill field is rebuilt only over the box round the hand: outside it the geodesic distance is
         # infinite and the fill direction 0, and the colour there is never asked for
         self._box = _bounds(self._inside)
-        inset = wall_inset(phi, s.field_inset)
+        inset = wall_inset(phi, s.field_inset, s.channel_inset)
         self._want = phi < -inset  # the cells the colony should cover
         self._wall = None
         if s.wall_boundary is not None:
             # the wall the kernel sees sits wall_boundary spacings inside the edge (less where thin); the field
             # wall becomes a backstop beyond it
-            kin = wall_inset(phi, s.wall_boundary)
+            kin = wall_inset(phi, s.wall_boundary, s.channel_inset)
             self._wall = np.ascontiguousarray(np.stack([-(phi + kin), nx, ny], axis=-1))
             self._wall_buf = np.zeros((0, 3))
             phases = [p for p in plan.schedule if p.name == s.wall_from or (s.wall_from == "extend" and p.name == "converge")]
@@ -197,6 +239,8 @@ class FieldController:
             self._backstop = kin - BACKSTOP  # the field wall's inset once the kernel's wall is there
             if self._wall_start <= 0.0:
                 inset = self._backstop
+        cover = cover_levels(phi, s.field_inset, s.cover, s.thin_cover)
+        self._cover = cover if np.isscalar(cover) else np.ascontiguousarray(cover[self._box])
         gx, gy = grid.centres_px(1.0)
         self._palm_cells = np.hypot(gx - plan.palm_center[0], gy - plan.palm_center[1]) < GATHER_PALM * plan.palm_radius
         fields = np.zeros((9,) + grid.shape)
@@ -278,7 +322,7 @@ class FieldController:
                                 (rows.stop - rows.start, cols.stop - cols.start),
                                 origin=((cols.start + 0.5) * CELL, (rows.start + 0.5) * CELL), step=CELL,
                                 kernel=self.plan.scene.kernel)
-        covered = colour >= self.g.cover  # where the SPH colour function says the fluid is there
+        covered = colour >= self._cover  # where the SPH colour function says the fluid is there
         want = self._want & self._palm_cells if self.plan.phase_at(t) == "gather" else self._want
         holes = want[rows, cols] & ~covered
         if self._waiting and WAIT_OPEN > 0:

@@ -68,12 +68,15 @@ _BOUNDS = {
     "wall_boundary": (-5.0, 10.0, True),
     "shifting": (0.0, 10.0, True),
     "hold_dense": (1.0, 10.0, False),
+    "travel_speed": (0.0, 1e4, False),
+    "thin_cover": (0.0, 100.0, True),
+    "channel_inset": (0.0, 1.0, True),
 }
 
 #: The phases ``wall_from`` may name, in the schedule's order (``extend`` also stands for ``converge``).
 WALL_FROM = ("gather", "branch", "extend", "hold")
 #: Robots' limits: None (no cap) or a positive number.
-_CAPS = ("speed_cap", "accel_cap", "min_separation", "wall_boundary", "hold_dense")
+_CAPS = ("speed_cap", "accel_cap", "min_separation", "wall_boundary", "hold_dense", "travel_speed")
 #: Settings that count things (a whole number is required, not 10.5) ...
 _INTEGERS = ("particles", "fill_every")
 #: ... and the schedule's times (numbers, checked for order below).
@@ -165,6 +168,23 @@ class MapperSettings:
         ``repulsive_core`` term keeps every pair at least this far apart at every step, its
         strength sized by ``speed_cap`` (required with it), and the colony starts on a hexagonal
         lattice instead of a random disc (:func:`pipeline.mapper.start.start_lattice`). None: no core.
+    thin_cover : float
+        Field controller: where the shape's half-width nearby is under this many spacings (a
+        channel of one or two files of particles), a cell counts as covered from a colour of
+        ``field.THIN_COVER`` (0.5) instead of ``cover``, so the fill drive does not chase the dips
+        between the files' particles (:func:`pipeline.mapper.field.cover_levels`). 0: off.
+    channel_inset : float
+        Field controller: in a channel too narrow for two files of particles (half-width nearby
+        under ``field.CHANNEL``, 1.25 spacings), the wall sits this share of the half-width inside
+        the edge, holding the file round the centre line (elsewhere at most ``field.THIN``, 0.35,
+        of it; 0.35 here too gives one rule everywhere). See :func:`pipeline.mapper.field.wall_inset`.
+    travel_speed : float or None
+        The speed, in spacings per time unit, that the schedule's branch and extend phases are
+        long enough for: a plan whose fluid must travel farther than ``min(travel_speed,
+        speed_cap) * (t_extend - t_gather)`` spacings from its start to the farthest part of
+        the shape has every phase stretched to fit, with a note (:mod:`pipeline.mapper.travel`).
+        The default is set where no bundled hand photo is stretched at any budget and a thin
+        spiral's reach saturates. None: the schedule is kept as set.
     """
 
     control: str = "field"
@@ -203,6 +223,9 @@ class MapperSettings:
     image_edge: bool = False
     hold_dense: float | None = None
     shifting: float = 0.0
+    thin_cover: float = 2.5
+    channel_inset: float = 0.6
+    travel_speed: float | None = 7.0
 
     def __post_init__(self) -> None:
         if self.control not in controls():
