@@ -218,7 +218,8 @@ def test_the_wall_inset_is_the_thin_share_of_the_deepest_point_within_reach(inse
     cell (SciPy's maximum filter), on a field whose hand is cut by the frame's edge."""
     from scipy import ndimage
 
-    from pipeline.mapper.field import CELL, THIN, THIN_REACH, wall_inset
+    from pipeline.mapper.fields import CELL
+    from pipeline.mapper.thin import THIN, THIN_REACH, wall_inset
 
     yy, xx = np.mgrid[0:60, 0:45]
     phi = np.hypot(xx - 10.0, yy - 30.0) - 14.0  # a disc of radius 14 cells, its left side outside the frame

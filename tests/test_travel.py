@@ -139,7 +139,7 @@ def test_with_the_thin_cover_and_the_channel_wall_the_fluid_fills_a_spiral_one_f
 def test_the_wall_of_a_one_file_channel_holds_the_file_round_its_centre_line():
     from scipy import ndimage
 
-    from pipeline.mapper.field import CHANNEL, THIN, half_width, wall_inset
+    from pipeline.mapper.thin import CHANNEL, THIN, half_width, wall_inset
 
     inside = np.zeros((60, 40), bool)
     inside[8:12] = True  # a channel 4 cells (2 spacings) wide

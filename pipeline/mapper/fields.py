@@ -30,6 +30,8 @@ import numpy as np
 from scipy import ndimage
 
 _DIAG = math.sqrt(2.0)
+#: The controllers' field grid cell, in particle spacings.
+CELL = 0.5
 
 
 @dataclass(frozen=True)

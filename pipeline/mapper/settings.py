@@ -171,13 +171,13 @@ class MapperSettings:
     thin_cover : float
         Field controller: where the shape's half-width nearby is under this many spacings (a
         channel of one or two files of particles), a cell counts as covered from a colour of
-        ``field.THIN_COVER`` (0.5) instead of ``cover``, so the fill drive does not chase the dips
-        between the files' particles (:func:`pipeline.mapper.field.cover_levels`). 0: off.
+        ``thin.THIN_COVER`` (0.5) instead of ``cover``, so the fill drive does not chase the dips
+        between the files' particles (:func:`pipeline.mapper.thin.cover_levels`). 0: off.
     channel_inset : float
         Field controller: in a channel too narrow for two files of particles (half-width nearby
-        under ``field.CHANNEL``, 1.25 spacings), the wall sits this share of the half-width inside
-        the edge, holding the file round the centre line (elsewhere at most ``field.THIN``, 0.35,
-        of it; 0.35 here too gives one rule everywhere). See :func:`pipeline.mapper.field.wall_inset`.
+        under ``thin.CHANNEL``, 1.25 spacings), the wall sits this share of the half-width inside
+        the edge, holding the file round the centre line (elsewhere at most ``thin.THIN``, 0.35,
+        of it; 0.35 here too gives one rule everywhere). See :func:`pipeline.mapper.thin.wall_inset`.
     travel_speed : float or None
         The speed, in spacings per time unit, that the schedule's branch and extend phases are
         long enough for: a plan whose fluid must travel farther than ``min(travel_speed,
