@@ -26,12 +26,15 @@ def _dispatchers():
     yield "refresh", nb._refresh_pass(0, True, False)
     yield "pair_forces", pairs.pair_force_pass(eq.PAIR_TERMS)
     yield "pair_search", pairs._pair_search_pass(0, True, False)
+    yield "pair_forces_threads", pairs.pair_force_pass(eq.PAIR_TERMS, True)
+    yield "pair_search_threads", pairs._pair_search_pass(0, True, False, True)
 
 
 def test_every_compiled_pass_is_nogil_and_cached():
     found = dict(_dispatchers())
     assert {"equations.summation_density", "pairs.pair_density", "neighbours.bin_particles", "integrator.kick",
-            "pair_forces", "pair_search"} <= set(found)
+            "pair_forces", "pair_search", "pairs.pair_density_threads", "boundary.pair_concentration_threads",
+            "pair_forces_threads", "pair_search_threads"} <= set(found)
     held = [name for name, d in found.items() if not d.targetoptions.get("nogil")]
     assert held == []
     uncached = [name for name, d in found.items() if not d._cache.__class__.__name__ == "FunctionCache"]

@@ -1,5 +1,6 @@
 """The pair list holds each brute-force pair once, and every pass over it equals the pass over the padded rows."""
 
+import numba
 import numpy as np
 import pytest
 
@@ -12,6 +13,16 @@ from pipeline.sph.pairs import PairSearch
 
 BOX = (0.0, 12.0, 0.0, 12.0)
 PERIODIC = [(False, False), (True, True), (True, False), (False, True)]
+THREADS = [1, pytest.param(2, marks=pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2, reason="needs 2 threads"))]
+
+
+@pytest.fixture
+def threads(request):
+    """Run the test's passes on ``request.param`` numba threads (one: the serial list; two: coloured rows)."""
+    before = numba.get_num_threads()
+    numba.set_num_threads(request.param)
+    yield request.param
+    numba.set_num_threads(before)
 
 
 def _colony(seed, n=400):
@@ -28,9 +39,10 @@ def _searches(h, periodic, kernel="gaussian"):
     return NeighbourSearch(kid, h, a, BOX, periodic, g), PairSearch(kid, h, a, BOX, periodic, g), (kid, a, g)
 
 
+@pytest.mark.parametrize("threads", THREADS, indirect=True)
 @pytest.mark.parametrize("periodic", PERIODIC)
 @pytest.mark.parametrize("h, kernel", [(0.3, "gaussian"), (1.0, "wendland_c2"), (2.0, "gaussian")])
-def test_each_brute_force_pair_once_with_its_kernel_and_separation(periodic, h, kernel):
+def test_each_brute_force_pair_once_with_its_kernel_and_separation(periodic, h, kernel, threads):
     x, y, active, _ = _colony(int(10 * h) + 7 * periodic[0] + 3 * periodic[1])
     _, search, (kid, a, g) = _searches(h, periodic, kernel)
     pl = search.build(x, y, active)
@@ -45,13 +57,16 @@ def test_each_brute_force_pair_once_with_its_kernel_and_separation(periodic, h, 
     i, j = pl.pairs()
     got = [(min(p, q), max(p, q)) for p, q in zip(i.tolist(), j.tolist())]
     assert len(got) == len(set(got)) == pl.n  # each pair once
+    k = pl.entries()  # on two threads the rows have spare entries: a particle with itself, adding nothing
+    rest = np.setdiff1d(np.arange(pl.off[-1]), k)
+    assert (pl.w[rest] == 0).all() and (pl.f[rest] == 0).all() and (pl.dx[rest] == 0).all()
     assert set(got) == want
     assert sum(1 for p, q in got if p < 30 and q < 30) == active[:30].sum() * (active[:30].sum() - 1) // 2  # coincident
-    np.testing.assert_allclose(pl.dx[:pl.n], dx[i, j], rtol=0, atol=1e-12)
-    np.testing.assert_allclose(pl.dy[:pl.n], dy[i, j], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(pl.dx[k], dx[i, j], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(pl.dy[k], dy[i, j], rtol=0, atol=1e-12)
     wf = np.array([kernel_wf(kid, r / h, a, h, g) for r in np.hypot(dx[i, j], dy[i, j])])
-    np.testing.assert_allclose(pl.w[:pl.n], wf[:, 0], rtol=1e-12, atol=1e-15)
-    np.testing.assert_allclose(pl.f[:pl.n], wf[:, 1], rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(pl.w[k], wf[:, 0], rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(pl.f[k], wf[:, 1], rtol=1e-12, atol=1e-15)
     assert pl.mean == pytest.approx(2 * len(want) / x.size)
 
 
@@ -61,10 +76,13 @@ def test_a_crowd_beyond_the_first_capacity_grows_the_list():
     assert pl.n == 300 * 299 // 2
 
 
+@pytest.mark.parametrize("threads", THREADS, indirect=True)
 @pytest.mark.parametrize("periodic", PERIODIC)
-def test_every_pass_over_the_pair_list_equals_the_padded_pass(periodic):
-    """Density, no-slip wall velocity, strain rate and Eq. 6 with every pair share, walls among the particles."""
-    h = 1.0
+def test_every_pass_over_the_pair_list_equals_the_padded_pass(periodic, threads):
+    """Density, no-slip wall velocity, strain rate and Eq. 6 with every pair share, walls among the particles.
+
+    h = 1.2: five cell rows, so a periodic y has a row of a third colour on two threads."""
+    h = 1.2
     x, y, active, rng = _colony(11 + 2 * periodic[0] + periodic[1])
     n = x.size
     padded, half, (kid, a, _) = _searches(h, periodic)
@@ -92,8 +110,9 @@ def test_every_pass_over_the_pair_list_equals_the_padded_pass(periodic):
         else:
             pairs.no_slip_velocity(u, v, mobile, pl, ug, vg)
             pairs.strain_rate(ug, vg, m, rho, pl, *strain)
-            pairs.pair_force_pass(eq.PAIR_TERMS)((ug, vg, m, rho), (p, c, *strain), (0.1, h, 0.5, 1.0, 0.6, 0.5),
-                                                 (pl.rows, pl.off, pl.j, pl.f, pl.dx, pl.dy), ax, ay)
+            lists = (pl.rows, pl.off, pl.j, pl.f, pl.dx, pl.dy) + (pl.colours if threads > 1 else ())
+            pairs.pair_force_pass(eq.PAIR_TERMS, threads > 1)((ug, vg, m, rho), (p, c, *strain),
+                                                              (0.1, h, 0.5, 1.0, 0.6, 0.5), lists, ax, ay)
         out.append((ug, vg, *strain, ax, ay))
     assert not np.array_equal(out[0][0], u)  # the wall velocities were replaced
     for name, want, got in zip(("ug", "vg", "exx", "exy", "eyy", "ax", "ay"), *out):
@@ -103,8 +122,9 @@ def test_every_pass_over_the_pair_list_equals_the_padded_pass(periodic):
     assert abs(np.sum(m * out[1][5])) < 1e-12 * np.abs(m * out[1][5]).sum()
 
 
+@pytest.mark.parametrize("threads", THREADS, indirect=True)
 @pytest.mark.parametrize("boundary", [("wall", "wall"), ("periodic", "wall"), ("open", "periodic")])
-def test_a_run_on_the_pair_list_is_the_run_on_padded_rows(boundary):
+def test_a_run_on_the_pair_list_is_the_run_on_padded_rows(boundary, threads):
     """30 steps, every pair term on, kinematic wall particles and particles leaving an open edge."""
     side = 16
     pos = lattice((0, side, 0, side), 1.0) + np.random.default_rng(5).uniform(-0.2, 0.2, (side * side, 2))
@@ -115,7 +135,7 @@ def test_a_run_on_the_pair_list_is_the_run_on_padded_rows(boundary):
         st = ParticleState.from_positions(pos % side, 1.0)
         st.mobile[:side] = False  # the bottom row: a wall moving to the right
         st.u[:side] = 0.5
-        sim = Simulation(scene, st, body_force=np.array([0.3, 0.8]), threads=1)
+        sim = Simulation(scene, st, body_force=np.array([0.3, 0.8]), threads=threads)
         if not use_pairs:
             sim.pair_search = None
         sim.run(30)

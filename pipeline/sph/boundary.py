@@ -173,15 +173,9 @@ def concentration(x, y, vol, w0, index, w, f, count, lx, ly, px, py, c, gx, gy):
         gy[i] = sy
 
 
-@numba.njit(cache=True, nogil=True, fastmath=True)
-def pair_concentration(vol, w0, rows, off, pj, w, f, pdx, pdy, c, gx, gy):
-    """:func:`concentration` over a pair list (each pair once): ``V_j W_ij`` to ``C_i`` and ``V_i W_ij`` to
-    ``C_j``; ``V_j F_ij x_ij`` to ``grad C_i`` and ``-V_i F_ij x_ij`` to ``grad C_j`` (``x_ji = -x_ij``)."""
-    for i in range(vol.size):
-        c[i] = vol[i] * w0
-        gx[i] = 0.0
-        gy[i] = 0.0
-    for r in range(rows.size):
+@numba.njit(cache=True, nogil=True, inline="always", fastmath=True)
+def _concentration_rows(r0, r1, vol, rows, off, pj, w, f, pdx, pdy, c, gx, gy):
+    for r in range(r0, r1):
         i = rows[r]
         vi = vol[i]
         for k in range(off[r], off[r + 1]):
@@ -192,6 +186,30 @@ def pair_concentration(vol, w0, rows, off, pj, w, f, pdx, pdy, c, gx, gy):
             gy[i] += vol[j] * f[k] * pdy[k]
             gx[j] -= vi * f[k] * pdx[k]
             gy[j] -= vi * f[k] * pdy[k]
+
+
+@numba.njit(cache=True, nogil=True, fastmath=True)
+def pair_concentration(vol, w0, rows, off, pj, w, f, pdx, pdy, c, gx, gy):
+    """:func:`concentration` over a pair list (each pair once): ``V_j W_ij`` to ``C_i`` and ``V_i W_ij`` to
+    ``C_j``; ``V_j F_ij x_ij`` to ``grad C_i`` and ``-V_i F_ij x_ij`` to ``grad C_j`` (``x_ji = -x_ij``)."""
+    for i in range(vol.size):
+        c[i] = vol[i] * w0
+        gx[i] = 0.0
+        gy[i] = 0.0
+    _concentration_rows(0, rows.size, vol, rows, off, pj, w, f, pdx, pdy, c, gx, gy)
+
+
+@numba.njit(cache=True, nogil=True, fastmath=True, parallel=True)
+def pair_concentration_threads(vol, w0, rows, off, pj, w, f, pdx, pdy, band, crow, coff, c, gx, gy):
+    """:func:`pair_concentration` on several threads: the cell rows of each colour of a
+    :class:`~pipeline.sph.pairs.PairList` at once (their pairs share no particle)."""
+    for i in numba.prange(vol.size):
+        c[i] = vol[i] * w0
+        gx[i] = 0.0
+        gy[i] = 0.0
+    for q in range(coff.size - 1):
+        for t in numba.prange(coff[q], coff[q + 1]):
+            _concentration_rows(band[crow[t]], band[crow[t] + 1], vol, rows, off, pj, w, f, pdx, pdy, c, gx, gy)
 
 
 @numba.njit(cache=True, nogil=True)

@@ -17,8 +17,15 @@ the full stencil: with two, one cell would be met twice.
 
 Pairs are emitted cell by cell, in the cells' memory order, so a pass walking the list touches the
 particles of a few neighbouring cells at a time. Adding into particle ``j`` as well as ``i`` means
-the passes write to two particles a pair: that serialises them (two pairs may share a particle), so
-these passes run on one thread; the padded list stays the layout of a step on several threads.
+the passes write to two particles a pair; two pairs may share a particle, so no two threads may walk
+pairs that share one. On several threads the cell rows are coloured: the pairs of a particle in cell
+row ``r`` reach rows ``r`` and ``r + 1`` only, so the rows of one parity write disjoint particles
+(row ``r`` rows ``r, r + 1``; row ``r + 2`` rows ``r + 2, r + 3``) and are walked at once, the even
+rows, then the odd ones (and, where a periodic axis has an odd number of rows, its last row alone,
+which reaches row 0). The search itself runs over the cell rows in parallel, each row into
+its own entries, sized by the row's count at the last search and a margin; the entries a row leaves
+over are pairs of its last particle with itself that add nothing (``W = F = 0``, ``x_ij = 0``), and a
+row that does not fit has the whole search done again with every row's count known.
 """
 
 from __future__ import annotations
@@ -45,7 +52,11 @@ class PairList:
     and ``dx, dy = x_i - x_j`` (the minimum image on a periodic axis), so ``grad_i W_ij = F_ij (dx, dy)``.
     A pair sits in the row of the particle met first in cell order (but across a periodic edge,
     where the cell to the right or above is the first of its row or column). ``n`` is the number
-    of pairs, ``particles`` the number of particles (active or not) the list is of.
+    of pairs, ``particles`` the number of particles (active or not) the list is of. A list built on
+    several threads has entries past a cell row's pairs (``off[-1] >= n``), pairs of a particle with
+    itself that add nothing to any pass (``w = f = dx = dy = 0``). The rows of
+    cell row ``iy`` are ``band[iy]:band[iy + 1]``; ``crow[coff[k]:coff[k + 1]]`` are the cell rows
+    of colour ``k``, whose pairs share no particle (the passes on several threads walk them at once).
     """
 
     rows: np.ndarray  # (active,) int64
@@ -57,27 +68,63 @@ class PairList:
     dy: np.ndarray  # (capacity,) float64
     n: int
     particles: int
+    band: np.ndarray  # (cell rows + 1,) int64
+    crow: np.ndarray  # (cell rows,) int64
+    coff: np.ndarray  # (colours + 1,) int64
 
     @property
     def mean(self) -> float:
         """Mean number of neighbours per particle (self excluded), as :attr:`NeighbourList.mean`."""
         return 2.0 * self.n / self.particles if self.particles else 0.0
 
+    @property
+    def colours(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(band, crow, coff)``: what a pass on several threads needs besides the pairs."""
+        return self.band, self.crow, self.coff
+
+    def entries(self) -> np.ndarray:
+        """The entries that are pairs (not a particle with itself), in list order."""
+        i = np.repeat(self.rows, np.diff(self.off))
+        return np.flatnonzero(i != self.j[:self.off[-1]])
+
     def pairs(self) -> tuple[np.ndarray, np.ndarray]:
         """The pairs as two index arrays ``(i, j)`` (for tests and inspection)."""
-        counts = np.diff(self.off)
-        return np.repeat(self.rows, counts).astype(np.int64), self.j[:self.n].astype(np.int64)
+        i = np.repeat(self.rows, np.diff(self.off)).astype(np.int64)
+        k = self.entries()
+        return i[k], self.j[k].astype(np.int64)
+
+
+def row_colours(ny: int, periodic_y: bool) -> tuple[np.ndarray, np.ndarray]:
+    """The cell rows ordered by colour, and where each colour begins: ``(crow, coff)``.
+
+    Row ``r``'s pairs reach rows ``r`` and ``r + 1`` (row 0 from the last on a periodic axis), so
+    the even rows share no particle, nor do the odd ones; on a periodic axis with an odd number of
+    rows the last row is even and reaches row 0, and gets a colour of its own.
+
+    Examples
+    --------
+    >>> row_colours(5, False)
+    (array([0, 2, 4, 1, 3]), array([0, 3, 5]))
+    >>> row_colours(5, True)
+    (array([0, 2, 1, 3, 4]), array([0, 2, 4, 5]))
+    """
+    rows = np.arange(ny)
+    alone = periodic_y and ny % 2 == 1 and ny > 1
+    last = rows[-1:] if alone else rows[:0]
+    even = rows[:ny - 1:2] if alone else rows[::2]
+    groups = [g for g in (even, rows[1::2], last) if g.size]
+    return np.concatenate(groups).astype(np.int64), np.cumsum([0] + [g.size for g in groups]).astype(np.int64)
 
 
 @numba.njit(cache=True, nogil=True, inline="always", fastmath=True)
-def _emit(xi, yi, sx, sy, s0, s1, xs, ys, order, r2max, pj, pdx, pdy, pr2, c):
+def _emit(xi, yi, sx, sy, s0, s1, xs, ys, order, r2max, pj, pdx, pdy, pr2, c, cap):
     """Append particle ``i``'s pairs with sorted slots ``s0:s1`` (``r^2`` into ``pr2``); returns the new count.
 
     Branch-free, as the padded search's scan: every candidate is written to the next free entry
-    and the count moves on only for a neighbour, so the next candidate overwrites a miss. Past the
-    capacity nothing is written but the count goes on, so the caller learns the size needed.
+    and the count moves on only for a neighbour, so the next candidate overwrites a miss. From
+    entry ``cap`` on nothing is written but the count goes on, so the caller learns the size needed
+    (and a row filled on one thread never writes into the next row's entries).
     """
-    cap = pj.size
     for s in range(s0, s1):
         dx = xi - xs[s] + sx
         dy = yi - ys[s] + sy
@@ -92,75 +139,118 @@ def _emit(xi, yi, sx, sy, s0, s1, xs, ys, order, r2max, pj, pdx, pdy, pr2, c):
 
 
 @lru_cache(maxsize=None)
-def _pair_search_pass(kid: int, px: bool, py: bool):
-    """Compile the half-stencil pair search for one kernel and periodicity (constants)."""
+def _pair_search_pass(kid: int, px: bool, py: bool, threads: bool = False):
+    """Compile the half-stencil pair search for one kernel and periodicity (constants).
+
+    With ``threads`` the cell rows are searched in parallel, each into its own entries
+    ``base[iy]:base[iy + 1]`` (its count in ``need[iy]``; it returns False where a row did not fit).
+    """
     KID, PX, PY = kid, px, py
 
-    @numba.njit(cache=True, nogil=True, fastmath=True)
-    def search(xs, ys, h, alpha, gscale, start, order, nx, ny, lx, ly, off, pj, pdx, pdy, pw, pf):
-        r2max = (SUPPORT * h) ** 2
-        c = 0
+    @numba.njit(cache=True, nogil=True, inline="always", fastmath=True)
+    def cell_row(iy, c, cap, xs, ys, r2max, start, order, nx, ny, lx, ly, off, pj, pdx, pdy, pr2):
+        """Cell row ``iy``'s pairs from entry ``c`` on (none written from ``cap``); returns the count after it."""
         # a cell's other cells as runs of slots, each with the shift of a periodic image
         s0 = np.empty(4, np.int64)
         s1 = np.empty(4, np.int64)
         shx = np.zeros(4)
         shy = np.zeros(4)
-        for iy in range(ny):
-            jy = iy + 1  # the row above (periodic shift of the whole row: no per-pair wrapping)
-            sy = 0.0
-            up = True
-            if PY:
-                jy, sy = wrap_cell(jy, ny, ly)
-            elif jy >= ny:
-                up = False
-            row = jy * nx
-            for ix in range(nx):
-                cell = iy * nx + ix
-                if start[cell] == start[cell + 1]:  # empty (most cells of a box round a hand)
-                    continue
-                runs = 0
-                if PX and ix == nx - 1:  # the cell to the right is the first of the row, a box away
-                    jx, sx = wrap_cell(ix + 1, nx, lx)
-                    s0[0], s1[0], shx[0], shy[0] = start[iy * nx + jx], start[iy * nx + jx + 1], sx, 0.0
-                    runs = 1
-                    own_end = start[cell + 1]
-                else:  # its own cell and the one to the right are contiguous (none at an open edge)
-                    own_end = start[iy * nx + min(ix + 1, nx - 1) + 1]
-                if up:
-                    if PX and (ix == 0 or ix == nx - 1):  # the row above wraps: its three cells one by one
-                        for d in range(-1, 2):
-                            jx, sx = wrap_cell(ix + d, nx, lx)
-                            s0[runs], s1[runs], shx[runs], shy[runs] = start[row + jx], start[row + jx + 1], sx, sy
-                            runs += 1
-                    else:
-                        s0[runs], s1[runs] = start[row + max(ix - 1, 0)], start[row + min(ix + 1, nx - 1) + 1]
-                        shx[runs], shy[runs] = 0.0, sy
+        jy = iy + 1  # the row above (periodic shift of the whole row: no per-pair wrapping)
+        sy = 0.0
+        up = True
+        if PY:
+            jy, sy = wrap_cell(jy, ny, ly)
+        elif jy >= ny:
+            up = False
+        row = jy * nx
+        for ix in range(nx):
+            cell = iy * nx + ix
+            if start[cell] == start[cell + 1]:  # empty (most cells of a box round a hand)
+                continue
+            runs = 0
+            if PX and ix == nx - 1:  # the cell to the right is the first of the row, a box away
+                jx, sx = wrap_cell(ix + 1, nx, lx)
+                s0[0], s1[0], shx[0], shy[0] = start[iy * nx + jx], start[iy * nx + jx + 1], sx, 0.0
+                runs = 1
+                own_end = start[cell + 1]
+            else:  # its own cell and the one to the right are contiguous (none at an open edge)
+                own_end = start[iy * nx + min(ix + 1, nx - 1) + 1]
+            if up:
+                if PX and (ix == 0 or ix == nx - 1):  # the row above wraps: its three cells one by one
+                    for d in range(-1, 2):
+                        jx, sx = wrap_cell(ix + d, nx, lx)
+                        s0[runs], s1[runs], shx[runs], shy[runs] = start[row + jx], start[row + jx + 1], sx, sy
                         runs += 1
-                for p in range(start[cell], start[cell + 1]):
-                    off[p] = c
-                    xi = xs[p]
-                    yi = ys[p]
-                    # the particles after p in its own cell (and the cell to the right), then the other runs
-                    c = _emit(xi, yi, 0.0, 0.0, p + 1, own_end, xs, ys, order, r2max, pj, pdx, pdy, pw, c)
-                    for q in range(runs):
-                        c = _emit(xi, yi, shx[q], shy[q], s0[q], s1[q], xs, ys, order, r2max, pj, pdx, pdy, pw, c)
-        off[order.size] = c
-        # the kernel of each pair once, over the list (a loop without branches: vectorised)
-        inv_h = 1.0 / h
-        for k in range(min(c, pj.size)):
-            w, f = kernel_wf_r2(KID, pw[k], inv_h, alpha, h, gscale)
-            pw[k] = w
-            pf[k] = f
+                else:
+                    s0[runs], s1[runs] = start[row + max(ix - 1, 0)], start[row + min(ix + 1, nx - 1) + 1]
+                    shx[runs], shy[runs] = 0.0, sy
+                    runs += 1
+            for p in range(start[cell], start[cell + 1]):
+                off[p] = c
+                xi = xs[p]
+                yi = ys[p]
+                # the particles after p in its own cell (and the cell to the right), then the other runs
+                c = _emit(xi, yi, 0.0, 0.0, p + 1, own_end, xs, ys, order, r2max, pj, pdx, pdy, pr2, c, cap)
+                for q in range(runs):
+                    c = _emit(xi, yi, shx[q], shy[q], s0[q], s1[q], xs, ys, order, r2max, pj, pdx, pdy, pr2, c, cap)
         return c
 
-    return search
+    if not threads:
+        @numba.njit(cache=True, nogil=True, fastmath=True)
+        def search(xs, ys, h, alpha, gscale, start, order, nx, ny, lx, ly, off, pj, pdx, pdy, pw, pf):
+            r2max = (SUPPORT * h) ** 2
+            c = 0
+            for iy in range(ny):
+                c = cell_row(iy, c, pj.size, xs, ys, r2max, start, order, nx, ny, lx, ly, off, pj, pdx, pdy, pw)
+            off[order.size] = c
+            # the kernel of each pair once, over the list (a loop without branches: vectorised)
+            inv_h = 1.0 / h
+            for k in range(min(c, pj.size)):
+                w, f = kernel_wf_r2(KID, pw[k], inv_h, alpha, h, gscale)
+                pw[k] = w
+                pf[k] = f
+            return c
+
+        return search
+
+    @numba.njit(cache=True, nogil=True, fastmath=True, parallel=True)
+    def search_threads(xs, ys, h, alpha, gscale, start, order, nx, ny, lx, ly, off, pj, pdx, pdy, pw, pf, base, need):
+        r2max = (SUPPORT * h) ** 2
+        inv_h = 1.0 / h
+        for iy in numba.prange(ny):  # each cell row into its own entries base[iy]:base[iy + 1]
+            b0 = base[iy]
+            b1 = base[iy + 1]
+            c = cell_row(iy, b0, b1, xs, ys, r2max, start, order, nx, ny, lx, ly, off, pj, pdx, pdy, pw)
+            need[iy] = c - b0
+            if c > b1:
+                continue
+            for k in range(b0, c):
+                w, f = kernel_wf_r2(KID, pw[k], inv_h, alpha, h, gscale)
+                pw[k] = w
+                pf[k] = f
+            # the entries left: pairs of the row's last particle with itself that add nothing (W = F = 0)
+            last = order[max(start[(iy + 1) * nx] - 1, 0)]
+            for k in range(c, b1):
+                pj[k] = last
+                pw[k] = 0.0
+                pf[k] = 0.0
+                pdx[k] = 0.0
+                pdy[k] = 0.0
+        off[order.size] = base[ny]
+        for iy in range(ny):
+            if need[iy] > base[iy + 1] - base[iy]:
+                return False
+        return True
+
+    return search_threads
 
 
 class PairSearch:
     """Reusable half-stencil search for one scene geometry: :meth:`build` returns a :class:`PairList`.
 
     Parameters are those of :class:`~pipeline.sph.neighbours.NeighbourSearch` without a skin. The
-    list grows (and is kept) when a step has more pairs than it holds.
+    list grows (and is kept) when a step has more pairs than it holds. On several numba threads the
+    cell rows are searched in parallel (the same list).
 
     Examples
     --------
@@ -178,9 +268,24 @@ class PairSearch:
         self.periodic = (bool(periodic[0]), bool(periodic[1]))
         self.grid = Grid.for_box(box, h, periodic)
         self.lx, self.ly = box[1] - box[0], box[3] - box[2]
-        self._search = _pair_search_pass(kid, *self.periodic)
+        self._searches = (_pair_search_pass(kid, *self.periodic), _pair_search_pass(kid, *self.periodic, True))
+        self.crow, self.coff = row_colours(self.grid.ny, self.periodic[1])
+        self._bands = np.arange(self.grid.ny + 1) * self.grid.nx
+        self._need: np.ndarray | None = None  # each cell row's pairs at the last search on several threads
         self._capacity = 0
         self._arrays: tuple[np.ndarray, ...] | None = None
+
+    def _lists(self, cap: int, spare: int = 0) -> tuple[np.ndarray, ...]:
+        """Entry arrays for ``cap`` entries (``spare`` more where they must grow)."""
+        if self._arrays is None or self._arrays[0].size < cap:
+            if 2 * cap > neighbours.MAX_ENTRIES:  # the padded rows' limit, counted as both particles' entries
+                raise NeighbourOverflow(
+                    f"particles collapsed: {cap:,} pairs within {SUPPORT * self.h:.3g} would need "
+                    f"{2 * cap:,} entries (limit {neighbours.MAX_ENTRIES:,}); raise pressure stiffness, lower forces "
+                    "or reduce h")
+            cap += spare
+            self._arrays = (np.empty(cap, np.int32), np.empty(cap), np.empty(cap), np.empty(cap), np.empty(cap))
+        return self._arrays
 
     def build(self, x: np.ndarray, y: np.ndarray, active: np.ndarray) -> PairList:
         """The pairs of active particles at positions ``x, y`` closer than ``2h``."""
@@ -188,35 +293,49 @@ class PairSearch:
         start, order, _ = bin_particles(x, y, active, g.xmin, g.ymin, g.cx, g.cy, g.nx, g.ny)
         xs, ys = x[order], y[order]
         n = x.size
-        cap = self._capacity or max(16 * n, 64)
         off = np.empty(order.size + 1, np.int64)
-        while True:
-            if self._arrays is None or self._arrays[0].size != cap:
-                self._arrays = (np.empty(cap, np.int32), np.empty(cap), np.empty(cap), np.empty(cap), np.empty(cap))
-            pj, pw, pf, pdx, pdy = self._arrays
-            found = self._search(xs, ys, self.h, self.alpha, self.gscale, start, order, g.nx, g.ny, self.lx, self.ly,
-                                 off, pj, pdx, pdy, pw, pf)
-            if found <= cap:
-                self._capacity = cap
-                return PairList(order, off, pj, pw, pf, pdx, pdy, int(found), n)
-            cap = found + found // 4
-            if 2 * cap > neighbours.MAX_ENTRIES:  # the padded rows' limit, counted as both particles' entries
-                raise NeighbourOverflow(
-                    f"particles collapsed: {found:,} pairs within {SUPPORT * self.h:.3g} would need "
-                    f"{2 * cap:,} entries (limit {neighbours.MAX_ENTRIES:,}); raise pressure stiffness, lower forces "
-                    "or reduce h")
+        band = start[self._bands]
+        grid_args = (xs, ys, self.h, self.alpha, self.gscale, start, order, g.nx, g.ny, self.lx, self.ly, off)
+        if numba.get_num_threads() > 1:
+            found = self._build_rows(grid_args, band)
+        else:
+            cap = self._capacity or max(16 * n, 64)
+            while True:
+                pj, pw, pf, pdx, pdy = self._lists(cap)
+                found = self._searches[0](*grid_args, pj, pdx, pdy, pw, pf)
+                if found <= pj.size:
+                    break
+                cap = found + found // 4
+            self._capacity = cap
+        pj, pw, pf, pdx, pdy = self._arrays
+        return PairList(order, off, pj, pw, pf, pdx, pdy, found, n, band, self.crow, self.coff)
+
+    def _build_rows(self, grid_args, band: np.ndarray) -> int:
+        """The search on several threads, each cell row into entries sized by its last count; the pairs found."""
+        ny = self.grid.ny
+        inrow = np.diff(band)
+        need = np.empty(ny, np.int64)
+        want = 16 * inrow if self._need is None else self._need
+        for _ in range(2):  # the second time with every row's count known
+            size = np.where(inrow > 0, want + want // 32 + 16, 0)
+            base = np.zeros(ny + 1, np.int64)
+            np.cumsum(size, out=base[1:])
+            pj, pw, pf, pdx, pdy = self._lists(int(base[-1]), int(base[-1]) // 4)
+            if self._searches[1](*grid_args, pj, pdx, pdy, pw, pf, base, need):
+                break
+            want = need.copy()
+        self._need = need
+        return int(need.sum())
 
 
 # --------------------------------------------------------------------------- the passes over a pair list
-# Serial: two pairs may share a particle, and each pair adds into both of its particles.
+# Each pass walks rows r0:r1 of the list in an inline body; on one thread all rows, on several the
+# cell rows of each colour at once (two pairs of one colour never share a particle).
 
 
-@numba.njit(cache=True, nogil=True, fastmath=True)
-def pair_density(m, w0, rows, off, pj, w, rho):
-    """Eq. 4 over a pair list: each pair's ``W_ij`` once, ``m_j W_ij`` added to ``rho_i``, ``m_i W_ij`` to ``rho_j``."""
-    for i in range(m.size):
-        rho[i] = m[i] * w0
-    for r in range(rows.size):
+@numba.njit(cache=True, nogil=True, inline="always", fastmath=True)
+def _density_rows(r0, r1, m, rows, off, pj, w, rho):
+    for r in range(r0, r1):
         i = rows[r]
         mi = m[i]
         s = 0.0
@@ -227,22 +346,39 @@ def pair_density(m, w0, rows, off, pj, w, rho):
         rho[i] += s
 
 
-def density(m: np.ndarray, w0: float, pl: PairList, rho: np.ndarray) -> None:
-    """Eq. 4 (in place) over ``pl``: :func:`pair_density`."""
-    pair_density(m, w0, pl.rows, pl.off, pl.j, pl.w, rho)
-
-
 @numba.njit(cache=True, nogil=True, fastmath=True)
-def _pair_strain_kernel(u, v, vol, rows, off, pj, f, pdx, pdy, exx, exy, eyy):
-    """Eq. 8 over a pair list: a pair's share ``s`` enters ``eps_i`` as ``V_j s`` and ``eps_j`` as ``V_i s``.
+def pair_density(m, w0, rows, off, pj, w, rho):
+    """Eq. 4 over a pair list: each pair's ``W_ij`` once, ``m_j W_ij`` added to ``rho_i``, ``m_i W_ij`` to ``rho_j``."""
+    for i in range(m.size):
+        rho[i] = m[i] * w0
+    _density_rows(0, rows.size, m, rows, off, pj, w, rho)
 
-    Swapping ``i`` and ``j`` flips both ``v_ji`` and ``x_ij``, so the product ``v_ji grad W`` in each
-    component is the same for the two particles but for the neighbour's volume.
-    """
-    exx[:] = 0.0
-    exy[:] = 0.0
-    eyy[:] = 0.0
-    for r in range(rows.size):
+
+@numba.njit(cache=True, nogil=True, fastmath=True, parallel=True)
+def pair_density_threads(m, w0, rows, off, pj, w, band, crow, coff, rho):
+    """:func:`pair_density` on several threads, the cell rows of each colour at once."""
+    for i in numba.prange(m.size):
+        rho[i] = m[i] * w0
+    for k in range(coff.size - 1):
+        for t in numba.prange(coff[k], coff[k + 1]):
+            _density_rows(band[crow[t]], band[crow[t] + 1], m, rows, off, pj, w, rho)
+
+
+def _threads() -> bool:
+    return numba.get_num_threads() > 1
+
+
+def density(m: np.ndarray, w0: float, pl: PairList, rho: np.ndarray) -> None:
+    """Eq. 4 (in place) over ``pl``: :func:`pair_density` (on several threads, coloured)."""
+    if _threads():
+        pair_density_threads(m, w0, pl.rows, pl.off, pl.j, pl.w, *pl.colours, rho)
+    else:
+        pair_density(m, w0, pl.rows, pl.off, pl.j, pl.w, rho)
+
+
+@numba.njit(cache=True, nogil=True, inline="always", fastmath=True)
+def _strain_rows(r0, r1, u, v, vol, rows, off, pj, f, pdx, pdy, exx, exy, eyy):
+    for r in range(r0, r1):
         i = rows[r]
         ui = u[i]
         vi = v[i]
@@ -268,7 +404,35 @@ def _pair_strain_kernel(u, v, vol, rows, off, pj, f, pdx, pdy, exx, exy, eyy):
         exx[i] += axx
         exy[i] += axy
         eyy[i] += ayy
+
+
+@numba.njit(cache=True, nogil=True, fastmath=True)
+def _pair_strain_kernel(u, v, vol, rows, off, pj, f, pdx, pdy, exx, exy, eyy):
+    """Eq. 8 over a pair list: a pair's share ``s`` enters ``eps_i`` as ``V_j s`` and ``eps_j`` as ``V_i s``.
+
+    Swapping ``i`` and ``j`` flips both ``v_ji`` and ``x_ij``, so the product ``v_ji grad W`` in each
+    component is the same for the two particles but for the neighbour's volume.
+    """
+    exx[:] = 0.0
+    exy[:] = 0.0
+    eyy[:] = 0.0
+    _strain_rows(0, rows.size, u, v, vol, rows, off, pj, f, pdx, pdy, exx, exy, eyy)
     for i in range(u.size):  # after every pair: across a periodic edge a row's j may come before it
+        exx[i] *= 2.0 / 3.0
+        eyy[i] *= 2.0 / 3.0
+
+
+@numba.njit(cache=True, nogil=True, fastmath=True, parallel=True)
+def _pair_strain_threads(u, v, vol, rows, off, pj, f, pdx, pdy, band, crow, coff, exx, exy, eyy):
+    """:func:`_pair_strain_kernel` on several threads, the cell rows of each colour at once."""
+    for i in numba.prange(u.size):
+        exx[i] = 0.0
+        exy[i] = 0.0
+        eyy[i] = 0.0
+    for k in range(coff.size - 1):
+        for t in numba.prange(coff[k], coff[k + 1]):
+            _strain_rows(band[crow[t]], band[crow[t] + 1], u, v, vol, rows, off, pj, f, pdx, pdy, exx, exy, eyy)
+    for i in numba.prange(u.size):
         exx[i] *= 2.0 / 3.0
         eyy[i] *= 2.0 / 3.0
 
@@ -277,7 +441,35 @@ def strain_rate(u, v, m, rho, pl: PairList, exx, exy, eyy) -> None:
     """Eq. 8 (in place) over ``pl``, as :func:`~pipeline.sph.equations.strain_rate` (volumes divided once)."""
     with np.errstate(divide="ignore", invalid="ignore"):
         vol = m / rho
-    _pair_strain_kernel(u, v, vol, pl.rows, pl.off, pl.j, pl.f, pl.dx, pl.dy, exx, exy, eyy)
+    if _threads():
+        _pair_strain_threads(u, v, vol, pl.rows, pl.off, pl.j, pl.f, pl.dx, pl.dy, *pl.colours, exx, exy, eyy)
+    else:
+        _pair_strain_kernel(u, v, vol, pl.rows, pl.off, pl.j, pl.f, pl.dx, pl.dy, exx, exy, eyy)
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _wall_rows(r0, r1, u, v, mobile, rows, off, pj, w, sw, su, sv):
+    for r in range(r0, r1):
+        for k in range(off[r], off[r + 1]):
+            i = rows[r]
+            j = pj[k]
+            if mobile[i] == mobile[j]:
+                continue
+            if mobile[i]:  # i is the kinematic one
+                i, j = j, i
+            sw[i] += w[k]
+            su[i] += w[k] * u[j]
+            sv[i] += w[k] * v[j]
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _wall_finish(i, u, v, mobile, sw, su, sv, ug, vg):
+    if mobile[i] or not sw[i] > 0.0:
+        ug[i] = u[i]
+        vg[i] = v[i]
+    else:
+        ug[i] = 2.0 * u[i] - su[i] / sw[i]
+        vg[i] = 2.0 * v[i] - sv[i] / sw[i]
 
 
 @numba.njit(cache=True, nogil=True)
@@ -290,33 +482,34 @@ def pair_wall_velocity(u, v, mobile, rows, off, pj, w, ug, vg):
     sw = np.zeros(u.size)
     su = np.zeros(u.size)
     sv = np.zeros(u.size)
-    for r in range(rows.size):
-        for k in range(off[r], off[r + 1]):
-            i = rows[r]
-            j = pj[k]
-            if mobile[i] == mobile[j]:
-                continue
-            if mobile[i]:  # i is the kinematic one
-                i, j = j, i
-            sw[i] += w[k]
-            su[i] += w[k] * u[j]
-            sv[i] += w[k] * v[j]
+    _wall_rows(0, rows.size, u, v, mobile, rows, off, pj, w, sw, su, sv)
     for i in range(u.size):
-        if mobile[i] or not sw[i] > 0.0:
-            ug[i] = u[i]
-            vg[i] = v[i]
-        else:
-            ug[i] = 2.0 * u[i] - su[i] / sw[i]
-            vg[i] = 2.0 * v[i] - sv[i] / sw[i]
+        _wall_finish(i, u, v, mobile, sw, su, sv, ug, vg)
+
+
+@numba.njit(cache=True, nogil=True, parallel=True)
+def pair_wall_velocity_threads(u, v, mobile, rows, off, pj, w, band, crow, coff, ug, vg):
+    """:func:`pair_wall_velocity` on several threads, the cell rows of each colour at once."""
+    sw = np.zeros(u.size)
+    su = np.zeros(u.size)
+    sv = np.zeros(u.size)
+    for k in range(coff.size - 1):
+        for t in numba.prange(coff[k], coff[k + 1]):
+            _wall_rows(band[crow[t]], band[crow[t] + 1], u, v, mobile, rows, off, pj, w, sw, su, sv)
+    for i in numba.prange(u.size):
+        _wall_finish(i, u, v, mobile, sw, su, sv, ug, vg)
 
 
 def no_slip_velocity(u, v, mobile, pl: PairList, ug, vg) -> None:
     """:func:`~pipeline.sph.equations.wall_velocity` (in place) over ``pl``."""
-    pair_wall_velocity(u, v, mobile, pl.rows, pl.off, pl.j, pl.w, ug, vg)
+    if _threads():
+        pair_wall_velocity_threads(u, v, mobile, pl.rows, pl.off, pl.j, pl.w, *pl.colours, ug, vg)
+    else:
+        pair_wall_velocity(u, v, mobile, pl.rows, pl.off, pl.j, pl.w, ug, vg)
 
 
 @lru_cache(maxsize=None)
-def pair_force_pass(terms: tuple[str, ...]):
+def pair_force_pass(terms: tuple[str, ...], threads: bool = False):
     """Compile Eq. 6 with only the pair shares of ``terms``, over a :class:`PairList`.
 
     Each pair's :func:`~pipeline.sph.equations.pair_accel` ``b_ij`` once: ``m_j b_ij`` added to
@@ -325,20 +518,15 @@ def pair_force_pass(terms: tuple[str, ...]):
     ``params = (mu, h, alpha_pi, beta_pi, r0, core)`` and ``pairs = (rows, off, j, f, dx, dy)`` of a
     :class:`PairList` (the separations are the list's); it overwrites ``ax, ay``. The repulsive
     core's push (:func:`~pipeline.sph.equations.repulsive_core`, weighed by the pair's reduced mass)
-    is added to ``i`` and, times ``m_i / m_j``, taken from ``j``.
+    is added to ``i`` and, times ``m_i / m_j``, taken from ``j``. With ``threads`` the pass runs
+    on several threads and ``pairs`` ends with the list's :attr:`PairList.colours`.
     """
     P, AV, VS, RC = eq.pair_flags(terms)
 
-    @numba.njit(cache=True, nogil=True, fastmath=True)
-    def forces(kin, fields, params, pairs, ax, ay):
-        u, v, m, rho = kin
-        p, c, exx, exy, eyy = fields
-        mu, h, alpha, beta, r0, core = params
-        rows, off, pj, f, pdx, pdy = pairs
-        inv_rho = 1.0 / rho
-        ax[:] = 0.0
-        ay[:] = 0.0
-        for r in range(rows.size):
+    @numba.njit(cache=True, nogil=True, inline="always", fastmath=True)
+    def force_rows(r0, r1, u, v, m, rho, inv_rho, p, c, exx, exy, eyy, mu, h, alpha, beta, r0_, core,
+                   rows, off, pj, f, pdx, pdy, ax, ay):
+        for r in range(r0, r1):
             i = rows[r]
             mi = m[i]
             axi = 0.0
@@ -352,7 +540,7 @@ def pair_force_pass(terms: tuple[str, ...]):
                 ax[j] -= mi * bx
                 ay[j] -= mi * by
                 if RC:  # weighed by the pair's reduced mass, as in the padded pass
-                    s = eq.repulsive_core(pdx[k] * pdx[k] + pdy[k] * pdy[k], r0, core) * 2.0 / (mi + m[j])
+                    s = eq.repulsive_core(pdx[k] * pdx[k] + pdy[k] * pdy[k], r0_, core) * 2.0 / (mi + m[j])
                     axi += m[j] * s * pdx[k]
                     ayi += m[j] * s * pdy[k]
                     ax[j] -= mi * s * pdx[k]
@@ -360,4 +548,35 @@ def pair_force_pass(terms: tuple[str, ...]):
             ax[i] += axi
             ay[i] += ayi
 
-    return forces
+    if not threads:
+        @numba.njit(cache=True, nogil=True, fastmath=True)
+        def forces(kin, fields, params, pairs, ax, ay):
+            u, v, m, rho = kin
+            p, c, exx, exy, eyy = fields
+            mu, h, alpha, beta, r0, core = params
+            rows, off, pj, f, pdx, pdy = pairs
+            inv_rho = 1.0 / rho
+            ax[:] = 0.0
+            ay[:] = 0.0
+            force_rows(0, rows.size, u, v, m, rho, inv_rho, p, c, exx, exy, eyy, mu, h, alpha, beta, r0, core,
+                       rows, off, pj, f, pdx, pdy, ax, ay)
+
+        return forces
+
+    @numba.njit(cache=True, nogil=True, fastmath=True, parallel=True)
+    def forces_threads(kin, fields, params, pairs, ax, ay):
+        u, v, m, rho = kin
+        p, c, exx, exy, eyy = fields
+        mu, h, alpha, beta, r0, core = params
+        rows, off, pj, f, pdx, pdy, band, crow, coff = pairs
+        inv_rho = np.empty(rho.size)
+        for i in numba.prange(rho.size):
+            inv_rho[i] = 1.0 / rho[i]
+            ax[i] = 0.0
+            ay[i] = 0.0
+        for q in range(coff.size - 1):
+            for t in numba.prange(coff[q], coff[q + 1]):
+                force_rows(band[crow[t]], band[crow[t] + 1], u, v, m, rho, inv_rho, p, c, exx, exy, eyy,
+                           mu, h, alpha, beta, r0, core, rows, off, pj, f, pdx, pdy, ax, ay)
+
+    return forces_threads

@@ -43,6 +43,10 @@ UNSTABLE_FACTOR = 4.0
 #: machine. From 8000 on two threads are 20-40 % faster (warm ``imitate(..., particles=N)`` runs under
 #: ``NUMBA_NUM_THREADS=1`` and ``2``, measured before this limit existed; ``Simulation(threads=2)`` repeats them).
 SERIAL_BELOW = 5000
+
+#: Whether a step on several threads walks the pair list (its cell rows coloured, :mod:`.pairs`)
+#: rather than the padded rows (:mod:`.neighbours`); chosen by ``benchmarks/bench_sph.py``.
+PAIRS_ON_THREADS = True
 #: With ``sort_every=None`` a colony of at least this many particles is kept sorted by cell in memory
 #: (:mod:`.order`); a smaller one fits the caches in any order (see docs/speed.md).
 SORT_ABOVE = 5000
@@ -136,7 +140,8 @@ class Simulation:
         if s.skin == 0:  # with a skin, the kept candidates are padded rows
             self.pair_search = PairSearch(self._kid, s.h, self._alpha, s.box, self.periodic,
                                           gradient_scale(s.kernel, s.renormalise_kernel))
-        self._pair_forces = pairs.pair_force_pass(pair) if pair else None
+        #: the pair list's force pass, on one thread and on several
+        self._pair_forces = (pairs.pair_force_pass(pair), pairs.pair_force_pass(pair, True)) if pair else None
         n = self._st.n
         self.sort_every = int(SORT_EVERY if n >= SORT_ABOVE else 0) if sort_every is None else int(sort_every)
         self.order = CellOrder(self.search.grid)
@@ -222,8 +227,8 @@ class Simulation:
         """Density, then each switched-on term: its per-particle pass, the pair loop, the added forces."""
         st = self._st
         self.order.changed()  # densities, pressures, ... change: the public copy is refreshed when next read
-        # on one thread the passes walk each pair once; on several, each particle's padded row
-        if self.pair_search is not None and numba.get_num_threads() == 1:
+        # the passes walk each pair once (on several threads, if PAIRS_ON_THREADS), or each particle's padded row
+        if self.pair_search is not None and (PAIRS_ON_THREADS or numba.get_num_threads() == 1):
             nl = self.pair_search.build(st.x, st.y, st.active)
         else:
             nl = self.search.build(st.x, st.y, st.active)
@@ -251,8 +256,10 @@ class Simulation:
             u, v = self.pair_velocity
             fields = (st.p, self.c, self.exx, self.exy, self.eyy)
             if isinstance(nl, PairList):
-                self._pair_forces((u, v, st.m, st.rho), fields, self._params[:4] + self._params[6:],
-                                  (nl.rows, nl.off, nl.j, nl.f, nl.dx, nl.dy), self.ax, self.ay)
+                lists = (nl.rows, nl.off, nl.j, nl.f, nl.dx, nl.dy)
+                threads = numba.get_num_threads() > 1
+                self._pair_forces[threads]((u, v, st.m, st.rho), fields, self._params[:4] + self._params[6:],
+                                           lists + nl.colours if threads else lists, self.ax, self.ay)
             else:
                 self._forces((st.x, st.y, u, v, st.m, st.rho), fields, self._params, nl.index, nl.f, nl.count,
                              self.ax, self.ay)

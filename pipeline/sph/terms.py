@@ -30,6 +30,7 @@ import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Callable, Protocol
 
+import numba
 import numpy as np
 
 from . import boundary as bd
@@ -326,8 +327,12 @@ def _shift_prepare(sim: TermSimulation, nl: NeighbourList) -> None:
         vol = np.where(st.rho > 0, st.m / st.rho, 0.0)
     n = st.n
     c, gx, gy = np.empty(n), np.empty(n), np.empty(n)
-    if isinstance(nl, pairs.PairList):  # a step on one thread: each pair once
-        bd.pair_concentration(vol, sim.neighbours_w0, nl.rows, nl.off, nl.j, nl.w, nl.f, nl.dx, nl.dy, c, gx, gy)
+    if isinstance(nl, pairs.PairList):  # each pair once
+        lists = (nl.rows, nl.off, nl.j, nl.w, nl.f, nl.dx, nl.dy)
+        if numba.get_num_threads() > 1:  # the cell rows of each colour at once
+            bd.pair_concentration_threads(vol, sim.neighbours_w0, *lists, *nl.colours, c, gx, gy)
+        else:
+            bd.pair_concentration(vol, sim.neighbours_w0, *lists, c, gx, gy)
     else:
         bd.concentration(st.x, st.y, vol, sim.neighbours_w0, nl.index, nl.w, nl.f, nl.count, sim.lengths[0],
                          sim.lengths[1], *sim.periodic, c, gx, gy)
