@@ -30,11 +30,11 @@ def test_a_small_colony_steps_on_one_thread_and_gets_the_same_answer():
     assert auto.state.n < SERIAL_BELOW
     assert set(seen_auto) == {1} and set(seen_two) == {2}
     assert numba.get_num_threads() == before  # restored after every step
-    # one thread walks each pair once (pairs.py), two each particle's padded row: the same sums in
-    # another order, equal to round-off
+    # one thread walks the pair list row by row, two its cell rows coloured (pairs.py): the same sums
+    # in another order, equal to round-off
     np.testing.assert_allclose(auto.state.positions, two.state.positions, rtol=0, atol=1e-11)
     np.testing.assert_allclose(auto.state.rho, two.state.rho, rtol=1e-12)
-    assert not np.array_equal(auto.state.rho, two.state.rho)  # the two layouts did run
+    assert not np.array_equal(auto.state.rho, two.state.rho)  # the two orders did run
     big, seen_big = _run(72, None)  # 5184 particles: numba's own number of threads
     assert big.state.n >= SERIAL_BELOW and set(seen_big) == {before}
 

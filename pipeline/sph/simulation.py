@@ -76,8 +76,9 @@ class Simulation:
     threads : int, optional
         Threads of the compiled passes (capped at numba's); by default one below
         :data:`SERIAL_BELOW` particles and numba's current number above. A step on one thread
-        walks each neighbouring pair once (:mod:`.pairs`; not with a Verlet skin), a step on
-        several each particle's padded row (:mod:`.neighbours`): the same sums to round-off.
+        walks each neighbouring pair once (:mod:`.pairs`; not with a Verlet skin), and so does a
+        step on several (the cell rows coloured; :data:`PAIRS_ON_THREADS`); with a skin, each
+        particle's padded row (:mod:`.neighbours`): the same sums to round-off.
     sort_every : int, optional
         Re-sort the particles by cell in memory every this many steps (0: never); by default
         :data:`SORT_EVERY` from :data:`SORT_ABOVE` particles on, else never.
@@ -135,7 +136,7 @@ class Simulation:
         self._forces = eq.force_pass(pair, *self.periodic) if pair else None
         core = core_parameters(s) if s.has("repulsive_core") else (0.0, 0.0)
         self._params = (s.mu, s.h, s.alpha_pi, s.beta_pi, *self.lengths, *core)
-        #: the search of a step on one thread: each pair once (:mod:`.pairs`); None where it cannot serve
+        #: the search into a pair list, each pair once (:mod:`.pairs`); None where it cannot serve
         self.pair_search = None
         if s.skin == 0:  # with a skin, the kept candidates are padded rows
             self.pair_search = PairSearch(self._kid, s.h, self._alpha, s.box, self.periodic,

@@ -1,0 +1,302 @@
+"""The half-stencil neighbour search into a :class:`PairList` (each pair once) on one thread or several.
+
+The search, its cells and the list's layout are described in :mod:`.pairs`, whose passes walk it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numba
+import numpy as np
+
+from ..errors import NeighbourOverflow
+from . import neighbours
+from .kernels import SUPPORT, kernel_wf_r2
+from .neighbours import Grid, bin_particles, wrap_cell
+
+
+@dataclass
+class PairList:
+    """Each neighbouring pair once, in rows: a half neighbour list in compressed-row form.
+
+    Row ``r`` is particle ``rows[r]`` (the active particles in cell order); its pairs are the entries
+    ``off[r]:off[r + 1]``, each with the other particle ``j``, ``w = W_ij``, ``f = F_ij = W'(r_ij)/r_ij``
+    and ``dx, dy = x_i - x_j`` (the minimum image on a periodic axis), so ``grad_i W_ij = F_ij (dx, dy)``.
+    A pair sits in the row of the particle met first in cell order (but across a periodic edge,
+    where the cell to the right or above is the first of its row or column). ``n`` is the number
+    of pairs, ``particles`` the number of particles (active or not) the list is of. A list built on
+    several threads has entries past a cell row's pairs (``off[-1] >= n``), pairs of a particle with
+    itself that add nothing to any pass (``w = f = dx = dy = 0``). The rows of
+    cell row ``iy`` are ``band[iy]:band[iy + 1]``; ``crow[coff[k]:coff[k + 1]]`` are the cell rows
+    of colour ``k``, whose pairs share no particle (the passes on several threads walk them at once).
+    """
+
+    rows: np.ndarray  # (active,) int64
+    off: np.ndarray  # (active + 1,) int64
+    j: np.ndarray  # (capacity,) int32
+    w: np.ndarray  # (capacity,) float64
+    f: np.ndarray  # (capacity,) float64
+    dx: np.ndarray  # (capacity,) float64
+    dy: np.ndarray  # (capacity,) float64
+    n: int
+    particles: int
+    band: np.ndarray  # (cell rows + 1,) int64
+    crow: np.ndarray  # (cell rows,) int64
+    coff: np.ndarray  # (colours + 1,) int64
+
+    @property
+    def mean(self) -> float:
+        """Mean number of neighbours per particle (self excluded), as :attr:`NeighbourList.mean`."""
+        return 2.0 * self.n / self.particles if self.particles else 0.0
+
+    @property
+    def colours(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(band, crow, coff)``: what a pass on several threads needs besides the pairs."""
+        return self.band, self.crow, self.coff
+
+    def entries(self) -> np.ndarray:
+        """The entries that are pairs (not a particle with itself), in list order."""
+        i = np.repeat(self.rows, np.diff(self.off))
+        return np.flatnonzero(i != self.j[:self.off[-1]])
+
+    def pairs(self) -> tuple[np.ndarray, np.ndarray]:
+        """The pairs as two index arrays ``(i, j)`` (for tests and inspection)."""
+        i = np.repeat(self.rows, np.diff(self.off)).astype(np.int64)
+        k = self.entries()
+        return i[k], self.j[k].astype(np.int64)
+
+
+def row_colours(ny: int, periodic_y: bool) -> tuple[np.ndarray, np.ndarray]:
+    """The cell rows ordered by colour, and where each colour begins: ``(crow, coff)``.
+
+    Row ``r``'s pairs reach rows ``r`` and ``r + 1`` (row 0 from the last on a periodic axis), so
+    the even rows share no particle, nor do the odd ones; on a periodic axis with an odd number of
+    rows the last row is even and reaches row 0, and gets a colour of its own.
+
+    Examples
+    --------
+    >>> row_colours(5, False)
+    (array([0, 2, 4, 1, 3]), array([0, 3, 5]))
+    >>> row_colours(5, True)
+    (array([0, 2, 1, 3, 4]), array([0, 2, 4, 5]))
+    """
+    rows = np.arange(ny)
+    alone = periodic_y and ny % 2 == 1 and ny > 1
+    last = rows[-1:] if alone else rows[:0]
+    even = rows[:ny - 1:2] if alone else rows[::2]
+    groups = [g for g in (even, rows[1::2], last) if g.size]
+    return np.concatenate(groups).astype(np.int64), np.cumsum([0] + [g.size for g in groups]).astype(np.int64)
+
+
+@numba.njit(cache=True, nogil=True, inline="always", fastmath=True)
+def _emit(xi, yi, sx, sy, s0, s1, xs, ys, order, r2max, pj, pdx, pdy, pr2, c, cap):
+    """Append particle ``i``'s pairs with sorted slots ``s0:s1`` (``r^2`` into ``pr2``); returns the new count.
+
+    Branch-free, as the padded search's scan: every candidate is written to the next free entry
+    and the count moves on only for a neighbour, so the next candidate overwrites a miss. From
+    entry ``cap`` on nothing is written but the count goes on, so the caller learns the size needed
+    (and a row filled on one thread never writes into the next row's entries).
+    """
+    for s in range(s0, s1):
+        dx = xi - xs[s] + sx
+        dy = yi - ys[s] + sy
+        r2 = dx * dx + dy * dy
+        if c < cap:
+            pj[c] = order[s]
+            pdx[c] = dx
+            pdy[c] = dy
+            pr2[c] = r2
+        c += r2 < r2max
+    return c
+
+
+@lru_cache(maxsize=None)
+def _pair_search_pass(kid: int, px: bool, py: bool, threads: bool = False):
+    """Compile the half-stencil pair search for one kernel and periodicity (constants).
+
+    With ``threads`` the cell rows are searched in parallel, each into its own entries
+    ``base[iy]:base[iy + 1]`` (its count in ``need[iy]``; it returns False where a row did not fit).
+    """
+    KID, PX, PY = kid, px, py
+
+    @numba.njit(cache=True, nogil=True, inline="always", fastmath=True)
+    def cell_row(iy, c, cap, xs, ys, r2max, start, order, nx, ny, lx, ly, off, pj, pdx, pdy, pr2):
+        """Cell row ``iy``'s pairs from entry ``c`` on (none written from ``cap``); returns the count after it."""
+        # a cell's other cells as runs of slots, each with the shift of a periodic image
+        s0 = np.empty(4, np.int64)
+        s1 = np.empty(4, np.int64)
+        shx = np.zeros(4)
+        shy = np.zeros(4)
+        jy = iy + 1  # the row above (periodic shift of the whole row: no per-pair wrapping)
+        sy = 0.0
+        up = True
+        if PY:
+            jy, sy = wrap_cell(jy, ny, ly)
+        elif jy >= ny:
+            up = False
+        row = jy * nx
+        for ix in range(nx):
+            cell = iy * nx + ix
+            if start[cell] == start[cell + 1]:  # empty (most cells of a box round a hand)
+                continue
+            runs = 0
+            if PX and ix == nx - 1:  # the cell to the right is the first of the row, a box away
+                jx, sx = wrap_cell(ix + 1, nx, lx)
+                s0[0], s1[0], shx[0], shy[0] = start[iy * nx + jx], start[iy * nx + jx + 1], sx, 0.0
+                runs = 1
+                own_end = start[cell + 1]
+            else:  # its own cell and the one to the right are contiguous (none at an open edge)
+                own_end = start[iy * nx + min(ix + 1, nx - 1) + 1]
+            if up:
+                if PX and (ix == 0 or ix == nx - 1):  # the row above wraps: its three cells one by one
+                    for d in range(-1, 2):
+                        jx, sx = wrap_cell(ix + d, nx, lx)
+                        s0[runs], s1[runs], shx[runs], shy[runs] = start[row + jx], start[row + jx + 1], sx, sy
+                        runs += 1
+                else:
+                    s0[runs], s1[runs] = start[row + max(ix - 1, 0)], start[row + min(ix + 1, nx - 1) + 1]
+                    shx[runs], shy[runs] = 0.0, sy
+                    runs += 1
+            for p in range(start[cell], start[cell + 1]):
+                off[p] = c
+                xi = xs[p]
+                yi = ys[p]
+                # the particles after p in its own cell (and the cell to the right), then the other runs
+                c = _emit(xi, yi, 0.0, 0.0, p + 1, own_end, xs, ys, order, r2max, pj, pdx, pdy, pr2, c, cap)
+                for q in range(runs):
+                    c = _emit(xi, yi, shx[q], shy[q], s0[q], s1[q], xs, ys, order, r2max, pj, pdx, pdy, pr2, c, cap)
+        return c
+
+    if not threads:
+        @numba.njit(cache=True, nogil=True, fastmath=True)
+        def search(xs, ys, h, alpha, gscale, start, order, nx, ny, lx, ly, off, pj, pdx, pdy, pw, pf):
+            r2max = (SUPPORT * h) ** 2
+            c = 0
+            for iy in range(ny):
+                c = cell_row(iy, c, pj.size, xs, ys, r2max, start, order, nx, ny, lx, ly, off, pj, pdx, pdy, pw)
+            off[order.size] = c
+            # the kernel of each pair once, over the list (a loop without branches: vectorised)
+            inv_h = 1.0 / h
+            for k in range(min(c, pj.size)):
+                w, f = kernel_wf_r2(KID, pw[k], inv_h, alpha, h, gscale)
+                pw[k] = w
+                pf[k] = f
+            return c
+
+        return search
+
+    @numba.njit(cache=True, nogil=True, fastmath=True, parallel=True)
+    def search_threads(xs, ys, h, alpha, gscale, start, order, nx, ny, lx, ly, off, pj, pdx, pdy, pw, pf, base, need):
+        r2max = (SUPPORT * h) ** 2
+        inv_h = 1.0 / h
+        for iy in numba.prange(ny):  # each cell row into its own entries base[iy]:base[iy + 1]
+            b0 = base[iy]
+            b1 = base[iy + 1]
+            c = cell_row(iy, b0, b1, xs, ys, r2max, start, order, nx, ny, lx, ly, off, pj, pdx, pdy, pw)
+            need[iy] = c - b0
+            if c > b1:
+                continue
+            for k in range(b0, c):
+                w, f = kernel_wf_r2(KID, pw[k], inv_h, alpha, h, gscale)
+                pw[k] = w
+                pf[k] = f
+            # the entries left: pairs of the row's last particle with itself that add nothing (W = F = 0)
+            last = order[max(start[(iy + 1) * nx] - 1, 0)]
+            for k in range(c, b1):
+                pj[k] = last
+                pw[k] = 0.0
+                pf[k] = 0.0
+                pdx[k] = 0.0
+                pdy[k] = 0.0
+        off[order.size] = base[ny]
+        for iy in range(ny):
+            if need[iy] > base[iy + 1] - base[iy]:
+                return False
+        return True
+
+    return search_threads
+
+
+class PairSearch:
+    """Reusable half-stencil search for one scene geometry: :meth:`build` returns a :class:`PairList`.
+
+    Parameters are those of :class:`~pipeline.sph.neighbours.NeighbourSearch` without a skin. The
+    list grows (and is kept) when a step has more pairs than it holds. On several numba threads the
+    cell rows are searched in parallel (the same list).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> x, y = np.meshgrid(np.arange(10.0), np.arange(10.0))
+    >>> pairs = PairSearch(0, 1.0, 1 / np.pi, (0, 10, 0, 10)).build(x.ravel(), y.ravel(), np.ones(100, bool))
+    >>> pairs.n   # closer than 2h: 90 pairs across, 90 up and 2 x 81 diagonal, each once
+    342
+    >>> pairs.mean   # neighbours a particle, as NeighbourList.mean counts them
+    6.84
+    """
+
+    def __init__(self, kid: int, h: float, alpha: float, box, periodic=(False, False), gscale: float = 1.0):
+        self.h, self.alpha, self.gscale = float(h), float(alpha), float(gscale)
+        self.periodic = (bool(periodic[0]), bool(periodic[1]))
+        self.grid = Grid.for_box(box, h, periodic)
+        self.lx, self.ly = box[1] - box[0], box[3] - box[2]
+        self._searches = (_pair_search_pass(kid, *self.periodic), _pair_search_pass(kid, *self.periodic, True))
+        self.crow, self.coff = row_colours(self.grid.ny, self.periodic[1])
+        self._bands = np.arange(self.grid.ny + 1) * self.grid.nx
+        self._need: np.ndarray | None = None  # each cell row's pairs at the last search on several threads
+        self._capacity = 0
+        self._arrays: tuple[np.ndarray, ...] | None = None
+
+    def _lists(self, cap: int, spare: int = 0) -> tuple[np.ndarray, ...]:
+        """Entry arrays for ``cap`` entries (``spare`` more where they must grow)."""
+        if self._arrays is None or self._arrays[0].size < cap:
+            if 2 * cap > neighbours.MAX_ENTRIES:  # the padded rows' limit, counted as both particles' entries
+                raise NeighbourOverflow(
+                    f"particles collapsed: {cap:,} pairs within {SUPPORT * self.h:.3g} would need "
+                    f"{2 * cap:,} entries (limit {neighbours.MAX_ENTRIES:,}); raise pressure stiffness, lower forces "
+                    "or reduce h")
+            cap += spare
+            self._arrays = (np.empty(cap, np.int32), np.empty(cap), np.empty(cap), np.empty(cap), np.empty(cap))
+        return self._arrays
+
+    def build(self, x: np.ndarray, y: np.ndarray, active: np.ndarray) -> PairList:
+        """The pairs of active particles at positions ``x, y`` closer than ``2h``."""
+        g = self.grid
+        start, order, _ = bin_particles(x, y, active, g.xmin, g.ymin, g.cx, g.cy, g.nx, g.ny)
+        xs, ys = x[order], y[order]
+        n = x.size
+        off = np.empty(order.size + 1, np.int64)
+        band = start[self._bands]
+        grid_args = (xs, ys, self.h, self.alpha, self.gscale, start, order, g.nx, g.ny, self.lx, self.ly, off)
+        if numba.get_num_threads() > 1:
+            found = self._build_rows(grid_args, band)
+        else:
+            cap = self._capacity or max(16 * n, 64)
+            while True:
+                pj, pw, pf, pdx, pdy = self._lists(cap)
+                found = self._searches[0](*grid_args, pj, pdx, pdy, pw, pf)
+                if found <= pj.size:
+                    break
+                cap = found + found // 4
+            self._capacity = cap
+        pj, pw, pf, pdx, pdy = self._arrays
+        return PairList(order, off, pj, pw, pf, pdx, pdy, found, n, band, self.crow, self.coff)
+
+    def _build_rows(self, grid_args, band: np.ndarray) -> int:
+        """The search on several threads, each cell row into entries sized by its last count; the pairs found."""
+        ny = self.grid.ny
+        inrow = np.diff(band)
+        need = np.empty(ny, np.int64)
+        want = 16 * inrow if self._need is None else self._need
+        for _ in range(2):  # the second time with every row's count known
+            size = np.where(inrow > 0, want + want // 32 + 16, 0)
+            base = np.zeros(ny + 1, np.int64)
+            np.cumsum(size, out=base[1:])
+            pj, pw, pf, pdx, pdy = self._lists(int(base[-1]), int(base[-1]) // 4)
+            if self._searches[1](*grid_args, pj, pdx, pdy, pw, pf, base, need):
+                break
+            want = need.copy()
+        self._need = need
+        return int(need.sum())
