@@ -90,7 +90,7 @@ def bench_sph(particles: int = 40_000, steps: int = 20, threads: int | None = No
             return out
         return timed_build
 
-    for search in (sim.search, sim.pair_search):  # padded rows on several threads, the pair list on one
+    for search in (sim.search, sim.pair_search):  # the pair list; padded rows with a skin
         if search is not None:
             search.build = timed(search.build)
     rebuilds = sim.search.rebuilds
