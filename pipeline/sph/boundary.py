@@ -189,6 +189,11 @@ def _concentration_rows(r0, r1, vol, rows, off, pj, w, f, pdx, pdy, c, gx, gy):
 
 
 @numba.njit(cache=True, nogil=True, fastmath=True)
+def _concentration_rows_call(r0, r1, vol, rows, off, pj, w, f, pdx, pdy, c, gx, gy):
+    _concentration_rows(r0, r1, vol, rows, off, pj, w, f, pdx, pdy, c, gx, gy)
+
+
+@numba.njit(cache=True, nogil=True, fastmath=True)
 def pair_concentration(vol, w0, rows, off, pj, w, f, pdx, pdy, c, gx, gy):
     """:func:`concentration` over a pair list (each pair once): ``V_j W_ij`` to ``C_i`` and ``V_i W_ij`` to
     ``C_j``; ``V_j F_ij x_ij`` to ``grad C_i`` and ``-V_i F_ij x_ij`` to ``grad C_j`` (``x_ji = -x_ij``)."""
@@ -209,7 +214,7 @@ def pair_concentration_threads(vol, w0, rows, off, pj, w, f, pdx, pdy, band, cro
         gy[i] = 0.0
     for q in range(coff.size - 1):
         for t in numba.prange(coff[q], coff[q + 1]):
-            _concentration_rows(band[crow[t]], band[crow[t] + 1], vol, rows, off, pj, w, f, pdx, pdy, c, gx, gy)
+            _concentration_rows_call(band[crow[t]], band[crow[t] + 1], vol, rows, off, pj, w, f, pdx, pdy, c, gx, gy)
 
 
 @numba.njit(cache=True, nogil=True)

@@ -187,33 +187,39 @@ def _pair_search_pass(kid: int, px: bool, py: bool, threads: bool = False):
 
         return search
 
+    @numba.njit(cache=True, nogil=True, fastmath=True)
+    def fill_row(iy, b0, b1, xs, ys, h, alpha, gscale, start, order, nx, ny, lx, ly, off, pj, pdx, pdy, pw, pf):
+        """Cell row ``iy`` into entries ``b0:b1``, kernels and spare entries too; returns its count of pairs.
+
+        A compiled function of its own, called from the prange (inlined into it, the scan
+        compiles to code half as fast as the serial loop's)."""
+        r2max = (SUPPORT * h) ** 2
+        c = cell_row(iy, b0, b1, xs, ys, r2max, start, order, nx, ny, lx, ly, off, pj, pdx, pdy, pw)
+        if c > b1:
+            return c - b0
+        # the entries left: pairs of the row's last particle with itself, beyond the support (W = F = 0)
+        last = order[max(start[(iy + 1) * nx] - 1, 0)]
+        for k in range(c, b1):
+            pj[k] = last
+            pw[k] = 4.0 * r2max
+            pdx[k] = 0.0
+            pdy[k] = 0.0
+        return c - b0
+
     @numba.njit(cache=True, nogil=True, fastmath=True, parallel=True)
     def search_threads(xs, ys, h, alpha, gscale, start, order, nx, ny, lx, ly, off, pj, pdx, pdy, pw, pf, base, need):
-        r2max = (SUPPORT * h) ** 2
-        inv_h = 1.0 / h
         for iy in numba.prange(ny):  # each cell row into its own entries base[iy]:base[iy + 1]
-            b0 = base[iy]
-            b1 = base[iy + 1]
-            c = cell_row(iy, b0, b1, xs, ys, r2max, start, order, nx, ny, lx, ly, off, pj, pdx, pdy, pw)
-            need[iy] = c - b0
-            if c > b1:
-                continue
-            for k in range(b0, c):
-                w, f = kernel_wf_r2(KID, pw[k], inv_h, alpha, h, gscale)
-                pw[k] = w
-                pf[k] = f
-            # the entries left: pairs of the row's last particle with itself that add nothing (W = F = 0)
-            last = order[max(start[(iy + 1) * nx] - 1, 0)]
-            for k in range(c, b1):
-                pj[k] = last
-                pw[k] = 0.0
-                pf[k] = 0.0
-                pdx[k] = 0.0
-                pdy[k] = 0.0
+            need[iy] = fill_row(iy, base[iy], base[iy + 1], xs, ys, h, alpha, gscale, start, order, nx, ny, lx, ly,
+                                off, pj, pdx, pdy, pw, pf)
         off[order.size] = base[ny]
         for iy in range(ny):
             if need[iy] > base[iy + 1] - base[iy]:
                 return False
+        inv_h = 1.0 / h
+        for k in numba.prange(base[ny]):  # the kernel of each entry once
+            w, f = kernel_wf_r2(KID, pw[k], inv_h, alpha, h, gscale)
+            pw[k] = w
+            pf[k] = f
         return True
 
     return search_threads

@@ -41,7 +41,9 @@ from .pair_search import PairList, PairSearch, _pair_search_pass, row_colours  #
 
 # --------------------------------------------------------------------------- the passes over a pair list
 # Each pass walks rows r0:r1 of the list in an inline body; on one thread all rows, on several the
-# cell rows of each colour at once (two pairs of one colour never share a particle).
+# cell rows of each colour at once (two pairs of one colour never share a particle), each cell row
+# through a compiled function of its own (`_call`: a body inlined into a prange loop compiles to
+# slower code, about half the speed of the serial loop on one thread).
 
 
 @numba.njit(cache=True, nogil=True, inline="always", fastmath=True)
@@ -55,6 +57,11 @@ def _density_rows(r0, r1, m, rows, off, pj, w, rho):
             s += m[j] * w[k]
             rho[j] += mi * w[k]
         rho[i] += s
+
+
+@numba.njit(cache=True, nogil=True, fastmath=True)
+def _density_rows_call(r0, r1, m, rows, off, pj, w, rho):
+    _density_rows(r0, r1, m, rows, off, pj, w, rho)
 
 
 @numba.njit(cache=True, nogil=True, fastmath=True)
@@ -72,7 +79,7 @@ def pair_density_threads(m, w0, rows, off, pj, w, band, crow, coff, rho):
         rho[i] = m[i] * w0
     for k in range(coff.size - 1):
         for t in numba.prange(coff[k], coff[k + 1]):
-            _density_rows(band[crow[t]], band[crow[t] + 1], m, rows, off, pj, w, rho)
+            _density_rows_call(band[crow[t]], band[crow[t] + 1], m, rows, off, pj, w, rho)
 
 
 def _threads() -> bool:
@@ -118,6 +125,11 @@ def _strain_rows(r0, r1, u, v, vol, rows, off, pj, f, pdx, pdy, exx, exy, eyy):
 
 
 @numba.njit(cache=True, nogil=True, fastmath=True)
+def _strain_rows_call(r0, r1, u, v, vol, rows, off, pj, f, pdx, pdy, exx, exy, eyy):
+    _strain_rows(r0, r1, u, v, vol, rows, off, pj, f, pdx, pdy, exx, exy, eyy)
+
+
+@numba.njit(cache=True, nogil=True, fastmath=True)
 def _pair_strain_kernel(u, v, vol, rows, off, pj, f, pdx, pdy, exx, exy, eyy):
     """Eq. 8 over a pair list: a pair's share ``s`` enters ``eps_i`` as ``V_j s`` and ``eps_j`` as ``V_i s``.
 
@@ -142,7 +154,7 @@ def _pair_strain_threads(u, v, vol, rows, off, pj, f, pdx, pdy, band, crow, coff
         eyy[i] = 0.0
     for k in range(coff.size - 1):
         for t in numba.prange(coff[k], coff[k + 1]):
-            _strain_rows(band[crow[t]], band[crow[t] + 1], u, v, vol, rows, off, pj, f, pdx, pdy, exx, exy, eyy)
+            _strain_rows_call(band[crow[t]], band[crow[t] + 1], u, v, vol, rows, off, pj, f, pdx, pdy, exx, exy, eyy)
     for i in numba.prange(u.size):
         exx[i] *= 2.0 / 3.0
         eyy[i] *= 2.0 / 3.0
@@ -171,6 +183,11 @@ def _wall_rows(r0, r1, u, v, mobile, rows, off, pj, w, sw, su, sv):
             sw[i] += w[k]
             su[i] += w[k] * u[j]
             sv[i] += w[k] * v[j]
+
+
+@numba.njit(cache=True, nogil=True, fastmath=True)
+def _wall_rows_call(r0, r1, u, v, mobile, rows, off, pj, w, sw, su, sv):
+    _wall_rows(r0, r1, u, v, mobile, rows, off, pj, w, sw, su, sv)
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
@@ -206,7 +223,7 @@ def pair_wall_velocity_threads(u, v, mobile, rows, off, pj, w, band, crow, coff,
     sv = np.zeros(u.size)
     for k in range(coff.size - 1):
         for t in numba.prange(coff[k], coff[k + 1]):
-            _wall_rows(band[crow[t]], band[crow[t] + 1], u, v, mobile, rows, off, pj, w, sw, su, sv)
+            _wall_rows_call(band[crow[t]], band[crow[t] + 1], u, v, mobile, rows, off, pj, w, sw, su, sv)
     for i in numba.prange(u.size):
         _wall_finish(i, u, v, mobile, sw, su, sv, ug, vg)
 
@@ -259,6 +276,12 @@ def pair_force_pass(terms: tuple[str, ...], threads: bool = False):
             ax[i] += axi
             ay[i] += ayi
 
+    @numba.njit(cache=True, nogil=True, fastmath=True)
+    def force_rows_call(r0, r1, u, v, m, rho, inv_rho, p, c, exx, exy, eyy, mu, h, alpha, beta, r0_, core,
+                        rows, off, pj, f, pdx, pdy, ax, ay):
+        force_rows(r0, r1, u, v, m, rho, inv_rho, p, c, exx, exy, eyy, mu, h, alpha, beta, r0_, core,
+                   rows, off, pj, f, pdx, pdy, ax, ay)
+
     if not threads:
         @numba.njit(cache=True, nogil=True, fastmath=True)
         def forces(kin, fields, params, pairs, ax, ay):
@@ -287,7 +310,7 @@ def pair_force_pass(terms: tuple[str, ...], threads: bool = False):
             ay[i] = 0.0
         for q in range(coff.size - 1):
             for t in numba.prange(coff[q], coff[q + 1]):
-                force_rows(band[crow[t]], band[crow[t] + 1], u, v, m, rho, inv_rho, p, c, exx, exy, eyy,
-                           mu, h, alpha, beta, r0, core, rows, off, pj, f, pdx, pdy, ax, ay)
+                force_rows_call(band[crow[t]], band[crow[t] + 1], u, v, m, rho, inv_rho, p, c, exx, exy, eyy,
+                                mu, h, alpha, beta, r0, core, rows, off, pj, f, pdx, pdy, ax, ay)
 
     return forces_threads
