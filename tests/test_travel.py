@@ -7,6 +7,7 @@ import cv2
 import numpy as np
 import pytest
 
+from benchmark_scripts import load_benchmark
 from pipeline.mapper import MapperSettings
 from pipeline.mapper.build import plan_for_mask
 from pipeline.mapper.field import FieldController
@@ -27,14 +28,9 @@ def corridor_l() -> np.ndarray:
     return m
 
 
-def spiral(side: int = 300, turns: float = 2.5, width: int = 9) -> np.ndarray:
-    m = np.zeros((side, side), np.uint8)
-    t = np.linspace(0.0, 1.0, 800)
-    r = (0.06 + 0.38 * t) * side
-    a = 2 * np.pi * turns * t
-    pts = np.column_stack([side / 2 + r * np.cos(a), side / 2 + r * np.sin(a)])
-    cv2.polylines(m, [np.round(pts).astype(np.int32)], False, 1, width)
-    return m
+def spiral() -> np.ndarray:
+    """The thin spiral of ``benchmarks/shape_assembly.py`` (9 pixels wide, 2.5 turns on 300 pixels)."""
+    return load_benchmark("shape_assembly").spiral()
 
 
 def disc(side: int = 300) -> np.ndarray:
