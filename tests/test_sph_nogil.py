@@ -39,3 +39,17 @@ def test_every_compiled_pass_is_nogil_and_cached():
     assert held == []
     uncached = [name for name, d in found.items() if not d._cache.__class__.__name__ == "FunctionCache"]
     assert uncached == []
+
+
+def test_a_pass_compiled_per_scene_captures_only_constants():
+    """numba's cache keys a closure by the pickled values it captures; a captured compiled function
+    pickles with an id new in every process, so its pass would be compiled again in every process
+    (seconds a command). The passes made per scene capture switches and codes only."""
+    held = {}
+    for name, d in _dispatchers():
+        cells = d.py_func.__closure__ or ()
+        bad = [type(c.cell_contents).__name__ for c in cells
+               if not isinstance(c.cell_contents, (bool, int, float, str, tuple, type(None)))]
+        if bad:
+            held[name] = bad
+    assert held == {}

@@ -112,6 +112,78 @@ def _emit(xi, yi, sx, sy, s0, s1, xs, ys, order, r2max, pj, pdx, pdy, pr2, c, ca
     return c
 
 
+@numba.njit(cache=True, nogil=True, inline="always", fastmath=True)
+def _cell_row(PX, PY, iy, c, cap, xs, ys, r2max, start, order, nx, ny, lx, ly, off, pj, pdx, pdy, pr2):
+    """Cell row ``iy``'s pairs from entry ``c`` on (none written from ``cap``); returns the count after it.
+
+    ``PX, PY`` (periodic along x, y) are the caller's constants: inlined, the edge code of an open
+    axis is gone."""
+    # a cell's other cells as runs of slots, each with the shift of a periodic image
+    s0 = np.empty(4, np.int64)
+    s1 = np.empty(4, np.int64)
+    shx = np.zeros(4)
+    shy = np.zeros(4)
+    jy = iy + 1  # the row above (periodic shift of the whole row: no per-pair wrapping)
+    sy = 0.0
+    up = True
+    if PY:
+        jy, sy = wrap_cell(jy, ny, ly)
+    elif jy >= ny:
+        up = False
+    row = jy * nx
+    for ix in range(nx):
+        cell = iy * nx + ix
+        if start[cell] == start[cell + 1]:  # empty (most cells of a box round a hand)
+            continue
+        runs = 0
+        if PX and ix == nx - 1:  # the cell to the right is the first of the row, a box away
+            jx, sx = wrap_cell(ix + 1, nx, lx)
+            s0[0], s1[0], shx[0], shy[0] = start[iy * nx + jx], start[iy * nx + jx + 1], sx, 0.0
+            runs = 1
+            own_end = start[cell + 1]
+        else:  # its own cell and the one to the right are contiguous (none at an open edge)
+            own_end = start[iy * nx + min(ix + 1, nx - 1) + 1]
+        if up:
+            if PX and (ix == 0 or ix == nx - 1):  # the row above wraps: its three cells one by one
+                for d in range(-1, 2):
+                    jx, sx = wrap_cell(ix + d, nx, lx)
+                    s0[runs], s1[runs], shx[runs], shy[runs] = start[row + jx], start[row + jx + 1], sx, sy
+                    runs += 1
+            else:
+                s0[runs], s1[runs] = start[row + max(ix - 1, 0)], start[row + min(ix + 1, nx - 1) + 1]
+                shx[runs], shy[runs] = 0.0, sy
+                runs += 1
+        for p in range(start[cell], start[cell + 1]):
+            off[p] = c
+            xi = xs[p]
+            yi = ys[p]
+            # the particles after p in its own cell (and the cell to the right), then the other runs
+            c = _emit(xi, yi, 0.0, 0.0, p + 1, own_end, xs, ys, order, r2max, pj, pdx, pdy, pr2, c, cap)
+            for q in range(runs):
+                c = _emit(xi, yi, shx[q], shy[q], s0[q], s1[q], xs, ys, order, r2max, pj, pdx, pdy, pr2, c, cap)
+    return c
+
+
+@numba.njit(cache=True, nogil=True, fastmath=True)
+def _fill_row(PX, PY, iy, b0, b1, xs, ys, h, alpha, gscale, start, order, nx, ny, lx, ly, off, pj, pdx, pdy, pw, pf):
+    """Cell row ``iy`` into entries ``b0:b1``, kernels and spare entries too; returns its count of pairs.
+
+    A compiled function of its own, called from the prange (inlined into it, the scan
+    compiles to code half as fast as the serial loop's)."""
+    r2max = (SUPPORT * h) ** 2
+    c = _cell_row(PX, PY, iy, b0, b1, xs, ys, r2max, start, order, nx, ny, lx, ly, off, pj, pdx, pdy, pw)
+    if c > b1:
+        return c - b0
+    # the entries left: pairs of the row's last particle with itself, beyond the support (W = F = 0)
+    last = order[max(start[(iy + 1) * nx] - 1, 0)]
+    for k in range(c, b1):
+        pj[k] = last
+        pw[k] = 4.0 * r2max
+        pdx[k] = 0.0
+        pdy[k] = 0.0
+    return c - b0
+
+
 @lru_cache(maxsize=None)
 def _pair_search_pass(kid: int, px: bool, py: bool, threads: bool = False):
     """Compile the half-stencil pair search for one kernel and periodicity (constants).
@@ -121,61 +193,16 @@ def _pair_search_pass(kid: int, px: bool, py: bool, threads: bool = False):
     """
     KID, PX, PY = kid, px, py
 
-    @numba.njit(cache=True, nogil=True, inline="always", fastmath=True)
-    def cell_row(iy, c, cap, xs, ys, r2max, start, order, nx, ny, lx, ly, off, pj, pdx, pdy, pr2):
-        """Cell row ``iy``'s pairs from entry ``c`` on (none written from ``cap``); returns the count after it."""
-        # a cell's other cells as runs of slots, each with the shift of a periodic image
-        s0 = np.empty(4, np.int64)
-        s1 = np.empty(4, np.int64)
-        shx = np.zeros(4)
-        shy = np.zeros(4)
-        jy = iy + 1  # the row above (periodic shift of the whole row: no per-pair wrapping)
-        sy = 0.0
-        up = True
-        if PY:
-            jy, sy = wrap_cell(jy, ny, ly)
-        elif jy >= ny:
-            up = False
-        row = jy * nx
-        for ix in range(nx):
-            cell = iy * nx + ix
-            if start[cell] == start[cell + 1]:  # empty (most cells of a box round a hand)
-                continue
-            runs = 0
-            if PX and ix == nx - 1:  # the cell to the right is the first of the row, a box away
-                jx, sx = wrap_cell(ix + 1, nx, lx)
-                s0[0], s1[0], shx[0], shy[0] = start[iy * nx + jx], start[iy * nx + jx + 1], sx, 0.0
-                runs = 1
-                own_end = start[cell + 1]
-            else:  # its own cell and the one to the right are contiguous (none at an open edge)
-                own_end = start[iy * nx + min(ix + 1, nx - 1) + 1]
-            if up:
-                if PX and (ix == 0 or ix == nx - 1):  # the row above wraps: its three cells one by one
-                    for d in range(-1, 2):
-                        jx, sx = wrap_cell(ix + d, nx, lx)
-                        s0[runs], s1[runs], shx[runs], shy[runs] = start[row + jx], start[row + jx + 1], sx, sy
-                        runs += 1
-                else:
-                    s0[runs], s1[runs] = start[row + max(ix - 1, 0)], start[row + min(ix + 1, nx - 1) + 1]
-                    shx[runs], shy[runs] = 0.0, sy
-                    runs += 1
-            for p in range(start[cell], start[cell + 1]):
-                off[p] = c
-                xi = xs[p]
-                yi = ys[p]
-                # the particles after p in its own cell (and the cell to the right), then the other runs
-                c = _emit(xi, yi, 0.0, 0.0, p + 1, own_end, xs, ys, order, r2max, pj, pdx, pdy, pr2, c, cap)
-                for q in range(runs):
-                    c = _emit(xi, yi, shx[q], shy[q], s0[q], s1[q], xs, ys, order, r2max, pj, pdx, pdy, pr2, c, cap)
-        return c
-
+    # the passes capture only constants (numba's cache keys a closure by what it captures; a captured
+    # compiled function would make that key new in every process)
     if not threads:
         @numba.njit(cache=True, nogil=True, fastmath=True)
         def search(xs, ys, h, alpha, gscale, start, order, nx, ny, lx, ly, off, pj, pdx, pdy, pw, pf):
             r2max = (SUPPORT * h) ** 2
             c = 0
             for iy in range(ny):
-                c = cell_row(iy, c, pj.size, xs, ys, r2max, start, order, nx, ny, lx, ly, off, pj, pdx, pdy, pw)
+                c = _cell_row(PX, PY, iy, c, pj.size, xs, ys, r2max, start, order, nx, ny, lx, ly, off, pj, pdx,
+                              pdy, pw)
             off[order.size] = c
             # the kernel of each pair once, over the list (a loop without branches: vectorised)
             inv_h = 1.0 / h
@@ -187,30 +214,11 @@ def _pair_search_pass(kid: int, px: bool, py: bool, threads: bool = False):
 
         return search
 
-    @numba.njit(cache=True, nogil=True, fastmath=True)
-    def fill_row(iy, b0, b1, xs, ys, h, alpha, gscale, start, order, nx, ny, lx, ly, off, pj, pdx, pdy, pw, pf):
-        """Cell row ``iy`` into entries ``b0:b1``, kernels and spare entries too; returns its count of pairs.
-
-        A compiled function of its own, called from the prange (inlined into it, the scan
-        compiles to code half as fast as the serial loop's)."""
-        r2max = (SUPPORT * h) ** 2
-        c = cell_row(iy, b0, b1, xs, ys, r2max, start, order, nx, ny, lx, ly, off, pj, pdx, pdy, pw)
-        if c > b1:
-            return c - b0
-        # the entries left: pairs of the row's last particle with itself, beyond the support (W = F = 0)
-        last = order[max(start[(iy + 1) * nx] - 1, 0)]
-        for k in range(c, b1):
-            pj[k] = last
-            pw[k] = 4.0 * r2max
-            pdx[k] = 0.0
-            pdy[k] = 0.0
-        return c - b0
-
     @numba.njit(cache=True, nogil=True, fastmath=True, parallel=True)
     def search_threads(xs, ys, h, alpha, gscale, start, order, nx, ny, lx, ly, off, pj, pdx, pdy, pw, pf, base, need):
         for iy in numba.prange(ny):  # each cell row into its own entries base[iy]:base[iy + 1]
-            need[iy] = fill_row(iy, base[iy], base[iy + 1], xs, ys, h, alpha, gscale, start, order, nx, ny, lx, ly,
-                                off, pj, pdx, pdy, pw, pf)
+            need[iy] = _fill_row(PX, PY, iy, base[iy], base[iy + 1], xs, ys, h, alpha, gscale, start, order, nx,
+                                 ny, lx, ly, off, pj, pdx, pdy, pw, pf)
         off[order.size] = base[ny]
         for iy in range(ny):
             if need[iy] > base[iy + 1] - base[iy]:

@@ -236,6 +236,43 @@ def no_slip_velocity(u, v, mobile, pl: PairList, ug, vg) -> None:
         pair_wall_velocity(u, v, mobile, pl.rows, pl.off, pl.j, pl.w, ug, vg)
 
 
+@numba.njit(cache=True, nogil=True, inline="always", fastmath=True)
+def _force_rows(P, AV, VS, RC, r0, r1, u, v, m, rho, inv_rho, p, c, exx, exy, eyy, mu, h, alpha, beta, r0_,
+                core, rows, off, pj, f, pdx, pdy, ax, ay):
+    """Rows ``r0:r1`` of the force pass: each pair's shares (the switches ``P, AV, VS, RC`` are the
+    caller's constants, so with the function inlined an off share leaves no code)."""
+    for r in range(r0, r1):
+        i = rows[r]
+        mi = m[i]
+        axi = 0.0
+        ayi = 0.0
+        for k in range(off[r], off[r + 1]):
+            j = pj[k]
+            bx, by = eq.pair_accel(P, AV, VS, i, j, pdx[k], pdy[k], f[k], u, v, rho, inv_rho, p, c,
+                                   exx, exy, eyy, mu, h, alpha, beta)
+            axi += m[j] * bx
+            ayi += m[j] * by
+            ax[j] -= mi * bx
+            ay[j] -= mi * by
+            if RC:  # weighed by the pair's reduced mass, as in the padded pass
+                s = eq.repulsive_core(pdx[k] * pdx[k] + pdy[k] * pdy[k], r0_, core) * 2.0 / (mi + m[j])
+                axi += m[j] * s * pdx[k]
+                ayi += m[j] * s * pdy[k]
+                ax[j] -= mi * s * pdx[k]
+                ay[j] -= mi * s * pdy[k]
+        ax[i] += axi
+        ay[i] += ayi
+
+
+@numba.njit(cache=True, nogil=True, fastmath=True)
+def _force_rows_call(P, AV, VS, RC, r0, r1, u, v, m, rho, inv_rho, p, c, exx, exy, eyy, mu, h, alpha, beta, r0_,
+                     core, rows, off, pj, f, pdx, pdy, ax, ay):
+    """:func:`_force_rows` as a compiled function of its own, called from a ``prange`` (inlined there, the
+    loop compiles to slower code)."""
+    _force_rows(P, AV, VS, RC, r0, r1, u, v, m, rho, inv_rho, p, c, exx, exy, eyy, mu, h, alpha, beta, r0_, core,
+                rows, off, pj, f, pdx, pdy, ax, ay)
+
+
 @lru_cache(maxsize=None)
 def pair_force_pass(terms: tuple[str, ...], threads: bool = False):
     """Compile Eq. 6 with only the pair shares of ``terms``, over a :class:`PairList`.
@@ -251,37 +288,8 @@ def pair_force_pass(terms: tuple[str, ...], threads: bool = False):
     """
     P, AV, VS, RC = eq.pair_flags(terms)
 
-    @numba.njit(cache=True, nogil=True, inline="always", fastmath=True)
-    def force_rows(r0, r1, u, v, m, rho, inv_rho, p, c, exx, exy, eyy, mu, h, alpha, beta, r0_, core,
-                   rows, off, pj, f, pdx, pdy, ax, ay):
-        for r in range(r0, r1):
-            i = rows[r]
-            mi = m[i]
-            axi = 0.0
-            ayi = 0.0
-            for k in range(off[r], off[r + 1]):
-                j = pj[k]
-                bx, by = eq.pair_accel(P, AV, VS, i, j, pdx[k], pdy[k], f[k], u, v, rho, inv_rho, p, c,
-                                       exx, exy, eyy, mu, h, alpha, beta)
-                axi += m[j] * bx
-                ayi += m[j] * by
-                ax[j] -= mi * bx
-                ay[j] -= mi * by
-                if RC:  # weighed by the pair's reduced mass, as in the padded pass
-                    s = eq.repulsive_core(pdx[k] * pdx[k] + pdy[k] * pdy[k], r0_, core) * 2.0 / (mi + m[j])
-                    axi += m[j] * s * pdx[k]
-                    ayi += m[j] * s * pdy[k]
-                    ax[j] -= mi * s * pdx[k]
-                    ay[j] -= mi * s * pdy[k]
-            ax[i] += axi
-            ay[i] += ayi
-
-    @numba.njit(cache=True, nogil=True, fastmath=True)
-    def force_rows_call(r0, r1, u, v, m, rho, inv_rho, p, c, exx, exy, eyy, mu, h, alpha, beta, r0_, core,
-                        rows, off, pj, f, pdx, pdy, ax, ay):
-        force_rows(r0, r1, u, v, m, rho, inv_rho, p, c, exx, exy, eyy, mu, h, alpha, beta, r0_, core,
-                   rows, off, pj, f, pdx, pdy, ax, ay)
-
+    # the passes capture only the switches (constants): numba's cache keys a closure by what it captures,
+    # and a captured compiled function would make that key new in every process
     if not threads:
         @numba.njit(cache=True, nogil=True, fastmath=True)
         def forces(kin, fields, params, pairs, ax, ay):
@@ -292,8 +300,8 @@ def pair_force_pass(terms: tuple[str, ...], threads: bool = False):
             inv_rho = 1.0 / rho
             ax[:] = 0.0
             ay[:] = 0.0
-            force_rows(0, rows.size, u, v, m, rho, inv_rho, p, c, exx, exy, eyy, mu, h, alpha, beta, r0, core,
-                       rows, off, pj, f, pdx, pdy, ax, ay)
+            _force_rows(P, AV, VS, RC, 0, rows.size, u, v, m, rho, inv_rho, p, c, exx, exy, eyy, mu, h, alpha,
+                        beta, r0, core, rows, off, pj, f, pdx, pdy, ax, ay)
 
         return forces
 
@@ -310,7 +318,7 @@ def pair_force_pass(terms: tuple[str, ...], threads: bool = False):
             ay[i] = 0.0
         for q in range(coff.size - 1):
             for t in numba.prange(coff[q], coff[q + 1]):
-                force_rows_call(band[crow[t]], band[crow[t] + 1], u, v, m, rho, inv_rho, p, c, exx, exy, eyy,
-                                mu, h, alpha, beta, r0, core, rows, off, pj, f, pdx, pdy, ax, ay)
+                _force_rows_call(P, AV, VS, RC, band[crow[t]], band[crow[t] + 1], u, v, m, rho, inv_rho, p, c,
+                                 exx, exy, eyy, mu, h, alpha, beta, r0, core, rows, off, pj, f, pdx, pdy, ax, ay)
 
     return forces_threads
