@@ -106,3 +106,18 @@ def test_a_mask_coarser_than_its_colony_still_gives_each_robot_a_one_pixel_reach
     m = square_mask(0, 10, 12)
     pts = np.repeat(np.array([[1.0, 1.0], [4.0, 1.0], [7.0, 1.0]]), 400 // 3 + 1, axis=0)[:400]
     assert coverage_rate(m, pts) == pytest.approx(3 * 3 * 3 / 100)
+
+
+def test_a_particle_flung_far_off_enters_and_covers_nothing_without_a_warning():
+    """Positions beyond int64's range (a diverged particle, still finite) are off the image, with no cast warning."""
+    import warnings
+
+    m = square_mask(20, 80)
+    inside = grid(10, 6.0, origin=22.5)
+    lost = np.array([[1e300, 40.0], [-1e300, 50.0], [40.0, 1e19]])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert entering_rate(m, np.vstack([inside, lost])) == pytest.approx(100 / 103)
+        assert coverage_rate(m, np.vstack([inside, lost])) <= coverage_rate(m, inside)
+    with pytest.raises(ValueError, match="NaN or infinite"):
+        entering_rate(m, np.vstack([inside, [[np.nan, 1.0]]]))

@@ -125,7 +125,9 @@ def _min_separation(d: np.ndarray, spacing: float) -> float:
 
 def _cells(points: np.ndarray, shape: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
     """Each point's pixel ``(row, col)`` (rounded) and whether it lies on the image."""
-    ij = np.rint(points[:, ::-1]).astype(np.int64)
+    # a point far off (beyond int64's range, a diverged particle) is moved to just outside before the cast
+    pts = np.clip(points, -1.0, float(max(shape)) + 1.0)
+    ij = np.rint(pts[:, ::-1]).astype(np.int64)
     on = (ij[:, 0] >= 0) & (ij[:, 0] < shape[0]) & (ij[:, 1] >= 0) & (ij[:, 1] < shape[1])
     return ij, on
 
