@@ -169,7 +169,7 @@ def _fill_row(PX, PY, iy, b0, b1, xs, ys, h, alpha, gscale, start, order, nx, ny
     """Cell row ``iy`` into entries ``b0:b1``, kernels and spare entries too; returns its count of pairs.
 
     A compiled function of its own, called from the prange (inlined into it, the scan
-    compiles to code half as fast as the serial loop's)."""
+    compiles to slower code; docs/speed.md)."""
     r2max = (SUPPORT * h) ** 2
     c = _cell_row(PX, PY, iy, b0, b1, xs, ys, r2max, start, order, nx, ny, lx, ly, off, pj, pdx, pdy, pw)
     if c > b1:

@@ -43,7 +43,7 @@ from .pair_search import PairList, PairSearch, _pair_search_pass, row_colours  #
 # Each pass walks rows r0:r1 of the list in an inline body; on one thread all rows, on several the
 # cell rows of each colour at once (two pairs of one colour never share a particle), each cell row
 # through a compiled function of its own (`_call`: a body inlined into a prange loop compiles to
-# slower code, about half the speed of the serial loop on one thread).
+# slower code; docs/speed.md).
 
 
 @numba.njit(cache=True, nogil=True, inline="always", fastmath=True)
