@@ -19,58 +19,124 @@ import numba
 import numpy as np
 
 
-# kick and drift are serial: two multiply-adds a particle cost less than waking the thread pool.
+# Each per-particle pass is a loop over a range of particles: serial over all of them, or on several threads
+# over contiguous blocks (``*_threads``, for a colony large enough to pay for waking the thread pool; the
+# simulation picks by its thread count). The results are the same to the last bit: each particle is
+# updated alone, and the reductions (largest, smallest, all finite, a count) do not depend on order.
 
 
-@numba.njit(cache=True, nogil=True)
-def kick(u, v, ax, ay, active, half_dt):
-    for i in range(u.size):
+@numba.njit(cache=True, nogil=True, inline="always")
+def _kick(i0, i1, u, v, ax, ay, active, half_dt):
+    for i in range(i0, i1):
         if active[i]:
             u[i] += half_dt * ax[i]
             v[i] += half_dt * ay[i]
 
 
+@numba.njit(cache=True, nogil=True, inline="always")
+def _block(b, blocks, n):
+    """Block ``b`` of ``blocks`` contiguous blocks of ``n`` particles: ``(start, stop)``."""
+    size = (n + blocks - 1) // blocks
+    return min(n, b * size), min(n, (b + 1) * size)
+
+
 @numba.njit(cache=True, nogil=True)
-def drift(x, y, u, v, active, dt):
-    for i in range(x.size):
+def kick(u, v, ax, ay, active, half_dt):
+    """``v += half_dt a`` for the active particles."""
+    _kick(0, u.size, u, v, ax, ay, active, half_dt)
+
+
+@numba.njit(cache=True, nogil=True, parallel=True)
+def kick_threads(u, v, ax, ay, active, half_dt, blocks):
+    """:func:`kick` in ``blocks`` blocks on several threads."""
+    for b in numba.prange(blocks):
+        i0, i1 = _block(b, blocks, u.size)
+        _kick(i0, i1, u, v, ax, ay, active, half_dt)
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _drift(i0, i1, x, y, u, v, active, dt):
+    for i in range(i0, i1):
         if active[i]:
             x[i] += dt * u[i]
             y[i] += dt * v[i]
 
 
 @numba.njit(cache=True, nogil=True)
-def extremes(u, v, ax, ay, rho, active):
-    """Return ``(finite, vmax, amax, rho_max, rho_min)`` over active particles (no fastmath: NaN-safe)."""
+def drift(x, y, u, v, active, dt):
+    """``x += dt v`` for the active particles."""
+    _drift(0, x.size, x, y, u, v, active, dt)
+
+
+@numba.njit(cache=True, nogil=True, parallel=True)
+def drift_threads(x, y, u, v, active, dt, blocks):
+    """:func:`drift` in ``blocks`` blocks on several threads."""
+    for b in numba.prange(blocks):
+        i0, i1 = _block(b, blocks, x.size)
+        _drift(i0, i1, x, y, u, v, active, dt)
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _extremes(i0, i1, x, y, u, v, ax, ay, rho, active):
     vmax = 0.0
     amax = 0.0
     rmax = 0.0
     rmin = np.inf
     finite = True
-    for i in range(u.size):
+    for i in range(i0, i1):
         if not active[i]:
             continue
         s = u[i] * u[i] + v[i] * v[i]
         a = ax[i] * ax[i] + ay[i] * ay[i]
-        if not (np.isfinite(s) and np.isfinite(a) and np.isfinite(rho[i])):
+        if not (np.isfinite(s) and np.isfinite(a) and np.isfinite(rho[i]) and np.isfinite(x[i])
+                and np.isfinite(y[i])):
             finite = False
             continue
         vmax = max(vmax, s)
         amax = max(amax, a)
         rmax = max(rmax, rho[i])
         rmin = min(rmin, rho[i])
+    return finite, vmax, amax, rmax, rmin
+
+
+@numba.njit(cache=True, nogil=True)
+def extremes(x, y, u, v, ax, ay, rho, active):
+    """Return ``(finite, vmax, amax, rho_max, rho_min)`` over active particles (no fastmath: NaN-safe).
+
+    ``finite`` is False where any active particle's position, velocity, acceleration or density is not.
+    """
+    finite, vmax, amax, rmax, rmin = _extremes(0, u.size, x, y, u, v, ax, ay, rho, active)
+    return finite, math.sqrt(vmax), math.sqrt(amax), rmax, rmin
+
+
+@numba.njit(cache=True, nogil=True, parallel=True)
+def extremes_threads(x, y, u, v, ax, ay, rho, active, blocks):
+    """:func:`extremes` in ``blocks`` blocks on several threads."""
+    part = np.empty((blocks, 5))
+    for b in numba.prange(blocks):
+        i0, i1 = _block(b, blocks, u.size)
+        f, vm, am, rm, rn = _extremes(i0, i1, x, y, u, v, ax, ay, rho, active)
+        part[b, 0], part[b, 1], part[b, 2], part[b, 3], part[b, 4] = f, vm, am, rm, rn
+    finite = True
+    vmax = 0.0
+    amax = 0.0
+    rmax = 0.0
+    rmin = np.inf
+    for b in range(blocks):
+        finite = finite and part[b, 0] > 0.0
+        vmax = max(vmax, part[b, 1])
+        amax = max(amax, part[b, 2])
+        rmax = max(rmax, part[b, 3])
+        rmin = min(rmin, part[b, 4])
     return finite, math.sqrt(vmax), math.sqrt(amax), rmax, rmin
 
 
 @numba.njit(cache=True, nogil=True)
-def apply_boundaries(x, y, u, v, active, xmin, xmax, ymin, ymax, bx, by):
-    """Boundary kinds per axis: 0 open (leaving freezes the particle), 1 wall (reflect), 2 periodic.
-
-    Returns the number of particles that escaped through open edges in this call.
-    """
+def _boundaries(i0, i1, x, y, u, v, active, xmin, xmax, ymin, ymax, bx, by):
     escaped = 0
     lx = xmax - xmin
     ly = ymax - ymin
-    for i in range(x.size):
+    for i in range(i0, i1):
         if not active[i]:
             continue
         for axis in range(2):
@@ -104,6 +170,25 @@ def apply_boundaries(x, y, u, v, active, xmin, xmax, ymin, ymax, bx, by):
                 y[i] = q
                 v[i] = w
     return escaped
+
+
+@numba.njit(cache=True, nogil=True)
+def apply_boundaries(x, y, u, v, active, xmin, xmax, ymin, ymax, bx, by):
+    """Boundary kinds per axis: 0 open (leaving freezes the particle), 1 wall (reflect), 2 periodic.
+
+    Returns the number of particles that escaped through open edges in this call.
+    """
+    return _boundaries(0, x.size, x, y, u, v, active, xmin, xmax, ymin, ymax, bx, by)
+
+
+@numba.njit(cache=True, nogil=True, parallel=True)
+def apply_boundaries_threads(x, y, u, v, active, xmin, xmax, ymin, ymax, bx, by, blocks):
+    """:func:`apply_boundaries` in ``blocks`` blocks on several threads."""
+    escaped = np.zeros(blocks, np.int64)
+    for b in numba.prange(blocks):
+        i0, i1 = _block(b, blocks, x.size)
+        escaped[b] = _boundaries(i0, i1, x, y, u, v, active, xmin, xmax, ymin, ymax, bx, by)
+    return escaped.sum()
 
 
 def stable_dt(h: float, c_max: float, v_max: float, a_max: float, nu: float, cfl: float) -> float:

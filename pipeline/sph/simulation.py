@@ -23,7 +23,8 @@ import numpy as np
 
 from ..errors import SceneError, SimulationDiverged
 from . import equations as eq
-from .integrator import apply_boundaries, drift, extremes, kick, stable_dt
+from .integrator import (apply_boundaries, apply_boundaries_threads, drift, drift_threads, extremes, extremes_threads,
+                         kick, kick_threads, stable_dt)
 from .kernels import gradient_scale, kernel_alpha, kernel_id, kernel_wf
 from .boundary import wall_tables
 from .neighbours import NeighbourSearch
@@ -323,12 +324,15 @@ class Simulation:
         nu = sum(t.viscosity(s) for t in self.terms)
         return min([stable_dt(s.h, c, vmax, amax, nu, s.cfl), *(t.max_dt(s, vmax) for t in self.terms)])
 
-    def _check(self) -> None:
+    def _check(self, blocks: int = 1) -> None:
         st = self._st
-        finite, vmax, amax, rmax, _ = extremes(st.u, st.v, self.ax, self.ay, st.rho, st.active)
-        pos_ok = np.isfinite(st.x[st.active]).all() and np.isfinite(st.y[st.active]).all()
+        if blocks > 1:
+            finite, vmax, amax, rmax, _ = extremes_threads(st.x, st.y, st.u, st.v, self.ax, self.ay, st.rho, st.active,
+                                                           blocks)
+        else:
+            finite, vmax, amax, rmax, _ = extremes(st.x, st.y, st.u, st.v, self.ax, self.ay, st.rho, st.active)
         self._vmax, self._amax, self._rmax = vmax, amax, rmax
-        if not (finite and pos_ok):
+        if not finite:
             self._diverged("velocity/acceleration/density", "became non-finite")
         if vmax > self.scene.max_speed:
             self._diverged("speed", f"reached {vmax:.3g} > max_speed {self.scene.max_speed:.3g}")
@@ -362,6 +366,10 @@ class Simulation:
 
     def step(self, max_dt: float | None = None) -> None:
         """Advance one leapfrog step (no longer than ``max_dt`` if given)."""
+        with self._thread_count():
+            self._step(max_dt)
+
+    def _step(self, max_dt: float | None) -> None:
         st = self._st
         self.order.take_back(st)  # what a caller wrote into ``state`` since the last step
         self.order.changed()
@@ -369,24 +377,39 @@ class Simulation:
         if max_dt is not None:
             dt = min(dt, max_dt)
         self.dt = dt
+        blocks = numba.get_num_threads()  # the per-particle passes in as many blocks, on several threads
         kickable = st.active & st.mobile
-        kick(st.u, st.v, self.ax, self.ay, kickable, 0.5 * dt)
+        if blocks > 1:
+            kick_threads(st.u, st.v, self.ax, self.ay, kickable, 0.5 * dt, blocks)
+        else:
+            kick(st.u, st.v, self.ax, self.ay, kickable, 0.5 * dt)
         self._limit()
-        drift(st.x, st.y, st.u, st.v, st.active, dt)
+        if blocks > 1:
+            drift_threads(st.x, st.y, st.u, st.v, st.active, dt, blocks)
+        else:
+            drift(st.x, st.y, st.u, st.v, st.active, dt)
         for move in self._moves:
             move(self)
         if not (np.isfinite(st.x).all() and np.isfinite(st.y).all()):
             self._diverged("position", "became non-finite")
-        self.escaped += apply_boundaries(st.x, st.y, st.u, st.v, st.active, *self.scene.box, *self._bcodes)
+        if blocks > 1:
+            escaped = apply_boundaries_threads(st.x, st.y, st.u, st.v, st.active, *self.scene.box, *self._bcodes,
+                                               blocks)
+        else:
+            escaped = apply_boundaries(st.x, st.y, st.u, st.v, st.active, *self.scene.box, *self._bcodes)
+        self.escaped += int(escaped)
         self.t += dt
         self.steps += 1
         self._sort_if_due()
-        with self._thread_count():
-            self._accelerate()
-        kick(st.u, st.v, self.ax, self.ay, st.active & st.mobile, 0.5 * dt)  # slots may have been re-sorted
+        self._accelerate()
+        kickable = st.active & st.mobile  # slots may have been re-sorted
+        if blocks > 1:
+            kick_threads(st.u, st.v, self.ax, self.ay, kickable, 0.5 * dt, blocks)
+        else:
+            kick(st.u, st.v, self.ax, self.ay, kickable, 0.5 * dt)
         self._limit()
         self.order.changed()
-        self._check()
+        self._check(blocks)
 
     def _limit(self) -> None:
         """The switched-on terms' limits on the velocities just kicked (a robot's top speed)."""
