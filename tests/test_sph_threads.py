@@ -73,3 +73,20 @@ def test_the_per_particle_passes_in_blocks_equal_the_serial_ones(blocks):
     x[np.flatnonzero(active)[-1]] = np.nan  # a position that is not finite: the last block's
     assert not it.extremes(x, y, u, v, ax, ay, rho, active)[0]
     assert not it.extremes_threads(x, y, u, v, ax, ay, rho, active, blocks)[0]
+
+
+@pytest.mark.parametrize("blocks", [2, 5])
+def test_the_equation_of_state_in_blocks_equals_the_serial_one(blocks):
+    from pipeline.sph import equations as eq
+
+    rho = np.random.default_rng(blocks).uniform(0.5, 1.5, 777)
+    rho[3] = 0.0
+    for args in ((1.0, 12.0, 7.0, 0.0, True, 24.0), (1.2, 4.0, 1.5, -1.0, False, 0.0)):
+        p, q = np.empty_like(rho), np.empty_like(rho)
+        eq.tait_pressure(rho, *args[:5], p, args[5])
+        eq.tait_pressure_threads(rho, *args[:5], q, args[5], blocks)
+        assert np.array_equal(p, q) and np.isfinite(p).all()
+        c, d = np.empty_like(rho), np.empty_like(rho)
+        eq.tait_sound_speed(rho, *args[:3], c)
+        eq.tait_sound_speed_threads(rho, *args[:3], d, blocks)
+        assert np.array_equal(c, d) and c[3] == 0.0

@@ -25,6 +25,11 @@ import numpy as np
 # updated alone, and the reductions (largest, smallest, all finite, a count) do not depend on order.
 
 
+def in_blocks(serial, threads, blocks: int, *args):
+    """``serial(*args)`` where ``blocks`` is 1, else ``threads(*args, blocks)``: a pass and its version in blocks."""
+    return threads(*args, blocks) if blocks > 1 else serial(*args)
+
+
 @numba.njit(cache=True, nogil=True, inline="always")
 def _kick(i0, i1, u, v, ax, ay, active, half_dt):
     for i in range(i0, i1):

@@ -24,7 +24,7 @@ import numpy as np
 from ..errors import SceneError, SimulationDiverged
 from . import equations as eq
 from .integrator import (apply_boundaries, apply_boundaries_threads, drift, drift_threads, extremes, extremes_threads,
-                         kick, kick_threads, stable_dt)
+                         in_blocks, kick, kick_threads, stable_dt)
 from .kernels import gradient_scale, kernel_alpha, kernel_id, kernel_wf
 from .boundary import wall_tables
 from .neighbours import NeighbourSearch
@@ -326,11 +326,8 @@ class Simulation:
 
     def _check(self, blocks: int = 1) -> None:
         st = self._st
-        if blocks > 1:
-            finite, vmax, amax, rmax, _ = extremes_threads(st.x, st.y, st.u, st.v, self.ax, self.ay, st.rho, st.active,
-                                                           blocks)
-        else:
-            finite, vmax, amax, rmax, _ = extremes(st.x, st.y, st.u, st.v, self.ax, self.ay, st.rho, st.active)
+        finite, vmax, amax, rmax, _ = in_blocks(extremes, extremes_threads, blocks, st.x, st.y, st.u, st.v, self.ax,
+                                                self.ay, st.rho, st.active)
         self._vmax, self._amax, self._rmax = vmax, amax, rmax
         if not finite:
             self._diverged("velocity/acceleration/density", "became non-finite")
@@ -378,35 +375,21 @@ class Simulation:
             dt = min(dt, max_dt)
         self.dt = dt
         blocks = numba.get_num_threads()  # the per-particle passes in as many blocks, on several threads
-        kickable = st.active & st.mobile
-        if blocks > 1:
-            kick_threads(st.u, st.v, self.ax, self.ay, kickable, 0.5 * dt, blocks)
-        else:
-            kick(st.u, st.v, self.ax, self.ay, kickable, 0.5 * dt)
+        in_blocks(kick, kick_threads, blocks, st.u, st.v, self.ax, self.ay, st.active & st.mobile, 0.5 * dt)
         self._limit()
-        if blocks > 1:
-            drift_threads(st.x, st.y, st.u, st.v, st.active, dt, blocks)
-        else:
-            drift(st.x, st.y, st.u, st.v, st.active, dt)
+        in_blocks(drift, drift_threads, blocks, st.x, st.y, st.u, st.v, st.active, dt)
         for move in self._moves:
             move(self)
         if not (np.isfinite(st.x).all() and np.isfinite(st.y).all()):
             self._diverged("position", "became non-finite")
-        if blocks > 1:
-            escaped = apply_boundaries_threads(st.x, st.y, st.u, st.v, st.active, *self.scene.box, *self._bcodes,
-                                               blocks)
-        else:
-            escaped = apply_boundaries(st.x, st.y, st.u, st.v, st.active, *self.scene.box, *self._bcodes)
-        self.escaped += int(escaped)
+        self.escaped += int(in_blocks(apply_boundaries, apply_boundaries_threads, blocks, st.x, st.y, st.u, st.v,
+                                      st.active, *self.scene.box, *self._bcodes))
         self.t += dt
         self.steps += 1
         self._sort_if_due()
         self._accelerate()
-        kickable = st.active & st.mobile  # slots may have been re-sorted
-        if blocks > 1:
-            kick_threads(st.u, st.v, self.ax, self.ay, kickable, 0.5 * dt, blocks)
-        else:
-            kick(st.u, st.v, self.ax, self.ay, kickable, 0.5 * dt)
+        # slots may have been re-sorted: the active and mobile flags taken again
+        in_blocks(kick, kick_threads, blocks, st.u, st.v, self.ax, self.ay, st.active & st.mobile, 0.5 * dt)
         self._limit()
         self.order.changed()
         self._check(blocks)
