@@ -15,6 +15,7 @@ True
 from __future__ import annotations
 
 import math
+from concurrent.futures import wait
 from contextlib import contextmanager
 from typing import Callable
 
@@ -22,6 +23,7 @@ import numba
 import numpy as np
 
 from ..errors import SceneError, SimulationDiverged
+from . import ahead
 from . import equations as eq
 from .integrator import (apply_boundaries, apply_boundaries_threads, drift, drift_threads, extremes, extremes_threads,
                          in_blocks, kick, kick_threads, stable_dt)
@@ -124,6 +126,8 @@ class Simulation:
         self.attractors = attractors
         self.boundary = boundary
         self.wall = None  # the boundary's (d, nx, ny) this step, where the wall_boundary term is on
+        self._ahead = None  # the body force being computed on the worker thread
+        self._spare_core = ahead.spare_core()
         self._wall_tables = None
         s = scene
         self._kid = kernel_id(s.kernel)
@@ -255,6 +259,23 @@ class Simulation:
         for term in self.terms:
             if term.prepare is not None:
                 term.prepare(self, nl)
+        # a callable body force on the worker thread while the pair passes run (:mod:`.ahead`)
+        if (self._forces is not None and callable(self.body_force) and ahead.AHEAD
+                and numba.get_num_threads() == 1 and self._spare_core):
+            self._ahead = ahead.worker().submit(self._body_force_call)
+        try:
+            self._pair_passes(nl)
+        except BaseException:
+            if self._ahead is not None:  # not left running past the step
+                wait([self._ahead])
+                self._ahead = None
+            raise
+        for term in self.terms:
+            if term.add is not None:
+                term.add(self)
+
+    def _pair_passes(self, nl) -> None:
+        st = self._st
         if self._forces is not None:
             u, v = self.pair_velocity
             fields = (st.p, self.c, self.exx, self.exy, self.eyy)
@@ -269,12 +290,15 @@ class Simulation:
         else:
             self.ax.fill(0.0)
             self.ay.fill(0.0)
-        for term in self.terms:
-            if term.add is not None:
-                term.add(self)
 
     def body_force_now(self) -> np.ndarray:
         """The body force per particle at the current time, shape ``(n, 2)``, in memory order."""
+        if self._ahead is not None:  # started before the pair passes
+            future, self._ahead = self._ahead, None
+            return future.result()
+        return self._body_force_call()
+
+    def _body_force_call(self) -> np.ndarray:
         bf = self.body_force
         f = bf(self.order.unsorted(self._st, handed=False), self.t) if callable(bf) else bf
         f = np.asarray(f, dtype=float)
