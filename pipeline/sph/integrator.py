@@ -31,11 +31,11 @@ def in_blocks(serial, threads, blocks: int, *args):
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
-def _kick(i0, i1, u, v, ax, ay, active, half_dt):
+def _advance(i0, i1, a, b, da, db, active, dt):
     for i in range(i0, i1):
         if active[i]:
-            u[i] += half_dt * ax[i]
-            v[i] += half_dt * ay[i]
+            a[i] += dt * da[i]
+            b[i] += dt * db[i]
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
@@ -46,39 +46,23 @@ def _block(b, blocks, n):
 
 
 @numba.njit(cache=True, nogil=True)
-def kick(u, v, ax, ay, active, half_dt):
-    """``v += half_dt a`` for the active particles."""
-    _kick(0, u.size, u, v, ax, ay, active, half_dt)
+def advance(a, b, da, db, active, dt):
+    """``a += dt da`` and ``b += dt db`` for the active particles: the kick (``a, b = u, v``, their
+    rates the accelerations) and the drift (``a, b = x, y``, their rates the velocities)."""
+    _advance(0, a.size, a, b, da, db, active, dt)
 
 
 @numba.njit(cache=True, nogil=True, parallel=True)
-def kick_threads(u, v, ax, ay, active, half_dt, blocks):
-    """:func:`kick` in ``blocks`` blocks on several threads."""
-    for b in numba.prange(blocks):
-        i0, i1 = _block(b, blocks, u.size)
-        _kick(i0, i1, u, v, ax, ay, active, half_dt)
+def advance_threads(a, b, da, db, active, dt, blocks):
+    """:func:`advance` in ``blocks`` blocks on several threads."""
+    for k in numba.prange(blocks):
+        i0, i1 = _block(k, blocks, a.size)
+        _advance(i0, i1, a, b, da, db, active, dt)
 
 
-@numba.njit(cache=True, nogil=True, inline="always")
-def _drift(i0, i1, x, y, u, v, active, dt):
-    for i in range(i0, i1):
-        if active[i]:
-            x[i] += dt * u[i]
-            y[i] += dt * v[i]
-
-
-@numba.njit(cache=True, nogil=True)
-def drift(x, y, u, v, active, dt):
-    """``x += dt v`` for the active particles."""
-    _drift(0, x.size, x, y, u, v, active, dt)
-
-
-@numba.njit(cache=True, nogil=True, parallel=True)
-def drift_threads(x, y, u, v, active, dt, blocks):
-    """:func:`drift` in ``blocks`` blocks on several threads."""
-    for b in numba.prange(blocks):
-        i0, i1 = _block(b, blocks, x.size)
-        _drift(i0, i1, x, y, u, v, active, dt)
+#: ``kick(u, v, ax, ay, active, half_dt)`` and ``drift(x, y, u, v, active, dt)``
+kick = drift = advance
+kick_threads = drift_threads = advance_threads
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
