@@ -13,11 +13,11 @@ import numpy as np
 
 from ..errors import NeighbourOverflow
 from . import neighbours
-from .kernels import SUPPORT
+from .kernels import SUPPORT, kernel_wf_r2
 from .binning import bin_gather, bin_gather_threads
 from .neighbours import Grid, moved_beyond, wrap_cell
 from .pair_list import PairList, row_colours
-from .pair_refresh import _kernels, refresh_pass  # _kernels: W and F of a run of entries, in place
+from .pair_refresh import refresh_pass
 
 
 @numba.njit(cache=True, nogil=True, inline="always", fastmath=True)
@@ -117,13 +117,13 @@ def _cell_row(PX, PY, R, iy, c, cap, xs, ys, r2max, start, order, nx, ny, lx, ly
 
 
 @numba.njit(cache=True, nogil=True, fastmath=True)
-def _fill_row(KID, KERNEL, PX, PY, R, iy, b0, b1, xs, ys, h, alpha, gscale, start, order, nx, ny, lx, ly, off, pj,
-              pdx, pdy, pw, pf):
-    """Cell row ``iy`` into entries ``b0:b1``, kernels (with ``KERNEL``) and spare entries too; returns its
-    count of pairs. The kernels are taken right after the scan, while the row's entries are in cache.
+def _fill_row(PX, PY, R, iy, b0, b1, xs, ys, h, start, order, nx, ny, lx, ly, off, pj, pdx, pdy, pw):
+    """Cell row ``iy`` into entries ``b0:b1``, spare entries too; returns its count of pairs.
 
     A compiled function of its own, called from the prange (inlined into it, the scan
-    compiles to slower code; docs/speed.md)."""
+    compiles to slower code; docs/speed.md). The kernels are taken after every row, in a loop of
+    their own over the whole list: taken right after each row's scan, while its entries are in
+    cache, they cost more (docs/speed.md)."""
     r2max = (SUPPORT * h) ** 2
     c = _cell_row(PX, PY, R, iy, b0, b1, xs, ys, r2max, start, order, nx, ny, lx, ly, off, pj, pdx, pdy, pw)
     if c > b1:
@@ -135,8 +135,6 @@ def _fill_row(KID, KERNEL, PX, PY, R, iy, b0, b1, xs, ys, h, alpha, gscale, star
         pw[k] = 4.0 * r2max
         pdx[k] = 0.0
         pdy[k] = 0.0
-    if KERNEL:
-        _kernels(KID, b0, b1, h, alpha, gscale, pw, pf)
     return c - b0
 
 
@@ -162,21 +160,31 @@ def _pair_search_pass(kid: int, px: bool, py: bool, threads: bool = False, kerne
                 c = _cell_row(PX, PY, R, iy, c, pj.size, xs, ys, r2max, start, order, nx, ny, lx, ly, off, pj, pdx,
                               pdy, pw)
             off[order.size] = c
-            if KERNEL:  # the kernel of each pair once, over the list
-                _kernels(KID, 0, min(c, pj.size), h, alpha, gscale, pw, pf)
+            if KERNEL:  # the kernel of each pair once, over the list (a loop without branches: vectorised)
+                inv_h = 1.0 / h
+                for k in range(min(c, pj.size)):
+                    w, f = kernel_wf_r2(KID, pw[k], inv_h, alpha, h, gscale)
+                    pw[k] = w
+                    pf[k] = f
             return c
 
         return search
 
     @numba.njit(cache=True, nogil=True, fastmath=True, parallel=True)
     def search_threads(xs, ys, h, alpha, gscale, start, order, nx, ny, lx, ly, off, pj, pdx, pdy, pw, pf, base, need):
-        for iy in numba.prange(ny):  # each cell row into its own entries base[iy]:base[iy + 1], kernels too
-            need[iy] = _fill_row(KID, KERNEL, PX, PY, R, iy, base[iy], base[iy + 1], xs, ys, h, alpha, gscale, start,
-                                 order, nx, ny, lx, ly, off, pj, pdx, pdy, pw, pf)
+        for iy in numba.prange(ny):  # each cell row into its own entries base[iy]:base[iy + 1]
+            need[iy] = _fill_row(PX, PY, R, iy, base[iy], base[iy + 1], xs, ys, h, start, order, nx, ny, lx, ly, off,
+                                 pj, pdx, pdy, pw)
         off[order.size] = base[ny]
         for iy in range(ny):
             if need[iy] > base[iy + 1] - base[iy]:
                 return False
+        if KERNEL:
+            inv_h = 1.0 / h
+            for k in numba.prange(base[ny]):  # the kernel of each entry once
+                w, f = kernel_wf_r2(KID, pw[k], inv_h, alpha, h, gscale)
+                pw[k] = w
+                pf[k] = f
         return True
 
     return search_threads
