@@ -52,7 +52,7 @@ from tables import write_csv  # noqa: E402
 
 def control_settings(preset: str, particles: int | None, name: str):
     """``field``, ``targets``, ``local`` or ``local:R`` (sensing radius ``R`` spacings) under ``preset``, as
-    ``--control`` gives it (:meth:`~pipeline.run.spec.RunSpec.of`: the fluid the preset gives that controller)."""
+    ``--control`` gives it (:meth:`~pipeline.run.spec.RunSpec.of`)."""
     control, _, sense = name.partition(":")
     s = RunSpec.of(preset, particles=particles, control=control).settings
     return replace(s, sense=float(sense)) if sense else s

@@ -58,7 +58,7 @@ def test_local_controller_forms_the_shape_without_the_global_colour_function(mon
 
 def test_the_kernels_wall_costs_a_small_colony_no_footprint():
     """balanced's wall the kernel sees, at the edge, on a star of 150 particles: no lower IoU than the field
-    wall alone (the wall a quarter spacing inside the edge lost 0.04 here); the local controller goes without it."""
+    wall alone (the wall a quarter spacing inside the edge lost 0.04 here)."""
     mask = star()
     preset = RunSpec.of("balanced", particles=150, control="field").settings
     assert preset.wall_boundary is not None
@@ -66,8 +66,28 @@ def test_the_kernels_wall_costs_a_small_colony_no_footprint():
     without = run(plan_for_mask(mask, replace(preset, wall_boundary=None)))
     assert with_wall[0].scene.has("wall_boundary") and not without[0].scene.has("wall_boundary")
     assert with_wall[1]["iou"] >= without[1]["iou"] - 0.01
+
+
+def test_the_local_controller_takes_the_preset_fluid_and_its_wall_within_001_of_the_field():
+    """balanced's stiff fluid and the wall the kernel sees, for the local controller too: on the star of 150
+    particles its IoU is within 0.01 of the field controller's (0.972 against 0.978; with the paper's soft
+    fluid and no kernel wall it was 0.932, and the stiff fluid without the wall pushed its front out, 0.619)."""
+    mask = star()
+    field = RunSpec.of("balanced", particles=150, control="field").settings
     local = RunSpec.of("balanced", particles=150, control="local").settings
-    assert "wall_boundary" not in local.scene_terms(False)
+    assert local == replace(field, control="local", cfl=1.0)  # the same fluid, wall and schedule; the fill differs
+    assert "wall_boundary" in local.scene_terms(False)
+    plan = plan_for_mask(mask, local)
+    ctrl = LocalController(plan)
+    hold = plan.phase("hold").start
+    inset = ctrl._fields[..., field_module._INSET].copy()
+    st = ParticleState.from_positions(np.array([[30.0, 30.0]]) / plan.dx, 1.0)
+    ctrl.body_force(st, hold + 0.01)  # from hold the kernel's wall is up: the field wall steps back behind it
+    assert (ctrl._fields[..., field_module._INSET] < inset).all()
+    field_iou = run(plan_for_mask(mask, field))[1]["iou"]
+    sim, s = run(plan)
+    assert sim.scene.has("wall_boundary")
+    assert s["iou"] >= field_iou - 0.01 and s["entering_rate"] > 0.99
 
 
 def _random_state(plan, n, seed=0):

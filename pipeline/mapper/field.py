@@ -318,22 +318,30 @@ class FieldController:
         self._last_t = t
 
     def body_force(self, state: ParticleState, t: float) -> np.ndarray:
-        s = self.g
-        if s.hold_dense is not None:
+        self._advance(state, t)
+        phase = self.plan.phase_at(t)
+        if self._calls % self.g.fill_every == 0 or phase != self._phase_of_fill:
+            self.update_fill(state, t)
+            self._phase_of_fill = phase
+        return self._accelerations(state, t, self._sample_step(state))
+
+    def _advance(self, state: ParticleState, t: float) -> None:
+        """The schedule's state at a step: the hold's wait (``hold_dense``) and, once the kernel's wall is up,
+        the field wall stepped back behind it."""
+        if self.g.hold_dense is not None:
             self.watch_density(state, t)
         if self._wall is not None and t >= self._wall_start and self._backstop is not None:
             self._fields[..., _INSET] = self._backstop  # the kernel's wall is up: the field wall steps back
             self._backstop = None
-        phase = self.plan.phase_at(t)
-        if self._calls % s.fill_every == 0 or phase != self._phase_of_fill:
-            self.update_fill(state, t)
-            self._phase_of_fill = phase
+
+    def _sample_step(self, state: ParticleState) -> np.ndarray:
+        """This step's fields at the particles (:meth:`sampled`), the wall continued past the image's edge."""
         self._calls += 1
         f = self.sampled(state)
-        if s.image_edge:  # a particle past the image's edge is pushed back in
+        if self.g.image_edge:  # a particle past the image's edge is pushed back in
             self._beyond_image(state, f, _PHI, _NX, _NY, 1.0)
         self._fresh = True
-        return self._accelerations(state, t, f)
+        return f
 
     def _accelerations(self, state: ParticleState, t: float, f: np.ndarray) -> np.ndarray:
         """Wall, fill, drive and damping from the fields ``f`` sampled at the particles (``(n, 2)``)."""

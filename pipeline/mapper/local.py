@@ -30,8 +30,10 @@ swarms", *Nature Communications* 14, 3476, 2023):
 The fluid does the rest, as under the field controller: the particles at the
 colony's edge move into the empty parts of the shape they see, the pressure
 (with the preset's background pressure, a gas that always expands into free
-room) lets the interior follow, and the inward wall, the damping schedule and
-the OK/O contact attractor are the field controller's own
+room) lets the interior follow, and the inward wall, the wall the kernel sees
+(``wall_boundary``, which keeps a stiff fluid's front inside the shape), the
+damping schedule, the hold's wait for a packed colony (``hold_dense``) and the
+OK/O contact attractor are the field controller's own
 (:class:`~pipeline.mapper.field.FieldController`, whose ``update_fill`` this
 controller never calls). No particle is told a place; its target cells
 change as its neighbours move. The global grid of the target image is the
@@ -181,10 +183,6 @@ class LocalController(FieldController):
     unoccupied target cells within ``settings.sense`` spacings (module docstring).
     """
 
-    #: The kernel's wall is left to the field controller: held by it, the colony's front senses fewer empty
-    #: cells and the mean shift's push stalls short of the edge (docs/colony.md, the wall on drawn shapes).
-    KERNEL_WALL = False
-
     def __init__(self, plan: ControlPlan):
         super().__init__(plan)
         self.sense = float(plan.settings.sense)
@@ -207,9 +205,8 @@ class LocalController(FieldController):
         return self._shift
 
     def body_force(self, state: ParticleState, t: float) -> np.ndarray:
-        self._calls += 1
-        f = self.sampled(state)
-        self._fresh = True
+        self._advance(state, t)
+        f = self._sample_step(state)
         shift = self.local_fill(state, t)
         f[:, _FX], f[:, _FY] = shift[:, 0], shift[:, 1]  # the fill term of the field controller, sensed locally
         return self._accelerations(state, t, f)

@@ -144,7 +144,7 @@ class MapperSettings:
         The background pressure's size ``p_b``, in units of ``B`` (the scene's ``background``); read only
         with ``background_pressure``.
     wall_boundary : float or None
-        Field controller: a wall the SPH kernel sees (the scene's ``wall_boundary`` term),
+        Field and local controllers: a wall the SPH kernel sees (the scene's ``wall_boundary`` term),
         this many spacings inside the mask's edge (less in thin parts, as the field wall); the
         field wall then starts ``BACKSTOP`` spacings beyond it. None: the field wall alone.
     wall_from : {'gather', 'branch', 'extend', 'hold'}
@@ -301,7 +301,7 @@ class MapperSettings:
             if core not in terms:
                 terms = tuple(terms) + (core,)
         if self.wall_boundary is not None and "pressure" in terms and "wall_boundary" not in terms \
-                and getattr(CONTROLLERS[self.control], "KERNEL_WALL", False):  # field only (see the controllers)
+                and getattr(CONTROLLERS[self.control], "KERNEL_WALL", False):  # field and local, not targets
             terms = ("wall_boundary",) + tuple(terms)
         if self.shifting > 0 and "shifting" not in terms:
             terms = tuple(terms) + ("shifting",)

@@ -28,11 +28,11 @@ from ..mapper import MapperSettings
 EVEN = dict(kernel="wendland_c2", hfac=1.1, B=12.0, background_pressure=True, background=2.0, image_edge=True,
             wall_boundary=0.0, wall_from="hold", hold_dense=1.2)
 
-#: A preset's fluid where a run picks another controller for it (:meth:`pipeline.run.spec.RunSpec.of`, ``control``):
-#: the local controller has no wall the kernel sees (``LocalController.KERNEL_WALL``), and without one a stiff
-#: fluid and its background pressure push the colony's front out of the shape, so on ``balanced`` it takes the
-#: paper's stiffness (``B`` 4, a background pressure of ``B``, Courant 1).
-CONTROL_FLUID: dict[tuple[str, str], dict] = {("balanced", "local"): dict(B=4.0, background=1.0, cfl=1.0)}
+#: A preset's settings where a run picks another controller for it (:meth:`pipeline.run.spec.RunSpec.of`,
+#: ``control``): the local controller takes ``balanced``'s fluid and its wall the kernel sees at a Courant number
+#: of 1 (its front, driven at twice the field's fill, moves faster; at 1.2 a particle was now and then thrown
+#: into an obstacle, docs/colony.md).
+CONTROL_FLUID: dict[tuple[str, str], dict] = {("balanced", "local"): dict(cfl=1.0)}
 
 PRESETS: dict[str, MapperSettings] = {
     "fast": MapperSettings(control="targets", particles=400, cfl=1.0, t_gather=1.0, t_branch=2.5, t_extend=5.0,
