@@ -11,9 +11,10 @@ Usage::
 ``--no-bundled``, ``--held`` held-out ``hands-indoor`` photos of sessions 55 and 996, the
 images of ``--folder`` as ``eval_imitation.py`` picks them) runs under each controller with
 the same preset and budget, interleaved (each image runs every controller before the next, so
-load drifts hit all alike). ``local:R`` is the decentralised controller with a sensing radius
-of ``R`` spacings (``local``: the setting's default). Per controller: mean and worst IoU, the
-mean and largest IoU shortfall against the first controller on the same image, IoU / ceiling,
+load drifts hit all alike; a photo where no hand is found is left out for all). ``local:R`` is
+the decentralised controller with a sensing radius of ``R`` spacings (``local``: the setting's
+default). Per controller: mean and worst IoU, the mean and largest IoU shortfall against the
+first controller on the same image, on how many images it is within 0.01 of it, IoU / ceiling,
 fingertip recall, median NN CV, steps and seconds of the simulation (and their ratio to the first).
 
 ``obstacles``: each shape of ``benchmarks/shape_assembly.py`` is drawn on the right of a wider
@@ -67,12 +68,18 @@ def controls(a) -> int:
         from eval_imitation import images
 
         paths += [a.folder / rel for rel, _ in images(a.folder, a.limit)]
-    for name in names:  # compile every controller outside the timings
-        run_image(paths[0], control_settings(a.preset, a.particles, name))
-    rows = []
+    rows, warm = [], False
     for p in paths:
-        for name in names:
-            r = run_image(p, control_settings(a.preset, a.particles, name))
+        try:
+            if not warm:  # compile every controller outside the timings
+                for name in names:
+                    run_image(p, control_settings(a.preset, a.particles, name))
+                warm = True
+            done = [run_image(p, control_settings(a.preset, a.particles, name)) for name in names]
+        except FluidhandError as e:  # no hand found (a folder's no-hand photos): left out, for every controller
+            print(f"  {p.name[:30]:30s} skipped: {e}", flush=True)
+            continue
+        for name, r in zip(names, done):
             r.update(image=p.name, control=name)
             rows.append(r)
             print(f"  {p.name[:30]:30s} {name:10s} iou={r['iou']:.4f} tips={r['tips']:.3f} nn_cv={r['nn_cv']:.3f} "
@@ -82,11 +89,11 @@ def controls(a) -> int:
         write_csv(a.out / "robots_controls.csv", rows)
     ref = {r["image"]: r for r in rows if r["control"] == names[0]}
     budget = RunSpec.of(a.preset, particles=a.particles).settings.particles
-    print(f"\n{len(paths)} images, preset {a.preset}, budget {budget}; IoU and tip recall means, "
+    print(f"\n{len(rows) // len(names)} images, preset {a.preset}, budget {budget}; IoU and tip recall means, "
           f"the rest medians; shortfall = {names[0]}'s IoU - this IoU on the same image")
-    print("| controller | mean IoU | worst IoU | mean shortfall | largest shortfall | IoU / ceiling | tip recall "
-          "| NN CV | steps | s | s ratio |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    print("| controller | mean IoU | worst IoU | mean shortfall | largest shortfall | within 0.01 | IoU / ceiling "
+          "| tip recall | NN CV | steps | s | s ratio |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
     t0 = None
     for name in names:
         rs = [r for r in rows if r["control"] == name]
@@ -94,7 +101,8 @@ def controls(a) -> int:
         s = float(np.median([r["s"] for r in rs]))
         t0 = s if t0 is None else t0
         print(f"| {name} | {np.mean([r['iou'] for r in rs]):.4f} | {min(r['iou'] for r in rs):.4f} | "
-              f"{np.mean(gap):+.4f} | {max(gap):+.4f} | {np.mean([r['iou'] / r['ceiling'] for r in rs]):.4f} | "
+              f"{np.mean(gap):+.4f} | {max(gap):+.4f} | {sum(g <= 0.01 for g in gap)} / {len(gap)} | "
+              f"{np.mean([r['iou'] / r['ceiling'] for r in rs]):.4f} | "
               f"{np.nanmean([r['tips'] for r in rs]):.3f} | {np.median([r['nn_cv'] for r in rs]):.3f} | "
               f"{np.median([r['steps'] for r in rs]):.0f} | {s:.3f} | {s / t0:.2f} |")
     return 0
