@@ -157,6 +157,22 @@ def test_the_colony_flows_round_an_obstacle_and_never_enters_it(control):
         assert sim2.body_force.__self__.ctrl.obstacle_hits > 0
 
 
+def test_a_pillar_in_the_shape_is_never_entered_by_a_thrown_particle():
+    # at balanced's Courant number 1.2 one particle of this colony was thrown into the pillar during hold
+    # (0.96 IoU, but a robot inside an obstacle): with an obstacle the step is at most Courant 1.0
+    target, _, _ = scene()
+    pillar = np.zeros_like(target)
+    cv2.circle(pillar, (205, 55), 12, 1, -1)
+    s = RunSpec.of("balanced", particles=200, control="field").settings
+    plan = plan_for_mask(target, s, obstacle=pillar, seed=3)
+    assert plan.scene.cfl == 1.0 and s.cfl > 1.0
+    assert plan_for_mask(target, s, seed=3).scene.cfl == s.cfl  # without an obstacle the preset's own
+    sim, sc = run(plan)
+    ctrl = sim.body_force.__self__.ctrl
+    ctrl.watch_obstacle(sim.state)
+    assert ctrl.obstacle_hits == 0 and sc["iou"] > 0.9
+
+
 def test_an_obstacle_is_taken_out_of_the_target_and_bad_ones_are_refused():
     target, bar, start = scene()
     pillar = np.zeros_like(target)

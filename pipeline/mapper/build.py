@@ -31,6 +31,7 @@ from ..errors import BudgetError, SettingsError
 from ..geometry import fast_signed_distance, thin_parts
 from ..sph import Scene
 from ..vision import HandShape
+from .obstacle import OBSTACLE_CFL
 from .obstacle import check as check_obstacle
 from .obstacle import subtract as subtract_obstacle
 from .plan import ControlPlan, Phase, finger_width, ideal_lattice, rest_density, signed_distance
@@ -243,6 +244,7 @@ def build_plan(hand: HandShape, settings: MapperSettings = MapperSettings(), see
             raise SettingsError("an obstacle needs the field or local controller: the targets controller pulls "
                                 "each particle straight at its place")
         hand = dataclasses.replace(hand, mask=subtract_obstacle(hand.mask, obstacle))
+        s = dataclasses.replace(s, cfl=min(s.cfl, OBSTACLE_CFL))
     targets_px, dx, notes = budget(hand, s)
     n = len(targets_px)
     paths = [f.polyline / dx for f in hand.fingers]
