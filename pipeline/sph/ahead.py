@@ -21,6 +21,8 @@ import os
 import threading
 from concurrent.futures import ThreadPoolExecutor
 
+import numba
+
 #: Whether a step on one thread computes a callable body force on the worker thread (where a second core is).
 AHEAD = True
 
@@ -38,8 +40,10 @@ def worker() -> ThreadPoolExecutor:
 
 
 def spare_core() -> bool:
-    """Whether this process may run on more than one core."""
+    """Whether this process may use more than one core: more than one numba thread (``NUMBA_NUM_THREADS``,
+    which a batch's workers set to their share of the cores) and more than one core to run on."""
     try:
-        return len(os.sched_getaffinity(0)) > 1
+        cores = len(os.sched_getaffinity(0))
     except AttributeError:  # pragma: no cover (not Linux)
-        return (os.cpu_count() or 1) > 1
+        cores = os.cpu_count() or 1
+    return cores > 1 and numba.config.NUMBA_NUM_THREADS > 1
