@@ -24,11 +24,13 @@ the seconds of the run (plan and simulation, numba compiled beforehand) and the
 plan's notes (a thin part narrower than a spacing is one), each the median over
 ``--seeds`` seeds; then, per N and controller, how many shapes meet the
 goals of issue 44 (IoU >= ceiling - 0.01, coverage rate >= 0.99, entering rate
->= 0.99). ``--before`` also runs each case as the controller was before the schedule grew
-with the travel (``travel_speed=None``: the preset's times as set, no stretch for the
-distance the fluid must travel, :mod:`pipeline.mapper.travel`; ``thin_cover=0``: one
-cover level in thin parts too; ``channel_inset=0.35``: the wall of thin fingers in a
-one-file channel too), side by side (``.../before`` against ``.../now``);
+>= 0.99). ``--before`` also runs each case as the controller was before the colony's
+spacing followed the shape's area (``rest_area=None``: the spacing of the lattice held
+half a spacing inside the edge, :func:`pipeline.mapper.build.rest_spacing`;
+``wall_clear=0``: the kernel's wall at the edge in parts narrower than a spacing too,
+:func:`pipeline.mapper.thin.kernel_wall_inset`), side by side (``.../before`` against
+``.../now``); ``--shapes`` also takes ``text:K`` (a letter drawn as R and B are), ``cross``
+and ``crescent``;
 the ``t_end`` column is the schedule's end the plan ran to.
 With ``--out`` it also writes ``shape_assembly.csv``.
 """
@@ -118,14 +120,39 @@ def hand(scale: int = 4) -> np.ndarray:
     return (m > 0.5).astype(np.uint8)
 
 
+def cross(arm: float = 0.14) -> np.ndarray:
+    """A plus sign: two bars ``2 arm`` of the canvas wide."""
+    m = np.zeros((SIDE, SIDE), np.uint8)
+    lo, hi, w = int(0.08 * SIDE), int(0.92 * SIDE), int(arm * SIDE)
+    m[lo:hi, SIDE // 2 - w:SIDE // 2 + w] = 1
+    m[SIDE // 2 - w:SIDE // 2 + w, lo:hi] = 1
+    return m
+
+
+def crescent() -> np.ndarray:
+    """A disc less a disc shifted to one side: a crescent tapering to two sharp horns."""
+    m = np.zeros((SIDE, SIDE), np.uint8)
+    cv2.circle(m, (SIDE // 2, SIDE // 2), int(0.42 * SIDE), 1, -1)
+    cv2.circle(m, (SIDE // 2 + int(0.16 * SIDE), SIDE // 2 - int(0.05 * SIDE)), int(0.36 * SIDE), 0, -1)
+    return m
+
+
+def shape_mask(name: str) -> np.ndarray:
+    """The mask of a named shape: one of :data:`SHAPES`, or ``text:K`` (any text, drawn as the letters are)."""
+    if name.startswith("text:") and len(name) > 5:
+        return letter(name[5:])
+    return SHAPES[name]()
+
+
 SHAPES = {"R": lambda: letter("R"), "B": lambda: letter("B"), "star": star, "snowflake": snowflake,
-          "annulus": annulus, "spiral": spiral, "hand": hand, "hand64": lambda: hand(1)}
+          "annulus": annulus, "spiral": spiral, "hand": hand, "hand64": lambda: hand(1), "cross": cross,
+          "crescent": crescent}
 COLUMNS = ("iou", "iou_ceiling", "uniformity", "close_pairs_median", "min_separation", "coverage_rate",
            "entering_rate", "distribution_variance")
 
 
-#: ``--before``: the settings of the controller before its schedule grew with the travel.
-BEFORE = dict(travel_speed=None, thin_cover=0.0, channel_inset=0.35)
+#: ``--before``: the settings of the controller before its spacing followed the shape's area.
+BEFORE = dict(rest_area=None, wall_clear=0.0)
 
 
 def run(mask: np.ndarray, n: int, control: str, preset: str, seed: int, before: bool = False) -> dict:
@@ -154,12 +181,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--n", default="50,200,2000", help="particle budgets, comma-separated")
     ap.add_argument("--big", action="store_true", help="also N = 20 000 (slow)")
     ap.add_argument("--controls", default="field,targets")
-    ap.add_argument("--shapes", default=",".join(s for s in SHAPES if s != "hand64"))
+    ap.add_argument("--shapes", default=",".join(s for s in SHAPES if s not in ("hand64", "cross", "crescent")))
     ap.add_argument("--preset", default="balanced")
     ap.add_argument("--seed", type=int, default=0, help="first seed")
     ap.add_argument("--seeds", type=int, default=1, help="seeds per case; the table shows their medians")
     ap.add_argument("--before", action="store_true",
-                    help="also run as before the schedule grew with the travel (side by side)")
+                    help="also run as before the colony's spacing followed the shape's area (side by side)")
     ap.add_argument("--out", type=Path)
     a = ap.parse_args(argv)
     modes = [True, False] if a.before else [False]
@@ -170,11 +197,11 @@ def main(argv: list[str] | None = None) -> int:
 
     ns = [int(v) for v in a.n.split(",") if v] + ([20000] if a.big else [])
     shapes = [s for s in a.shapes.split(",") if s]
-    bad = [s for s in shapes if s not in SHAPES]
+    bad = [s for s in shapes if s not in SHAPES and not (s.startswith("text:") and len(s) > 5)]
     if bad:
-        print(f"unknown shape(s) {', '.join(bad)}; known: {', '.join(SHAPES)}", file=sys.stderr)
+        print(f"unknown shape(s) {', '.join(bad)}; known: {', '.join(SHAPES)}, text:ANY", file=sys.stderr)
         return 2
-    masks = {s: SHAPES[s]() for s in shapes}
+    masks = {s: shape_mask(s) for s in shapes}
     for control in a.controls.split(","):  # compile the numba kernels once, outside the timings
         run(star(), 50, control, a.preset, a.seed)
     rows = []

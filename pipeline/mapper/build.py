@@ -1,10 +1,13 @@
 """Build a :class:`~pipeline.mapper.plan.ControlPlan` from a :class:`~pipeline.vision.HandShape`.
 
 1. **Budget** (:func:`budget`): ``n`` particles over the hand's area ``A`` give
-   the spacing ``dx = sqrt(A / n)`` (pixels) and mass ``m = rho0`` per unit
+   the spacing ``dx`` (pixels) of an ideal lattice of ``n`` places half a spacing
+   inside the edge, about ``sqrt(A / n)``, and mass ``m = rho0`` per unit
    area; the narrowest finger must be at least ``MIN_ACROSS`` spacings wide,
    or the plan says so in its notes, and so it does for any part of the shape
    narrower than a spacing (:func:`thin_note`), which no lattice place reaches.
+   The field controller's colony takes at least the spacing at which its
+   particles at rest cover ``rest_area`` of the shape (:func:`rest_spacing`).
 2. **Start** (:func:`~pipeline.mapper.start.start_for`): particles placed at random (seeded)
    in a disc at the palm, moved inwards so that it lies inside the image; with a
    ``min_separation`` a hexagonal lattice on the same disc instead (:mod:`.start`).
@@ -66,6 +69,31 @@ def budget(hand: HandShape, s: MapperSettings) -> tuple[np.ndarray, float, list[
     if thin:
         notes.append(thin)
     return targets_px, dx, notes
+
+
+def rest_spacing(mask: np.ndarray, n: int, dx: float, s: MapperSettings) -> float:
+    """The spacing (pixels) of a colony of ``n`` particles on ``mask``: the lattice's ``dx``, grown where its
+    particles at rest would cover less than ``s.rest_area`` of the shape (field controller only).
+
+    The budget's lattice keeps its places half a spacing inside the edge, so ``n dx**2`` is the
+    area less a band along the outline; on a shape a few spacings across (a small budget, a thin
+    part) that band is a large share of it, and a fluid of ``n`` unit-area particles would have to
+    stretch to fill the shape. The spacing is therefore at least ``sqrt(rest_area A / n)``, ``A``
+    the mask's area; on a shape many spacings across (a hand photo at its preset's budget,
+    ``n dx**2`` above 0.93 ``A``) it stays the lattice's.
+
+    Examples
+    --------
+    >>> m = np.zeros((100, 100), np.uint8); m[20:80, 20:80] = 1   # 3600 px
+    >>> s = MapperSettings(particles=16)
+    >>> round(rest_spacing(m, 16, 12.0, s), 2), rest_spacing(m, 16, 15.0, s)  # sqrt(0.9 * 3600 / 16) = 14.23
+    (14.23, 15.0)
+    >>> rest_spacing(m, 16, 12.0, MapperSettings(particles=16, control="targets"))
+    12.0
+    """
+    if s.control != "field" or s.rest_area is None:
+        return dx
+    return max(dx, math.sqrt(s.rest_area * np.count_nonzero(mask) / n))
 
 
 def fill_budget(mask: np.ndarray, width: float) -> int:
@@ -245,6 +273,7 @@ def build_plan(hand: HandShape, settings: MapperSettings = MapperSettings(), see
         hand = dataclasses.replace(hand, mask=subtract_obstacle(hand.mask, obstacle))
     targets_px, dx, notes = budget(hand, s)
     n = len(targets_px)
+    dx = rest_spacing(hand.mask, n, dx, s)
     paths = [f.polyline / dx for f in hand.fingers]
     told = start is not None  # the colony starts where it was told, maybe off the shape
     centre = hand.palm_center if start is None else np.asarray(start, float)

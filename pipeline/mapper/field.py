@@ -42,7 +42,7 @@ from ..sph.colour import colour_on_grid
 from .fields import CELL, FieldGrid, descent, geodesic_distance, sample, unit_gradient
 from .obstacle import approach_direction, obstacle_fields, repulsion
 from .plan import ControlPlan, signed_distance
-from .thin import cover_levels, wall_inset
+from .thin import cover_levels, kernel_wall_inset, wall_inset
 
 #: Fill fades out over this share of the hold phase.
 FADE = 0.6
@@ -170,9 +170,10 @@ class FieldController:
         self._want = phi < -inset  # the cells the colony should cover
         self._wall = None
         if s.wall_boundary is not None:
-            # the wall the kernel sees sits wall_boundary spacings inside the edge (less where thin); the field
-            # wall becomes a backstop beyond it
-            kin = wall_inset(phi, s.wall_boundary, s.channel_inset)
+            # the wall the kernel sees sits wall_boundary spacings inside the edge (less where thin, and outside
+            # it where a part is too thin for a particle to keep wall_clear from it); the field wall becomes a
+            # backstop beyond it
+            kin = kernel_wall_inset(phi, s.wall_boundary, s.channel_inset, s.wall_clear)
             self._wall = np.ascontiguousarray(np.stack([-(phi + kin), nx, ny], axis=-1))
             self._wall_buf = np.zeros((0, 3))
             phases = [p for p in plan.schedule if p.name == s.wall_from or (s.wall_from == "extend" and p.name == "converge")]

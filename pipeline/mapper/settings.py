@@ -72,12 +72,14 @@ _BOUNDS = {
     "travel_speed": (0.0, 1e4, False),
     "thin_cover": (0.0, 100.0, True),
     "channel_inset": (0.0, 1.0, True),
+    "rest_area": (0.0, 1.0, False),
+    "wall_clear": (0.0, 10.0, True),
 }
 
 #: The phases ``wall_from`` may name, in the schedule's order (``extend`` also stands for ``converge``).
 WALL_FROM = ("gather", "branch", "extend", "hold")
 #: Robots' limits: None (no cap) or a positive number.
-_CAPS = ("speed_cap", "accel_cap", "min_separation", "wall_boundary", "hold_dense", "travel_speed")
+_CAPS = ("speed_cap", "accel_cap", "min_separation", "wall_boundary", "hold_dense", "travel_speed", "rest_area")
 #: Settings that count things (a whole number is required, not 10.5) ...
 _INTEGERS = ("particles", "fill_every")
 #: ... and the schedule's times (numbers, checked for order below).
@@ -184,6 +186,21 @@ class MapperSettings:
         under ``thin.CHANNEL``, 1.25 spacings), the wall sits this share of the half-width inside
         the edge, holding the file round the centre line (elsewhere at most ``thin.THIN``, 0.35,
         of it; 0.35 here too gives one rule everywhere). See :func:`pipeline.mapper.thin.wall_inset`.
+    rest_area : float or None
+        Field controller: the least share of the shape's area that the colony's ``n`` particles
+        cover at their rest density. The spacing ``dx`` is that of the ideal lattice held half a
+        spacing inside the edge (:func:`~pipeline.mapper.build.budget`), so ``n dx**2`` falls short
+        of the area ``A`` by the band along the outline, a large share of a shape only a few
+        spacings wide (50 particles on a letter: ``n dx**2`` is 0.5-0.6 ``A``); the fluid must then
+        stretch to fill it, and its footprint, sized by ``dx``, misses. Where ``n dx**2`` is below
+        ``rest_area A``, ``dx`` grows to ``sqrt(rest_area A / n)`` (:func:`~pipeline.mapper.build.rest_spacing`).
+        None: the lattice's spacing.
+    wall_clear : float
+        Field controller with a ``wall_boundary``: where the shape's half-width nearby is under this
+        many spacings (a part narrower than a spacing and a half), the kernel's wall steps out
+        past the edge until a particle on the centre line is this far from it, so the wall's
+        missing kernel mass does not push the one file of particles out of the part's tips
+        (:func:`pipeline.mapper.thin.kernel_wall_inset`). 0: the wall at ``wall_boundary`` everywhere.
     travel_speed : float or None
         The speed, in spacings per time unit, that the schedule's branch and extend phases are
         long enough for: a plan whose fluid must travel farther than ``min(travel_speed,
@@ -233,6 +250,8 @@ class MapperSettings:
     thin_cover: float = 2.5
     channel_inset: float = 0.6
     travel_speed: float | None = 7.0
+    rest_area: float | None = 0.9
+    wall_clear: float = 0.75
 
     def __post_init__(self) -> None:
         if self.control not in controls():

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import cv2
 import numpy as np
+from scipy import ndimage
 
 from .fields import CELL
 
@@ -76,3 +77,40 @@ def cover_levels(phi: np.ndarray, inset: float, cover: float, thin_width: float)
     if not thin.any() or cover <= THIN_COVER:
         return cover
     return np.where(thin, THIN_COVER, cover)
+
+
+def kernel_wall_inset(phi: np.ndarray, inset: float, channel: float = THIN, clear: float = 0.0) -> np.ndarray:
+    """The inset of the wall the SPH kernel sees, per cell: :func:`wall_inset`, stepped out past the edge in
+    parts too thin for a particle to keep ``clear`` spacings from it.
+
+    The wall adds to each particle's density the kernel mass missing beyond it, as if a half-plane
+    of fluid lay there. A part narrower than a spacing holds one file of particles, and the file's
+    particles cannot keep their usual half spacing from both edges, nor from the rounded end of a tip:
+    that missing mass then pushes them back out of the part, toward where it widens. Where the
+    half-width nearby (:func:`half_width`, outside the shape that of its nearest cell inside) is
+    ``w < clear``, the wall therefore sits ``clear - w`` spacings outside the edge (a negative inset),
+    so that a particle on the centre line is ``clear`` from it; elsewhere it is :func:`wall_inset`'s. ``clear = 0`` gives :func:`wall_inset` itself.
+
+    Examples
+    --------
+    >>> from scipy import ndimage
+    >>> inside = np.zeros((60, 40), bool); inside[10] = True; inside[30:] = True  # 0.5 and 15 spacings wide
+    >>> phi = np.where(inside, -0.5 * ndimage.distance_transform_edt(inside), 1.0)  # cells of 0.5 spacings
+    >>> k = kernel_wall_inset(phi, 0.0, 0.6, 0.75)
+    >>> float(k[10, 20]), float(k[12, 20]), float(k[28, 20])  # in the channel, beside it, beside the wide part
+    (-0.25, -0.25, 0.0)
+    """
+    kin = wall_inset(phi, inset, channel)
+    if clear <= 0:
+        return kin
+    inside = phi < 0
+    if not inside.any():
+        return kin
+    # the half-width of the part: read inside the shape, and outside at the nearest cell inside (an outside
+    # cell's own reach holds only the shallow rim of the part next to it)
+    w = half_width(phi, inset)
+    near = ndimage.distance_transform_edt(~inside, return_distances=False, return_indices=True)
+    short = np.maximum(0.0, clear - w[near[0], near[1]])
+    if not short.any():
+        return kin
+    return kin - short
