@@ -228,3 +228,39 @@ def test_trajectories_are_every_particles_path_at_every_step(tmp_path):
     r = cli("form", tmp_path / "box.png", "--out", tmp_path / "b", "--preset", "fast", "--particles", "40",
             "--quiet")
     assert r.returncode == 0 and not list((tmp_path / "b").glob("trajectories.*"))
+
+
+def _balanced_run(mask: np.ndarray, n: int, **changes) -> tuple[dict, object]:
+    """One bare-shape run at the balanced preset's physics and ``n`` particles (seed 0): its scores and plan."""
+    from dataclasses import replace
+
+    from pipeline.run.spec import RunSpec
+
+    settings = replace(RunSpec.of("balanced", particles=n, control="field").settings, **changes)
+    plan = plan_for_mask(mask, settings)
+    sim, _ = simulate(plan)
+    st = sim.state
+    colony = Colony(st.positions, st.velocities, st.rho.copy(), st.m.copy(), plan.scene.h, plan.dx, plan.scene.kernel)
+    return score(HandShape.from_mask(mask), colony), plan
+
+
+def test_fifty_particles_on_a_ring_a_spacing_wide_reach_the_ideal_lattices_ceiling():
+    # The budget's lattice keeps its places half a spacing inside the edge: on a ring 20 px wide at 50 particles
+    # its spacing holds the particles' rest area to under 0.6 of the ring's, and the colony missed the ceiling by
+    # 0.16. The field colony's spacing now covers rest_area of the shape at rest.
+    mask = annulus()
+    s, plan = _balanced_run(mask, 50)
+    assert plan.n * plan.dx**2 >= 0.9 * np.count_nonzero(mask) * (1 - 1e-9)
+    assert s["iou"] >= s["iou_ceiling"] - 0.01, (s["iou"], s["iou_ceiling"])
+    assert s["coverage_rate"] >= 0.99 and s["entering_rate"] >= 0.99
+
+
+def test_the_kernels_wall_steps_out_of_arms_narrower_than_a_spacing_and_the_file_stays_in_them():
+    # Six straight arms 8 px wide at 50 particles (about half a spacing): at the edge, the wall's missing kernel
+    # mass pushes each arm's one file of particles back toward the centre.
+    mask = star(8)
+    now, plan = _balanced_run(mask, 50)
+    edge, _ = _balanced_run(mask, 50, wall_clear=0.0)
+    assert plan.dx > 8
+    assert now["iou"] > edge["iou"] + 0.1, (now["iou"], edge["iou"])
+    assert now["coverage_rate"] >= 0.99 and now["entering_rate"] >= 0.99

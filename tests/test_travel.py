@@ -124,10 +124,12 @@ def test_with_the_thin_cover_and_the_channel_wall_the_fluid_fills_a_spiral_one_f
     # at 200 particles the spiral is 1.5 spacings wide: with one cover level the fill drive chases the dips in
     # colour between the particles of the file, and with the thin-finger wall the file splits into two
     # half-empty files along the edges; the fluid stalls with a third of the spiral empty. Measured on the
-    # fluid they were chosen on (B 4, p_b = B, Courant 1.0): balanced's stiffer fluid stalls less without them
+    # fluid they were chosen on (B 4, p_b = B, Courant 1.0) and at the lattice's spacing (rest_area None; the
+    # colony's own spacing, 1.3 times as wide here, and the kernel's wall stepped out of the arms narrower than a
+    # spacing, wall_clear, fill the spiral even without them): balanced's stiffer fluid stalls less without them
     # (0.88 of the spiral covered), and fills it with them too
     stiff = replace(PRESETS["balanced"], particles=200)
-    s = replace(stiff, B=4.0, background=1.0, cfl=1.0)
+    s = replace(stiff, B=4.0, background=1.0, cfl=1.0, rest_area=None, wall_clear=0.0)
     before = _coverage(spiral(), replace(s, thin_cover=0.0, channel_inset=0.35))
     cover_only = _coverage(spiral(), replace(s, channel_inset=0.35))
     now = _coverage(spiral(), s)
