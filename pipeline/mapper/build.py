@@ -6,7 +6,7 @@
    area; the narrowest finger must be at least ``MIN_ACROSS`` spacings wide,
    or the plan says so in its notes, and so it does for any part of the shape
    narrower than a spacing (:func:`thin_note`), which no lattice place reaches.
-   The field controller's colony takes at least the spacing at which its
+   The field and local controllers' colony takes at least the spacing at which its
    particles at rest cover ``rest_area`` of the shape (:func:`rest_spacing`).
 2. **Start** (:func:`~pipeline.mapper.start.start_for`): particles placed at random (seeded)
    in a disc at the palm, moved inwards so that it lies inside the image; with a
@@ -73,7 +73,8 @@ def budget(hand: HandShape, s: MapperSettings) -> tuple[np.ndarray, float, list[
 
 def rest_spacing(mask: np.ndarray, n: int, dx: float, s: MapperSettings) -> float:
     """The spacing (pixels) of a colony of ``n`` particles on ``mask``: the lattice's ``dx``, grown where its
-    particles at rest would cover less than ``s.rest_area`` of the shape (field controller only).
+    particles at rest would cover less than ``s.rest_area`` of the shape (the field and local controllers: a
+    fluid that fills the shape itself; the targets controller's springs keep the lattice's).
 
     The budget's lattice keeps its places half a spacing inside the edge, so ``n dx**2`` is the
     area less a band along the outline; on a shape a few spacings across (a small budget, a thin
@@ -91,7 +92,7 @@ def rest_spacing(mask: np.ndarray, n: int, dx: float, s: MapperSettings) -> floa
     >>> rest_spacing(m, 16, 12.0, MapperSettings(particles=16, control="targets"))
     12.0
     """
-    if s.control != "field" or s.rest_area is None:
+    if s.control not in ("field", "local") or s.rest_area is None:
         return dx
     return max(dx, math.sqrt(s.rest_area * np.count_nonzero(mask) / n))
 

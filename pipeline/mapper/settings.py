@@ -187,7 +187,7 @@ class MapperSettings:
         the edge, holding the file round the centre line (elsewhere at most ``thin.THIN``, 0.35,
         of it; 0.35 here too gives one rule everywhere). See :func:`pipeline.mapper.thin.wall_inset`.
     rest_area : float or None
-        Field controller: the least share of the shape's area that the colony's ``n`` particles
+        Field and local controllers: the least share of the shape's area that the colony's ``n`` particles
         cover at their rest density. The spacing ``dx`` is that of the ideal lattice held half a
         spacing inside the edge (:func:`~pipeline.mapper.build.budget`), so ``n dx**2`` falls short
         of the area ``A`` by the band along the outline, a large share of a shape only a few
