@@ -264,3 +264,25 @@ def test_the_kernels_wall_steps_out_of_arms_narrower_than_a_spacing_and_the_file
     assert plan.dx > 8
     assert now["iou"] > edge["iou"] + 0.1, (now["iou"], edge["iou"])
     assert now["coverage_rate"] >= 0.99 and now["entering_rate"] >= 0.99
+
+
+def test_a_colony_at_a_grown_spacing_starts_on_the_lattice_and_a_wide_shape_at_random():
+    # a random start pair a few hundredths of a spacing apart kicks one particle out of a shape a few spacings
+    # across, where it met others far faster than the sound speed (the snowflake of benchmarks/shape_assembly.py
+    # at 200 particles, seed 3, diverged); where the spacing is the lattice's the start stays as it was
+    from dataclasses import replace
+
+    from scipy.spatial import cKDTree
+
+    from pipeline.run.spec import RunSpec
+
+    def closest(plan):
+        return float(cKDTree(plan.start).query(plan.start, 2)[0][:, 1].min())
+
+    s = RunSpec.of("balanced", particles=50, control="field").settings
+    thin = plan_for_mask(annulus(), s)
+    assert closest(thin) > 1.39  # the start disc's hexagonal lattice, 1.40 spacings
+    assert closest(plan_for_mask(annulus(), replace(s, rest_area=None))) < 0.5  # a random disc
+    wide = np.zeros((300, 300), np.uint8)
+    cv2.circle(wide, (150, 150), 120, 1, -1)
+    assert closest(plan_for_mask(wide, replace(s, particles=2000))) < 0.5

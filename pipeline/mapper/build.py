@@ -10,7 +10,8 @@
    particles at rest cover ``rest_area`` of the shape (:func:`rest_spacing`).
 2. **Start** (:func:`~pipeline.mapper.start.start_for`): particles placed at random (seeded)
    in a disc at the palm, moved inwards so that it lies inside the image; with a
-   ``min_separation`` a hexagonal lattice on the same disc instead (:mod:`.start`).
+   ``min_separation``, or where :func:`rest_spacing` grew the spacing, a hexagonal
+   lattice on the same disc instead (:mod:`.start`).
 3. **Converge** (:func:`ring_contact`): for the OK/O shapes, the point where
    thumb and index meet (the ring's far side from the palm) and the ring.
 4. **Schedule** (:func:`schedule`): gather -> branch -> extend (or converge) -> hold, every
@@ -274,13 +275,17 @@ def build_plan(hand: HandShape, settings: MapperSettings = MapperSettings(), see
         hand = dataclasses.replace(hand, mask=subtract_obstacle(hand.mask, obstacle))
     targets_px, dx, notes = budget(hand, s)
     n = len(targets_px)
-    dx = rest_spacing(hand.mask, n, dx, s)
+    grown = rest_spacing(hand.mask, n, dx, s)
+    # a colony at a grown spacing fills a shape a few spacings across: it starts on the start disc's hexagonal
+    # lattice, as robots that keep apart do, since a random pair a few hundredths of a spacing apart kicks one of
+    # them out of so small a shape, and outside it meets others far faster than the sound speed
+    thin_start, dx = grown > dx, grown
     paths = [f.polyline / dx for f in hand.fingers]
     told = start is not None  # the colony starts where it was told, maybe off the shape
     centre = hand.palm_center if start is None else np.asarray(start, float)
     if centre.shape != (2,) or not np.isfinite(centre).all():
         raise SettingsError(f"the start must be a point (x, y) in pixels, got {start!r}")
-    start = start_for(s, n, centre / dx, hand.mask.shape, dx, seed, obstacle)
+    start = start_for(s, n, centre / dx, hand.mask.shape, dx, seed, obstacle, lattice=thin_start)
     s, note = travel_note(s, hand.mask, dx, start, obstacle, outside=told)
     if note:
         notes.append(note)

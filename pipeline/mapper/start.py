@@ -20,10 +20,11 @@ START_SPREAD = 1.3
 
 
 def start_for(settings: MapperSettings, n: int, center: np.ndarray, image_shape: tuple[int, int], dx: float,
-              seed: int, obstacle: np.ndarray | None = None) -> np.ndarray:
+              seed: int, obstacle: np.ndarray | None = None, lattice: bool = False) -> np.ndarray:
     """The start (world) a plan with ``settings`` gets: :func:`start_lattice` where ``min_separation`` is set
-    (no pair may start closer than the lattice's spacing), else :func:`start_disc`; clear of ``obstacle``."""
-    if settings.min_separation is not None:
+    (no pair may start closer than the lattice's spacing) or ``lattice`` is asked for, else :func:`start_disc`;
+    clear of ``obstacle``."""
+    if settings.min_separation is not None or lattice:
         clear = None if obstacle is None else signed_distance(obstacle) < OBSTACLE_CLEAR * dx
         return start_lattice(n, center, image_shape, dx, seed, clear)
     start = start_disc(n, center, image_shape, dx, seed)
