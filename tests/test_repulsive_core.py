@@ -88,7 +88,9 @@ def test_the_core_bounds_the_step_so_a_pair_closes_a_quarter_of_the_distance_at_
 
 def test_settings_switch_the_core_and_the_lattice_start_on_only_with_a_least_separation():
     hand = perceive(load_image(DATA / "silhouette_five.png"))
-    plain = MapperSettings(particles=300, speed_cap=2.0)
+    # rest_area None: at 300 particles the 64-pixel silhouette is a few spacings across, where the colony's own
+    # spacing grows and the colony starts on the lattice too (tests/test_shapes.py)
+    plain = MapperSettings(particles=300, speed_cap=2.0, rest_area=None)
     kept = replace(plain, min_separation=0.5)
     assert "repulsive_core" not in plain.scene_terms(False) and "repulsive_core" in kept.scene_terms(False)
     disc, lattice = build_plan(hand, plain).start, build_plan(hand, kept).start
@@ -108,8 +110,9 @@ def test_a_capped_colony_keeps_half_a_spacing_apart_at_every_step():
     hand = perceive(load_image(DATA / "silhouette_five.png"))
 
     def run(min_separation):
+        # rest_area None: the lattice's spacing, at which the colony without the core starts on the random disc
         s = replace(PRESETS["balanced"], particles=200, speed_cap=2.0, min_separation=min_separation, t_gather=0.5,
-                    t_branch=1.0, t_extend=2.0, t_end=2.5)
+                    t_branch=1.0, t_extend=2.0, t_end=2.5, rest_area=None)
         run = ColonyRun.for_hand(hand, RunSpec.of("balanced", settings=s, settle_tol=0.0))
         seen = {"d": math.inf, "v": 0.0}
 

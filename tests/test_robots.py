@@ -197,12 +197,17 @@ def test_least_separation_holds_at_every_step_under_an_acceleration_cap(v, a):
     """Under both caps the core and the brake are served first from the acceleration budget
     (the ``avoidance`` term): no pair closer than 0.5 spacings at any step, neither cap ever exceeded
     (the core capped with every other force let pairs come within 0.22 / 0.30 here)."""
-    spec = RunSpec.of("balanced", particles=150, speed_cap=v, accel_cap=a, min_separation=0.5, settle_tol=0.0)
+    # rest_area None: at the lattice's spacing the colony without a least separation starts on the random disc
+    # (at its own, grown spacing on this small shape it starts on the lattice as well)
+    base = replace(RunSpec.of("balanced").settings, rest_area=None)
+    spec = RunSpec.of("balanced", settings=base, particles=150, speed_cap=v, accel_cap=a, min_separation=0.5,
+                      settle_tol=0.0)
     sim, rec, iou = watched(spec)
     assert sim.scene.has("avoidance") and not sim.scene.has("repulsive_core")
     assert rec["sep"] >= 0.5
     assert rec["v"] <= v * (1 + 1e-9) and rec["a"] <= a * (1 + 1e-9)
-    _, free, free_iou = watched(RunSpec.of("balanced", particles=150, speed_cap=v, accel_cap=a, settle_tol=0.0))
+    _, free, free_iou = watched(RunSpec.of("balanced", settings=base, particles=150, speed_cap=v, accel_cap=a,
+                                           settle_tol=0.0))
     assert free["sep"] < 0.1  # without a least separation pairs do come that close
     assert iou >= free_iou - 0.02
 

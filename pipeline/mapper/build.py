@@ -278,8 +278,9 @@ def build_plan(hand: HandShape, settings: MapperSettings = MapperSettings(), see
     grown = rest_spacing(hand.mask, n, dx, s)
     # a colony at a grown spacing fills a shape a few spacings across: it starts on the start disc's hexagonal
     # lattice, as robots that keep apart do, since a random pair a few hundredths of a spacing apart kicks one of
-    # them out of so small a shape, and outside it meets others far faster than the sound speed
-    thin_start, dx = grown > dx, grown
+    # them out of so small a shape, and outside it meets others far faster than the sound speed (with an
+    # obstacle the random disc is redrawn clear of it instead, as before)
+    thin_start, dx = grown > dx and obstacle is None, grown
     paths = [f.polyline / dx for f in hand.fingers]
     told = start is not None  # the colony starts where it was told, maybe off the shape
     centre = hand.palm_center if start is None else np.asarray(start, float)
