@@ -1,14 +1,14 @@
-"""The counting sort of the pair search: serial and in blocks, the sort of ``neighbours.bin_particles``."""
+"""The counting sort of the pair search: the sort of ``neighbours.bin_particles``, the positions gathered."""
 
 import numpy as np
 import pytest
 
-from pipeline.sph.binning import bin_gather, bin_gather_threads
+from pipeline.sph.binning import bin_gather
 from pipeline.sph.neighbours import bin_particles
 
 
-@pytest.mark.parametrize("n, blocks", [(0, 2), (1, 2), (3, 8), (2000, 2), (2001, 3)])
-def test_both_sorts_are_the_cell_sort_with_positions_gathered(n, blocks):
+@pytest.mark.parametrize("n", [0, 1, 3, 2000])
+def test_the_sort_is_the_cell_sort_with_positions_gathered(n):
     rng = np.random.default_rng(n)
     x = rng.uniform(-2.0, 12.0, n)  # some past the grid's edges: counted in the edge cells
     y = rng.uniform(-1.0, 9.0, n)
@@ -16,9 +16,9 @@ def test_both_sorts_are_the_cell_sort_with_positions_gathered(n, blocks):
     grid = (0.0, 0.0, 1.3, 1.3, 8, 6)
     start, order, _ = bin_particles(x, y, active, *grid)
     assert order.size == active.sum()
-    for got in (bin_gather(x, y, active, *grid), bin_gather_threads(x, y, active, *grid, blocks)):
-        assert np.array_equal(got[0], start) and np.array_equal(got[1], order)
-        assert np.array_equal(got[2], x[order]) and np.array_equal(got[3], y[order])
+    got = bin_gather(x, y, active, *grid)
+    assert np.array_equal(got[0], start) and np.array_equal(got[1], order)
+    assert np.array_equal(got[2], x[order]) and np.array_equal(got[3], y[order])
 
 
 def test_a_colony_sorted_by_cell_comes_out_as_it_went_in():
@@ -28,5 +28,5 @@ def test_a_colony_sorted_by_cell_comes_out_as_it_went_in():
     grid = (0.0, 0.0, 2.0, 2.0, 5, 5)
     first = bin_gather(x, y, np.ones(500, bool), *grid)[1]
     x, y = x[first], y[first]
-    again = bin_gather_threads(x, y, np.ones(500, bool), *grid, 2)[1]
+    again = bin_gather(x, y, np.ones(500, bool), *grid)[1]
     assert np.array_equal(again, np.arange(500))

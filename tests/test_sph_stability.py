@@ -115,3 +115,19 @@ def test_particles_leaving_an_open_domain():
     sim = Simulation(sc, state, body_force=np.array([50.0, 0.0]))
     sim.run_until(3.0)
     assert sim.escaped == state.n and np.isfinite(sim.state.x).all()
+
+
+def test_the_extremes_see_a_position_that_is_not_finite_on_an_active_particle_only():
+    # the step's check: an active particle's position is part of it (one pass, no copy of the active ones)
+    from pipeline.sph.integrator import extremes
+
+    rng = np.random.default_rng(0)
+    x, y, u, v, ax, ay = (rng.normal(size=50) for _ in range(6))
+    rho = rng.uniform(0.5, 1.5, 50)
+    active = np.ones(50, bool)
+    assert extremes(x, y, u, v, ax, ay, rho, active)[0]
+    x[7] = np.nan
+    assert not extremes(x, y, u, v, ax, ay, rho, active)[0]
+    active[7] = False  # an inactive particle's position is not asked about
+    ok, vmax, amax, rmax, rmin = extremes(x, y, u, v, ax, ay, rho, active)
+    assert ok and vmax == np.sqrt(np.max((u * u + v * v)[active])) and rmin == rho[active].min()

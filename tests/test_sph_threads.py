@@ -47,54 +47,6 @@ def test_threads_must_be_positive():
         _run(3, 0)
 
 
-@pytest.mark.parametrize("blocks", [1, 2, 3, 7])
-def test_the_per_particle_passes_in_blocks_equal_the_serial_ones(blocks):
-    # kick, drift, boundaries and the extremes on several threads: each particle alone, so bit for bit
-    from pipeline.sph import integrator as it
-
-    rng = np.random.default_rng(blocks)
-    n = 1001
-    x, y = rng.uniform(-1.5, 11.5, n), rng.uniform(-1.5, 11.5, n)
-    u, v, ax, ay = (rng.normal(size=n) for _ in range(4))
-    rho = rng.uniform(0.5, 2.0, n)
-    active = rng.random(n) < 0.9
-    for kinds in ((0, 1), (2, 2), (1, 0)):  # open, wall, periodic along each axis
-        a = [c.copy() for c in (x, y, u, v, active)]
-        b = [c.copy() for c in (x, y, u, v, active)]
-        it.kick(a[2], a[3], ax, ay, a[4], 0.3)
-        it.kick_threads(b[2], b[3], ax, ay, b[4], 0.3, blocks)
-        it.drift(a[0], a[1], a[2], a[3], a[4], 0.2)
-        it.drift_threads(b[0], b[1], b[2], b[3], b[4], 0.2, blocks)
-        gone = it.apply_boundaries(*a, 0.0, 10.0, 0.0, 10.0, *kinds)
-        assert it.apply_boundaries_threads(*b, 0.0, 10.0, 0.0, 10.0, *kinds, blocks) == gone
-        for p, q in zip(a, b):
-            assert np.array_equal(p, q)
-        if kinds[0] == 0:
-            assert gone > 0
-    ext = it.extremes(x, y, u, v, ax, ay, rho, active)
-    assert ext[0] and it.extremes_threads(x, y, u, v, ax, ay, rho, active, blocks) == ext
-    x[np.flatnonzero(active)[-1]] = np.nan  # a position that is not finite: the last block's
-    assert not it.extremes(x, y, u, v, ax, ay, rho, active)[0]
-    assert not it.extremes_threads(x, y, u, v, ax, ay, rho, active, blocks)[0]
-
-
-@pytest.mark.parametrize("blocks", [2, 5])
-def test_the_equation_of_state_in_blocks_equals_the_serial_one(blocks):
-    from pipeline.sph import equations as eq
-
-    rho = np.random.default_rng(blocks).uniform(0.5, 1.5, 777)
-    rho[3] = 0.0
-    for args in ((1.0, 12.0, 7.0, 0.0, True, 24.0), (1.2, 4.0, 1.5, -1.0, False, 0.0)):
-        p, q = np.empty_like(rho), np.empty_like(rho)
-        eq.tait_pressure(rho, *args[:5], p, args[5])
-        eq.tait_pressure_threads(rho, *args[:5], q, args[5], blocks)
-        assert np.array_equal(p, q) and np.isfinite(p).all()
-        c, d = np.empty_like(rho), np.empty_like(rho)
-        eq.tait_sound_speed(rho, *args[:3], c)
-        eq.tait_sound_speed_threads(rho, *args[:3], d, blocks)
-        assert np.array_equal(c, d) and c[3] == 0.0
-
-
 def _ahead_run(monkeypatch, on, force):
     from pipeline.sph import ahead
 

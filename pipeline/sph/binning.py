@@ -1,10 +1,10 @@
 """The particles sorted into cells, their positions gathered in that order: the first half of a pair search.
 
 A counting sort, stable: the particles of a cell keep their order in memory, so a colony already
-sorted by cell (:class:`~.order.CellOrder`) comes out as it went in. On several threads each thread
-counts, and later places, a contiguous block of the particles; a cell's particles of block ``t``
-are placed after those of the blocks before it, so the sort is the serial one to the last index.
-The positions are written in the sorted order as each particle is placed, not gathered after.
+sorted by cell (:class:`~.order.CellOrder`) comes out as it went in. The positions are written in
+the sorted order as each particle is placed, not gathered after (one pass over them fewer). It is
+serial on several threads too: waking the thread pool for it costs more than the second core saves
+(docs/speed.md).
 
 Examples
 --------
@@ -13,9 +13,6 @@ Examples
 >>> start, order, xs, ys = bin_gather(x, y, np.ones(4, bool), 0.0, 0.0, 1.0, 1.0, 3, 2)
 >>> start.tolist(), order.tolist(), xs.tolist()   # cells (0, 0): 0, 2; (2, 0): 1; (1, 1): 3
 ([0, 2, 2, 3, 3, 4, 4], [0, 2, 1, 3], [0.5, 0.6, 2.5, 1.5])
->>> [a.tolist() for a in bin_gather_threads(x, y, np.ones(4, bool), 0.0, 0.0, 1.0, 1.0, 3, 2, 2)] == \\
-...     [a.tolist() for a in (start, order, xs, ys)]
-True
 """
 
 from __future__ import annotations
@@ -65,45 +62,4 @@ def bin_gather(x, y, active, xmin, ymin, cx, cy, nx, ny):
             xs[s] = x[i]
             ys[s] = y[i]
             fill[c] = s + 1
-    return start, order, xs, ys
-
-
-@numba.njit(cache=True, nogil=True, parallel=True)
-def bin_gather_threads(x, y, active, xmin, ymin, cx, cy, nx, ny, blocks):
-    """:func:`bin_gather` with the particles in ``blocks`` contiguous blocks, counted and placed in parallel."""
-    n = x.size
-    ncell = nx * ny
-    size = (n + blocks - 1) // blocks
-    cell = np.empty(n, np.int64)
-    counts = np.zeros((blocks, ncell), np.int64)
-    for b in numba.prange(blocks):
-        for i in range(b * size, min(n, (b + 1) * size)):
-            if active[i]:
-                c = _cell_of(x[i], y[i], xmin, ymin, cx, cy, nx, ny)
-                cell[i] = c
-                counts[b, c] += 1
-            else:
-                cell[i] = -1
-    # where each block's particles of each cell begin: the cells in order, in each the blocks in order
-    start = np.empty(ncell + 1, np.int64)
-    total = 0
-    for c in range(ncell):
-        start[c] = total
-        for b in range(blocks):
-            k = counts[b, c]
-            counts[b, c] = total
-            total += k
-    start[ncell] = total
-    order = np.empty(total, np.int64)
-    xs = np.empty(total)
-    ys = np.empty(total)
-    for b in numba.prange(blocks):
-        for i in range(b * size, min(n, (b + 1) * size)):
-            c = cell[i]
-            if c >= 0:
-                s = counts[b, c]
-                order[s] = i
-                xs[s] = x[i]
-                ys[s] = y[i]
-                counts[b, c] = s + 1
     return start, order, xs, ys

@@ -59,15 +59,6 @@ def power(r, gamma):
     return r ** gamma
 
 
-@numba.njit(cache=True, nogil=True, inline="always")
-def _tait_pressure(i0, i1, rho, rho0, B, gamma, floor, use_floor, p, background):
-    for i in range(i0, i1):
-        v = B * (power(rho[i] / rho0, gamma) - 1.0) + background
-        if use_floor and v < floor:
-            v = floor
-        p[i] = v
-
-
 @numba.njit(cache=True, nogil=True)
 def tait_pressure(rho, rho0, B, gamma, floor, use_floor, p, background=0.0):
     """Eq. 10: ``p = B((rho/rho0)**gamma - 1) + p_b``, optionally clamped below at ``floor``.
@@ -76,16 +67,11 @@ def tait_pressure(rho, rho0, B, gamma, floor, use_floor, p, background=0.0):
     paper's Eq. 10); it is added before the clamp, so the fluid keeps its stiffness down to
     ``rho/rho0 = (1 - p_b/B)**(1/gamma)``.
     """
-    _tait_pressure(0, rho.size, rho, rho0, B, gamma, floor, use_floor, p, background)
-
-
-@numba.njit(cache=True, nogil=True, parallel=True)
-def tait_pressure_threads(rho, rho0, B, gamma, floor, use_floor, p, background, blocks):
-    """:func:`tait_pressure` in ``blocks`` contiguous blocks on several threads (the same values)."""
-    size = (rho.size + blocks - 1) // blocks
-    for b in numba.prange(blocks):
-        _tait_pressure(min(rho.size, b * size), min(rho.size, (b + 1) * size), rho, rho0, B, gamma, floor, use_floor,
-                       p, background)
+    for i in range(rho.size):
+        v = B * (power(rho[i] / rho0, gamma) - 1.0) + background
+        if use_floor and v < floor:
+            v = floor
+        p[i] = v
 
 
 @numba.njit(cache=True, nogil=True)
@@ -321,26 +307,13 @@ def force_pass(terms: tuple[str, ...], px: bool, py: bool):
     return forces
 
 
-@numba.njit(cache=True, nogil=True, inline="always")
-def _tait_sound_speed(i0, i1, rho, rho0, B, gamma, c):
-    k = gamma * B / rho0
-    for i in range(i0, i1):
-        r = rho[i] / rho0
-        c[i] = math.sqrt(k * power(r, gamma - 1.0)) if r > 0 else 0.0
-
-
 @numba.njit(cache=True, nogil=True)
 def tait_sound_speed(rho, rho0, B, gamma, c):
-    """Local sound speed ``sqrt(dp/drho)`` for the Tait equation."""
-    _tait_sound_speed(0, rho.size, rho, rho0, B, gamma, c)
-
-
-@numba.njit(cache=True, nogil=True, parallel=True)
-def tait_sound_speed_threads(rho, rho0, B, gamma, c, blocks):
-    """:func:`tait_sound_speed` in ``blocks`` contiguous blocks on several threads (the same values)."""
-    size = (rho.size + blocks - 1) // blocks
-    for b in numba.prange(blocks):
-        _tait_sound_speed(min(rho.size, b * size), min(rho.size, (b + 1) * size), rho, rho0, B, gamma, c)
+    """Local sound speed ``sqrt(dp/drho)`` for the Tait equation (serial, as the equation of state)."""
+    k = gamma * B / rho0
+    for i in range(rho.size):
+        r = rho[i] / rho0
+        c[i] = math.sqrt(k * power(r, gamma - 1.0)) if r > 0 else 0.0
 
 
 @numba.njit(cache=True, nogil=True)

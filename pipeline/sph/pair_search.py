@@ -14,7 +14,7 @@ import numpy as np
 from ..errors import NeighbourOverflow
 from . import neighbours
 from .kernels import SUPPORT, kernel_wf_r2
-from .binning import bin_gather, bin_gather_threads
+from .binning import bin_gather
 from .neighbours import Grid, moved_beyond, wrap_cell
 from .pair_list import PairList, row_colours
 from .pair_refresh import refresh_pass
@@ -306,10 +306,8 @@ class PairSearch:
         """The pairs within the search radius: ``2h`` with their kernels, or the candidates (no kernels)."""
         g = self.grid
         threads = numba.get_num_threads()
-        if threads > 1:
-            start, order, xs, ys = bin_gather_threads(x, y, active, g.xmin, g.ymin, g.cx, g.cy, g.nx, g.ny, threads)
-        else:
-            start, order, xs, ys = bin_gather(x, y, active, g.xmin, g.ymin, g.cx, g.cy, g.nx, g.ny)
+        # serial on several threads too (binning.py)
+        start, order, xs, ys = bin_gather(x, y, active, g.xmin, g.ymin, g.cx, g.cy, g.nx, g.ny)
         n = x.size
         off = np.empty(order.size + 1, np.int64)
         band = start[self._bands]

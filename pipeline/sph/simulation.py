@@ -25,8 +25,7 @@ import numpy as np
 from ..errors import SceneError, SimulationDiverged
 from . import ahead
 from . import equations as eq
-from .integrator import (apply_boundaries, apply_boundaries_threads, drift, drift_threads, extremes, extremes_threads,
-                         in_blocks, kick, kick_threads, stable_dt)
+from .integrator import apply_boundaries, drift, extremes, kick, stable_dt
 from .kernels import gradient_scale, kernel_alpha, kernel_id, kernel_wf
 from .boundary import wall_tables
 from .neighbours import NeighbourSearch
@@ -348,10 +347,9 @@ class Simulation:
         nu = sum(t.viscosity(s) for t in self.terms)
         return min([stable_dt(s.h, c, vmax, amax, nu, s.cfl), *(t.max_dt(s, vmax) for t in self.terms)])
 
-    def _check(self, blocks: int = 1) -> None:
+    def _check(self) -> None:
         st = self._st
-        finite, vmax, amax, rmax, _ = in_blocks(extremes, extremes_threads, blocks, st.x, st.y, st.u, st.v, self.ax,
-                                                self.ay, st.rho, st.active)
+        finite, vmax, amax, rmax, _ = extremes(st.x, st.y, st.u, st.v, self.ax, self.ay, st.rho, st.active)
         self._vmax, self._amax, self._rmax = vmax, amax, rmax
         if not finite:
             self._diverged("velocity/acceleration/density", "became non-finite")
@@ -398,25 +396,22 @@ class Simulation:
         if max_dt is not None:
             dt = min(dt, max_dt)
         self.dt = dt
-        blocks = numba.get_num_threads()  # the per-particle passes in as many blocks, on several threads
-        in_blocks(kick, kick_threads, blocks, st.u, st.v, self.ax, self.ay, st.active & st.mobile, 0.5 * dt)
+        kick(st.u, st.v, self.ax, self.ay, st.active & st.mobile, 0.5 * dt)
         self._limit()
-        in_blocks(drift, drift_threads, blocks, st.x, st.y, st.u, st.v, st.active, dt)
+        drift(st.x, st.y, st.u, st.v, st.active, dt)
         for move in self._moves:
             move(self)
         if not (np.isfinite(st.x).all() and np.isfinite(st.y).all()):
             self._diverged("position", "became non-finite")
-        self.escaped += int(in_blocks(apply_boundaries, apply_boundaries_threads, blocks, st.x, st.y, st.u, st.v,
-                                      st.active, *self.scene.box, *self._bcodes))
+        self.escaped += apply_boundaries(st.x, st.y, st.u, st.v, st.active, *self.scene.box, *self._bcodes)
         self.t += dt
         self.steps += 1
         self._sort_if_due()
         self._accelerate()
-        # slots may have been re-sorted: the active and mobile flags taken again
-        in_blocks(kick, kick_threads, blocks, st.u, st.v, self.ax, self.ay, st.active & st.mobile, 0.5 * dt)
+        kick(st.u, st.v, self.ax, self.ay, st.active & st.mobile, 0.5 * dt)  # slots may have been re-sorted
         self._limit()
         self.order.changed()
-        self._check(blocks)
+        self._check()
 
     def _limit(self) -> None:
         """The switched-on terms' limits on the velocities just kicked (a robot's top speed)."""

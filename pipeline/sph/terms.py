@@ -36,7 +36,6 @@ import numpy as np
 from . import boundary as bd
 from . import equations as eq
 from . import pairs
-from .integrator import in_blocks
 from .protocols import TermScene, TermSimulation
 from .robot_terms import (CORE_MARGIN, CORE_REACH, CORE_STEP, avoidance_pass, cap_accelerations,  # noqa: F401
                           cap_velocities, core_parameters, core_potential, core_step, needs_a_cap, needs_a_distance,
@@ -141,8 +140,7 @@ def _equation_of_state(sim: TermSimulation, nl: NeighbourList) -> None:
     floor = 0.0 if s.pressure_floor is None else s.pressure_floor
     pb = background_pressure(s)
     if s.eos == "tait":
-        in_blocks(eq.tait_pressure, eq.tait_pressure_threads, numba.get_num_threads(), st.rho, s.rho0, s.B, s.gamma,
-                  floor, s.pressure_floor is not None, st.p, pb)
+        eq.tait_pressure(st.rho, s.rho0, s.B, s.gamma, floor, s.pressure_floor is not None, st.p, pb)
     else:
         eq.ideal_gas_pressure(st.rho, s.RT, floor, s.pressure_floor is not None, st.p, pb)
 
@@ -152,8 +150,7 @@ def _sound_speed(sim: TermSimulation, nl: NeighbourList) -> None:
     if s.alpha_pi <= 0:  # only Monaghan's linear part uses c
         return
     if s.eos == "tait":
-        in_blocks(eq.tait_sound_speed, eq.tait_sound_speed_threads, numba.get_num_threads(), st.rho, s.rho0, s.B,
-                  s.gamma, sim.c)
+        eq.tait_sound_speed(st.rho, s.rho0, s.B, s.gamma, sim.c)
     else:
         sim.c.fill(math.sqrt(s.RT))
 
