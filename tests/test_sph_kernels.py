@@ -60,24 +60,6 @@ def test_colour_on_grid_equals_the_kernel_summed_point_by_point(name):
     np.testing.assert_allclose(c, direct, rtol=1e-12, atol=1e-14)
 
 
-@pytest.mark.parametrize("name", KERNELS)
-def test_colour_on_grid_in_bands_of_rows_is_the_serial_sum(name):
-    # each band adds every particle in order: the threads' grid must be the serial one to the last bit
-    from pipeline.sph.colour import colour_on_grid
-
-    rng = np.random.default_rng(6)
-    pts = np.concatenate([rng.uniform(-3, 15, (600, 2)), [[np.nan, 2.0], [4.0, np.inf]]])
-    pts[:300, 1] = rng.uniform(0, 3, 300)  # crowded in the first rows: the bands follow the particles
-    vol = rng.uniform(0.5, 1.5, len(pts))
-    serial = colour_on_grid(pts, vol, 1.1, (25, 31), origin=(0.2, -0.3), step=0.5, kernel=name)
-    assert serial.max() > 0.5
-    for threads in (2, 3, 64):
-        bands = colour_on_grid(pts, vol, 1.1, (25, 31), origin=(0.2, -0.3), step=0.5, kernel=name, threads=threads)
-        assert np.array_equal(bands, serial)
-    assert np.array_equal(colour_on_grid(pts[:1], vol[:1], 1.1, (25, 31), step=0.5, kernel=name, threads=2),
-                          colour_on_grid(pts[:1], vol[:1], 1.1, (25, 31), step=0.5, kernel=name))
-
-
 def test_neighbour_lists_hold_the_kernel_of_each_pair():
     # the Gaussian's W and F are taken from r^2 directly (no square root); they must equal kernel_wf
     from pipeline.sph.kernels import gradient_scale

@@ -23,10 +23,7 @@ def _run(n_side, threads):
 
 
 @pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2, reason="needs two numba threads")
-def test_a_small_colony_steps_on_one_thread_and_gets_the_same_answer(monkeypatch):
-    from pipeline.sph import ahead
-
-    monkeypatch.setattr(ahead, "AHEAD", False)  # the body force on the step's own thread, which it records
+def test_a_small_colony_steps_on_one_thread_and_gets_the_same_answer():
     before = numba.get_num_threads()
     auto, seen_auto = _run(20, None)  # 400 particles
     two, seen_two = _run(20, 2)
@@ -45,46 +42,3 @@ def test_a_small_colony_steps_on_one_thread_and_gets_the_same_answer(monkeypatch
 def test_threads_must_be_positive():
     with pytest.raises(ValueError, match="threads must be >= 1"):
         _run(3, 0)
-
-
-def _ahead_run(monkeypatch, on, force):
-    from pipeline.sph import ahead
-
-    monkeypatch.setattr(ahead, "AHEAD", on)
-    pos = lattice((0, 12, 0, 12), 1.0)
-    scene = Scene(h=1.3, terms=("pressure", "artificial_viscosity", "body_force"), box=(-20, 32, -20, 32))
-    sim = Simulation(scene, ParticleState.from_positions(pos, 1.0), body_force=force, threads=1)
-    sim.run(12)
-    return sim.state
-
-
-def test_a_body_force_runs_beside_the_pair_passes_with_the_same_result(monkeypatch):
-    import threading
-
-    from pipeline.sph import ahead
-
-    names = []
-
-    def force(state, t):  # depends on the positions, velocities and densities of this step
-        names.append(threading.current_thread().name)
-        return np.column_stack([0.3 - 0.01 * state.x + 0.1 * state.u, 0.05 * state.rho - 0.02 * state.y])
-
-    if not ahead.spare_core():
-        pytest.skip("one core: the body force stays on the step's thread")
-    on = _ahead_run(monkeypatch, True, force)
-    assert sum(n.startswith("fluidhand-ahead") for n in names) >= 12
-    names.clear()
-    off = _ahead_run(monkeypatch, False, force)
-    assert not any(n.startswith("fluidhand-ahead") for n in names)
-    for a, b in zip((on.x, on.y, on.u, on.v, on.rho), (off.x, off.y, off.u, off.v, off.rho)):
-        assert np.array_equal(a, b)
-
-
-def test_a_body_force_that_fails_beside_the_pair_passes_fails_the_step(monkeypatch):
-    from pipeline.errors import SceneError
-
-    def force(state, t):
-        return np.zeros((state.n, 3)) if t > 0.01 else np.zeros((state.n, 2))
-
-    with pytest.raises(SceneError, match="body force must have shape"):
-        _ahead_run(monkeypatch, True, force)

@@ -61,9 +61,6 @@ WAIT_FILL = 2.0
 WAIT_OPEN = 1
 #: With a wall the kernel sees (``wall_boundary``), the field wall starts this many spacings beyond it.
 BACKSTOP = 0.5
-#: The fill field's colour function is summed in this many bands of rows at once (the same sums as on one
-#: thread): a photo's colony steps on one thread, and the rebuild is the largest serial part of its steps.
-FILL_THREADS = 2
 
 _PHI, _NX, _NY, _FX, _FY, _DX, _DY, _GC, _INSET = range(9)
 _OPSI, _ONX, _ONY = range(9, 12)  # with an obstacle only (:mod:`pipeline.mapper.obstacle`)
@@ -263,7 +260,7 @@ class FieldController:
         colour = colour_on_grid(np.column_stack([state.x[a], state.y[a]]), vol, self.plan.scene.h,
                                 (rows.stop - rows.start, cols.stop - cols.start),
                                 origin=((cols.start + 0.5) * CELL, (rows.start + 0.5) * CELL), step=CELL,
-                                kernel=self.plan.scene.kernel, threads=FILL_THREADS)
+                                kernel=self.plan.scene.kernel)
         covered = colour >= self._cover  # where the SPH colour function says the fluid is there
         want = self._want & self._palm_cells if self.plan.phase_at(t) == "gather" else self._want
         holes = want[rows, cols] & ~covered

@@ -25,9 +25,7 @@ from .kernels import SUPPORT, exp_neg, kernel_alpha, kernel_id, kernel_wf
 
 
 @numba.njit(cache=True, nogil=True)
-def _splat(px, py, vol, h, kid, alpha, width, height, x0, y0, step, out, row0, row1):
-    """Every particle added to the rows ``row0:row1`` of ``out`` (a band of the grid; each point's sum
-    takes the particles in their order, whichever band it is in)."""
+def _splat(px, py, vol, h, kid, alpha, width, height, x0, y0, step, out):
     reach = SUPPORT * h
     r2max = reach * reach
     inv_h2 = 1.0 / (h * h)
@@ -40,8 +38,8 @@ def _splat(px, py, vol, h, kid, alpha, width, height, x0, y0, step, out, row0, r
         x, y = px[j], py[j]
         if not (np.isfinite(x) and np.isfinite(y)):
             continue
-        i0 = max(row0, int(math.floor((y - reach - y0) / step)))
-        i1 = min(row1 - 1, int(math.ceil((y + reach - y0) / step)))
+        i0 = max(0, int(math.floor((y - reach - y0) / step)))
+        i1 = min(height - 1, int(math.ceil((y + reach - y0) / step)))
         k0 = max(0, int(math.floor((x - reach - x0) / step)))
         k1 = min(width - 1, int(math.ceil((x + reach - x0) / step)))
         if kid == 0:
@@ -70,15 +68,8 @@ def _splat(px, py, vol, h, kid, alpha, width, height, x0, y0, step, out, row0, r
                     out[i, k] += vol[j] * w
 
 
-@numba.njit(cache=True, nogil=True, parallel=True)
-def _splat_bands(px, py, vol, h, kid, alpha, width, height, x0, y0, step, out, cuts):
-    for b in numba.prange(cuts.size - 1):  # bands of rows: no two threads write one point
-        _splat(px, py, vol, h, kid, alpha, width, height, x0, y0, step, out, cuts[b], cuts[b + 1])
-
-
 def colour_on_grid(positions: np.ndarray, volumes, h: float, shape: tuple[int, int], origin=(0.0, 0.0),
-                   step: float = 1.0, kernel: str = "gaussian", renormalise: bool = True,
-                   threads: int = 1) -> np.ndarray:
+                   step: float = 1.0, kernel: str = "gaussian", renormalise: bool = True) -> np.ndarray:
     """Colour function at grid points ``(x0 + k step, y0 + i step)`` for rows ``i`` and columns ``k`` of ``shape``.
 
     Parameters
@@ -94,32 +85,13 @@ def colour_on_grid(positions: np.ndarray, volumes, h: float, shape: tuple[int, i
         World position of grid point ``(0, 0)``.
     step : float
         Grid spacing (world units).
-    threads : int
-        Split the grid into this many bands of rows, each with about as many particles, summed on as
-        many numba threads at once (at most numba's). Each point still adds the particles in their
-        order, so the sums are those of one thread to the last bit.
     """
     if not (math.isfinite(h) and h > 0) or not (math.isfinite(step) and step > 0):
         raise ValueError(f"the colour function needs a positive smoothing length and grid step, got h={h}, step={step}")
     out = np.zeros(shape, np.float64)
     pos = np.asarray(positions, float).reshape(-1, 2)
     vol = np.ascontiguousarray(np.broadcast_to(np.asarray(volumes, float), (len(pos),)))
-    args = (np.ascontiguousarray(pos[:, 0]), np.ascontiguousarray(pos[:, 1]), vol, float(h), kernel_id(kernel),
-            kernel_alpha(kernel, h, renormalise), shape[1], shape[0], float(origin[0]), float(origin[1]),
-            float(step), out)
-    threads = max(1, min(int(threads), numba.config.NUMBA_NUM_THREADS, shape[0]))
-    if threads == 1 or len(pos) < threads:
-        _splat(*args, 0, shape[0])
-        return out
-    # the band edges at the quantiles of the particles' rows, so that each band has about as many
-    rows = np.clip((pos[:, 1] - origin[1]) / step, 0, shape[0])
-    rows = rows[np.isfinite(rows)]
-    inner = np.quantile(rows, np.arange(1, threads) / threads) if rows.size else np.zeros(threads - 1)
-    cuts = np.concatenate([[0], np.maximum.accumulate(np.round(inner).astype(np.int64)), [shape[0]]])
-    before = numba.get_num_threads()
-    numba.set_num_threads(threads)
-    try:
-        _splat_bands(*args, cuts)
-    finally:
-        numba.set_num_threads(before)
+    _splat(np.ascontiguousarray(pos[:, 0]), np.ascontiguousarray(pos[:, 1]), vol, float(h), kernel_id(kernel),
+           kernel_alpha(kernel, h, renormalise), shape[1], shape[0], float(origin[0]), float(origin[1]),
+           float(step), out)
     return out

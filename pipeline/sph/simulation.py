@@ -15,7 +15,6 @@ True
 from __future__ import annotations
 
 import math
-from concurrent.futures import wait
 from contextlib import contextmanager
 from typing import Callable
 
@@ -23,7 +22,6 @@ import numba
 import numpy as np
 
 from ..errors import SceneError, SimulationDiverged
-from . import ahead
 from . import equations as eq
 from .integrator import apply_boundaries, drift, extremes, kick, stable_dt
 from .kernels import gradient_scale, kernel_alpha, kernel_id, kernel_wf
@@ -125,8 +123,6 @@ class Simulation:
         self.attractors = attractors
         self.boundary = boundary
         self.wall = None  # the boundary's (d, nx, ny) this step, where the wall_boundary term is on
-        self._ahead = None  # the body force being computed on the worker thread
-        self._spare_core = ahead.spare_core()
         self._wall_tables = None
         s = scene
         self._kid = kernel_id(s.kernel)
@@ -258,23 +254,6 @@ class Simulation:
         for term in self.terms:
             if term.prepare is not None:
                 term.prepare(self, nl)
-        # a callable body force on the worker thread while the pair passes run (:mod:`.ahead`)
-        if (self._forces is not None and callable(self.body_force) and ahead.AHEAD
-                and numba.get_num_threads() == 1 and self._spare_core):
-            self._ahead = ahead.worker().submit(self._body_force_call)
-        try:
-            self._pair_passes(nl)
-        except BaseException:
-            if self._ahead is not None:  # not left running past the step
-                wait([self._ahead])
-                self._ahead = None
-            raise
-        for term in self.terms:
-            if term.add is not None:
-                term.add(self)
-
-    def _pair_passes(self, nl) -> None:
-        st = self._st
         if self._forces is not None:
             u, v = self.pair_velocity
             fields = (st.p, self.c, self.exx, self.exy, self.eyy)
@@ -289,15 +268,12 @@ class Simulation:
         else:
             self.ax.fill(0.0)
             self.ay.fill(0.0)
+        for term in self.terms:
+            if term.add is not None:
+                term.add(self)
 
     def body_force_now(self) -> np.ndarray:
         """The body force per particle at the current time, shape ``(n, 2)``, in memory order."""
-        if self._ahead is not None:  # started before the pair passes
-            future, self._ahead = self._ahead, None
-            return future.result()
-        return self._body_force_call()
-
-    def _body_force_call(self) -> np.ndarray:
         bf = self.body_force
         f = bf(self.order.unsorted(self._st, handed=False), self.t) if callable(bf) else bf
         f = np.asarray(f, dtype=float)
@@ -385,10 +361,6 @@ class Simulation:
 
     def step(self, max_dt: float | None = None) -> None:
         """Advance one leapfrog step (no longer than ``max_dt`` if given)."""
-        with self._thread_count():
-            self._step(max_dt)
-
-    def _step(self, max_dt: float | None) -> None:
         st = self._st
         self.order.take_back(st)  # what a caller wrote into ``state`` since the last step
         self.order.changed()
@@ -407,7 +379,8 @@ class Simulation:
         self.t += dt
         self.steps += 1
         self._sort_if_due()
-        self._accelerate()
+        with self._thread_count():
+            self._accelerate()
         kick(st.u, st.v, self.ax, self.ay, st.active & st.mobile, 0.5 * dt)  # slots may have been re-sorted
         self._limit()
         self.order.changed()
