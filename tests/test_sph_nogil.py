@@ -35,7 +35,7 @@ def _dispatchers():
 
 def test_every_compiled_pass_is_nogil_and_cached():
     found = dict(_dispatchers())
-    assert {"equations.summation_density", "pairs.pair_density", "neighbours.bin_particles", "integrator.kick",
+    assert {"equations.summation_density", "pairs.pair_density", "binning.bin_particles", "integrator.kick",
             "pair_forces", "pair_search", "pairs.pair_density_threads", "boundary.pair_concentration_threads",
             "pair_forces_threads", "pair_search_threads", "pair_refresh", "pair_refresh_threads"} <= set(found)
     held = [name for name, d in found.items() if not d.targetoptions.get("nogil")]

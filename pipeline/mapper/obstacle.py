@@ -43,9 +43,9 @@ BRAKE = 20.0
 BAND = 10.0
 #: The approach keeps this many margins clear of the obstacle (its way round does not graze the wall).
 APPROACH_CLEAR = 2.0
-#: With an obstacle the step is at most this Courant number: the repulsion and the brake act on what a
-#: step sees, and at balanced's 1.2 the stiff fluid's rare burst during hold (a particle at 85-100
-#: spacings a time unit) crossed the band in the steps between (docs/colony.md, obstacles).
+#: With an obstacle the step is at most this Courant number: the repulsion and the brake act only on what
+#: each step sees, so a longer step lets a particle the stiff fluid flings out during hold cross the band
+#: between two steps (docs/colony.md, obstacles).
 OBSTACLE_CFL = 1.0
 
 

@@ -1,4 +1,4 @@
-"""The particles sorted into cells, their positions gathered in that order: the first half of a pair search.
+"""The particles sorted into cells (a counting sort), and their positions gathered in that order for a pair search.
 
 A counting sort, stable: the particles of a cell keep their order in memory, so a colony already
 sorted by cell (:class:`~.order.CellOrder`) comes out as it went in. The positions are written in
@@ -22,39 +22,55 @@ import numpy as np
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
-def _cell_of(x, y, xmin, ymin, cx, cy, nx, ny):
-    """The cell of a point (clamped into the grid: a particle past an open edge counts in the edge cell)."""
-    ix = min(max(int((x - xmin) / cx), 0), nx - 1)
-    iy = min(max(int((y - ymin) / cy), 0), ny - 1)
-    return iy * nx + ix
-
-
-@numba.njit(cache=True, nogil=True)
-def bin_gather(x, y, active, xmin, ymin, cx, cy, nx, ny):
-    """Counting sort of the active particles into ``nx * ny`` cells of ``cx`` by ``cy`` from ``(xmin, ymin)``.
-
-    Returns ``(start, order, xs, ys)``: cell ``c`` holds the particles ``order[start[c]:start[c + 1]]``,
-    and ``xs, ys`` are their positions in that order.
-    """
+def _cells(x, y, active, xmin, ymin, cx, cy, nx, ny):
+    """Each particle's cell (-1 where inactive; clamped into the grid: a particle past an open edge counts
+    in the edge cell) and where each cell's particles begin, ``start`` (``ncell + 1``)."""
     n = x.size
     ncell = nx * ny
     cell = np.empty(n, np.int64)
     start = np.zeros(ncell + 1, np.int64)
     for i in range(n):
         if active[i]:
-            c = _cell_of(x[i], y[i], xmin, ymin, cx, cy, nx, ny)
+            ix = min(max(int((x[i] - xmin) / cx), 0), nx - 1)
+            iy = min(max(int((y[i] - ymin) / cy), 0), ny - 1)
+            c = iy * nx + ix
             cell[i] = c
             start[c + 1] += 1
         else:
             cell[i] = -1
     for c in range(ncell):
         start[c + 1] += start[c]
-    fill = start[:ncell].copy()
-    total = start[ncell]
+    return cell, start
+
+
+@numba.njit(cache=True, nogil=True)
+def bin_particles(x, y, active, xmin, ymin, cx, cy, nx, ny):
+    """Counting sort of the active particles into ``nx * ny`` cells of ``cx`` by ``cy`` from ``(xmin, ymin)``.
+
+    Returns ``(start, order, cell)``: cell ``c`` holds the particles ``order[start[c]:start[c + 1]]``;
+    ``cell[i]`` is particle ``i``'s (-1 where inactive).
+    """
+    cell, start = _cells(x, y, active, xmin, ymin, cx, cy, nx, ny)
+    fill = start[:-1].copy()
+    order = np.empty(start[-1], np.int64)
+    for i in range(x.size):
+        c = cell[i]
+        if c >= 0:
+            order[fill[c]] = i
+            fill[c] += 1
+    return start, order, cell
+
+
+@numba.njit(cache=True, nogil=True)
+def bin_gather(x, y, active, xmin, ymin, cx, cy, nx, ny):
+    """:func:`bin_particles`' sort, returning ``(start, order, xs, ys)``: ``xs, ys`` the positions in that order."""
+    cell, start = _cells(x, y, active, xmin, ymin, cx, cy, nx, ny)
+    fill = start[:-1].copy()
+    total = start[-1]
     order = np.empty(total, np.int64)
     xs = np.empty(total)
     ys = np.empty(total)
-    for i in range(n):
+    for i in range(x.size):
         c = cell[i]
         if c >= 0:
             s = fill[c]

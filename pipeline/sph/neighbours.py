@@ -23,6 +23,7 @@ import numba
 import numpy as np
 
 from ..errors import NeighbourOverflow
+from .binning import bin_particles  # noqa: F401  (the counting sort, here since the padded rows first used it)
 from .kernels import SUPPORT, kernel_wf_r2
 
 #: Refuse neighbour lists above this many entries (about 2 GB of memory).
@@ -66,37 +67,6 @@ class Grid:
             dims.append((n, length / n if per else size))
         (nx, cx), (ny, cy) = dims
         return Grid(xmin, ymin, cx, cy, nx, ny)
-
-
-@numba.njit(cache=True, nogil=True)
-def bin_particles(x, y, active, xmin, ymin, cx, cy, nx, ny):
-    """Counting sort of active particles into cells; returns ``(start, order, cell)``."""
-    n = x.size
-    ncell = nx * ny
-    cell = np.empty(n, np.int64)
-    counts = np.zeros(ncell + 1, np.int64)
-    for i in range(n):
-        if not active[i]:
-            cell[i] = -1
-            continue
-        ix = int((x[i] - xmin) / cx)
-        iy = int((y[i] - ymin) / cy)
-        ix = min(max(ix, 0), nx - 1)
-        iy = min(max(iy, 0), ny - 1)
-        c = iy * nx + ix
-        cell[i] = c
-        counts[c + 1] += 1
-    for c in range(ncell):
-        counts[c + 1] += counts[c]
-    start = counts.copy()
-    order = np.empty(counts[ncell], np.int64)
-    fill = counts[:ncell].copy()
-    for i in range(n):
-        c = cell[i]
-        if c >= 0:
-            order[fill[c]] = i
-            fill[c] += 1
-    return start, order, cell
 
 
 @numba.njit(cache=True, nogil=True, inline="always", fastmath=True)

@@ -122,8 +122,7 @@ def _fill_row(PX, PY, R, iy, b0, b1, xs, ys, h, start, order, nx, ny, lx, ly, of
 
     A compiled function of its own, called from the prange (inlined into it, the scan
     compiles to slower code; docs/speed.md). The kernels are taken after every row, in a loop of
-    their own over the whole list: taken right after each row's scan, while its entries are in
-    cache, they cost more (docs/speed.md)."""
+    their own over the whole list (docs/speed.md: the faster of the two)."""
     r2max = (SUPPORT * h) ** 2
     c = _cell_row(PX, PY, R, iy, b0, b1, xs, ys, r2max, start, order, nx, ny, lx, ly, off, pj, pdx, pdy, pw)
     if c > b1:
@@ -305,15 +304,13 @@ class PairSearch:
     def _search(self, x: np.ndarray, y: np.ndarray, active: np.ndarray) -> PairList:
         """The pairs within the search radius: ``2h`` with their kernels, or the candidates (no kernels)."""
         g = self.grid
-        threads = numba.get_num_threads()
-        # serial on several threads too (binning.py)
         start, order, xs, ys = bin_gather(x, y, active, g.xmin, g.ymin, g.cx, g.cy, g.nx, g.ny)
         n = x.size
         off = np.empty(order.size + 1, np.int64)
         band = start[self._bands]
         grid_args = (xs, ys, self._reach, self.alpha, self.gscale, start, order, g.nx, g.ny, self.lx, self.ly, off)
         end = off[1:]
-        if threads > 1:
+        if numba.get_num_threads() > 1:
             found, base = self._build_rows(grid_args, band)
             if self.skin > 0:  # the candidates of a cell row end before its spare entries
                 end = off[1:].copy()

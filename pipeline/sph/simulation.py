@@ -368,7 +368,8 @@ class Simulation:
         if max_dt is not None:
             dt = min(dt, max_dt)
         self.dt = dt
-        kick(st.u, st.v, self.ax, self.ay, st.active & st.mobile, 0.5 * dt)
+        kickable = st.active & st.mobile
+        kick(st.u, st.v, self.ax, self.ay, kickable, 0.5 * dt)
         self._limit()
         drift(st.x, st.y, st.u, st.v, st.active, dt)
         for move in self._moves:
